@@ -1,0 +1,148 @@
+"""Lumped dynamic model of the actuator (eqs 27-31, made consistent).
+
+States: x1 (m), the bottom disk's position below the top disk, positive
+downward; v = dx1/dt (m/s); phi (V), the voltage across the membrane.
+
+    dx1/dt  = v                                               (eq 29)
+    m dv/dt = m g - F_el(x1, phi) - c v + F_ext               (eq 30)
+    tau dphi/dt = u - phi                                     (eq 31)
+
+Eqs 27-28 drop gravity through a pre-stretch argument; here the disk hangs
+on the membrane, whose end sits at z = x1, and F_el is the axial force of
+the displacement-controlled shape problem (:mod:`tubular_dea.springs`). At
+rest F_el = m g + F_ext: the quasi-static problem of section 2. A slack
+membrane carries no force, so the disk then falls freely. With the ideal
+electrical model phi = u and there is no phi state.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .params import Parameters
+from .springs import make_spring
+
+ELECTRICAL_MODELS = ("rc", "ideal")
+
+
+class DynamicModel:
+    """Right-hand side, static equilibrium and linearization of eqs 29-31.
+
+    Parameters
+    ----------
+    params : Parameters
+    shape_model : {"cylinder", "uniaxial", "exact"}
+        The spring F_el(x1, phi), see :mod:`tubular_dea.springs`.
+    electrical_model : {"rc", "ideal"}
+        ``rc``: tau dphi/dt = u - phi; ``ideal``: phi = u.
+    """
+
+    def __init__(self, params: Parameters, shape_model: str = "cylinder",
+                 electrical_model: str = "rc", **spring_kwargs):
+        if electrical_model not in ELECTRICAL_MODELS:
+            raise ValueError(
+                f"unknown electrical_model {electrical_model!r}; choose one of {list(ELECTRICAL_MODELS)}"
+            )
+        self.p = params
+        self.shape_model = shape_model
+        self.electrical_model = electrical_model
+        self.spring = make_spring(shape_model, params, **spring_kwargs)
+        self._inv_m = 1.0 / params.m
+        self._c = params.c
+        self._g = params.g
+        self._inv_tau = 1.0 / params.tau
+
+    def rhs(self, x1: float, v: float, phi: float, u: float, F_ext: float = 0.0):
+        """(dx1/dt, dv/dt, dphi/dt) of eqs 29-31; with the ideal source phi is u and dphi/dt = 0."""
+        if self.electrical_model == "ideal":
+            phi = u
+            dphi = 0.0
+        else:
+            dphi = (u - phi) * self._inv_tau
+        F = self.spring.force(x1, phi)
+        return v, self._g + (F_ext - F - self._c * v) * self._inv_m, dphi
+
+    def equilibrium(self, phi: float, F_ext: float = 0.0) -> float:
+        """Static x1 (m) with F_el(x1, phi) = m g + F_ext: the force-controlled problem."""
+        return self.spring.equilibrium(self.p.m * self.p.g + F_ext, phi)
+
+    def jacobian(self, x1: float, phi: float):
+        """f1, f2, f3, 1/RC of eq 32 from the spring's own gradient (any shape model)."""
+        _, dF_dx1, dF_dphi = self.spring.force_and_gradient(x1, phi)
+        return Linearization(
+            f1=-dF_dx1 * self._inv_m, f2=-self._c * self._inv_m,
+            f3=-dF_dphi * self._inv_m, inv_rc=self._inv_tau,
+        )
+
+
+@dataclass(frozen=True)
+class Linearization:
+    """Entries of the Jacobian of eq 32, in SI units.
+
+    f1 : 1/s^2 (d(dv/dt)/dx1), f2 : 1/s, f3 : m/(s^2 V), inv_rc : 1/s.
+    """
+
+    f1: float
+    f2: float
+    f3: float
+    inv_rc: float
+
+    def state_space(self):
+        """(A, B, C, D) of eq 32 with output x1: numpy arrays."""
+        A = np.array([[0.0, 1.0, 0.0], [self.f1, self.f2, self.f3], [0.0, 0.0, -self.inv_rc]])
+        B = np.array([[0.0], [0.0], [self.inv_rc]])
+        C = np.array([[1.0, 0.0, 0.0]])
+        D = np.zeros((1, 1))
+        return A, B, C, D
+
+    def transfer_function(self):
+        """(num, den) of eq 33: G(s) = (f3/RC) / (s^3 + (1/RC - f2) s^2 - (f1 + f2/RC) s - f1/RC)."""
+        a = self.inv_rc
+        return [self.f3 * a], [1.0, a - self.f2, -(self.f1 + self.f2 * a), -self.f1 * a]
+
+    def as_dict(self):
+        return {"f1": self.f1, "f2": self.f2, "f3": self.f3, "inv_rc": self.inv_rc}
+
+
+def analytic_linearization(params: Parameters, lambda1: float, phi: float) -> Linearization:
+    """Linearization of eq 34 (uniform cylinder) derived correctly.
+
+    From F_el = 2 pi R H mu [(1 - eps phi^2/(mu H^2)) lambda1 - lambda1^-3],
+    lambda1 = x1/L:
+
+        f1 = -(2 pi H mu R/(m L)) (1 - eps phi^2/(mu H^2) + 3/lambda1^4)      [1/s^2]
+        f2 = -c/m                                                             [1/s]
+        f3 = 4 pi R eps lambda1 phi/(m H)                                     [m/(s^2 V)]
+        1/RC = 1/tau                                                          [1/s]
+
+    The paper's eq 35 has the bracket with the opposite sign and an extra
+    factor 2 pi H mu; eqs 36 and 37 carry the same extra factor (249.95 N/m
+    for Table 3), which is not a unit conversion. At its stated operating
+    point (phi = 2000 V, lambda1 = 1.1127, m = 20.04 g, mu = 76500 Pa) the
+    paper prints f1 = -870.0983 and f3 = 0.3093; the formulas above give
+    f1 = -3766 1/s^2 and f3 = 1.2375e-3 m/(s^2 V). Eq 37 as printed does
+    give 0.3093 (see :func:`paper_eq37`); no reading of eq 35 reproduces
+    -870.0983 (``../shared/paper-notes.md``).
+    """
+    p = params
+    e = p.e(phi)
+    f1 = -(2.0 * math.pi * p.H * p.mu * p.R / (p.m * p.L)) * (1.0 - e + 3.0 / lambda1 ** 4)
+    f3 = 4.0 * math.pi * p.R * p.eps * lambda1 * phi / (p.m * p.H)
+    return Linearization(f1=f1, f2=-p.c / p.m, f3=f3, inv_rc=1.0 / p.tau)
+
+
+def paper_eq37(params: Parameters, lambda1: float, phi: float) -> float:
+    """Eq 37 exactly as printed: (4 pi R eps/(m H)) lambda1 x3 * 2 pi H mu."""
+    p = params
+    return 4.0 * math.pi * p.R * p.eps / (p.m * p.H) * lambda1 * phi * 2.0 * math.pi * p.H * p.mu
+
+
+#: The paper's printed numbers (section 3.3, eqs 38-39), for comparison only.
+PAPER = {
+    "operating_point": {"phi_V": 2000.0, "lambda1": 1.1127, "load_gf": 20.04},
+    "analytic": {"f1": -870.0983, "f3": 0.3093},
+    "fitted": {"f1": -856.2159, "f2": -12.4962, "f3": 0.3139, "inv_rc": 3.5038},
+    "eq38": {"num": [1.1], "den": [1.0, 16.0, 900.0, 3000.0]},
+}

@@ -1,0 +1,133 @@
+"""Parameter sets of the tubular actuator, in SI units.
+
+Two presets follow the paper's two setups:
+
+* :data:`TABLE3` -- the dynamic experiments of section 3.3: Table 3
+  geometry (R = 8.2 mm, H = 0.52 mm, L = 80 mm), mu = 76 500 Pa,
+  eps = 5.6234e-11 F/m, a load of 20.04 g.
+* :data:`TABLE1` -- the quasi-static validation of section 2.3: Table 1
+  geometry (R = 20.66 mm, H = 1 mm, L = 78 mm) and the same 20.04 g load.
+
+The paper prints no shear modulus for Table 1. It reports the strain the
+20.04 gf load produced (3.846 %, 78 mm to 81 mm); the shear modulus is the
+paper's own calibration input, so the preset takes the value for which the
+full shape equations (eqs 21-24) give that strain at 0 V: 13 209 Pa
+(``tubular_dea.shape.calibrate_mu`` recomputes it). The uniform
+cylinder approximation would need 10.4 kPa (see ``../shared/paper-notes.md``).
+
+Damping and the RC time constant are not printed as physical values either.
+The fit of eqs 38-39 gives the damping rate -f2 = c/m = 12.4962 1/s and
+1/RC = 3.5038 1/s; the presets take c = 12.4962 * m and tau = 1/3.5038 s.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields, replace
+
+#: Standard gravity, m/s^2.
+G0 = 9.80665
+
+#: Supported aspect ratios L/R of the shape solver (outside, the boundary
+#: layers either fill the tube or need more collocation points than allowed).
+ASPECT_RATIO_RANGE = (0.1, 40.0)
+
+
+@dataclass(frozen=True)
+class Parameters:
+    """Physical parameters of the actuator (SI units).
+
+    Parameters
+    ----------
+    R : float
+        Undeformed tube radius, m (also the disks' radius).
+    H : float
+        Undeformed membrane thickness, m.
+    L : float
+        Undeformed membrane length between the disks, m.
+    mu : float
+        Shear modulus, Pa (neo-Hookean, eq 17).
+    eps : float
+        Permittivity of the membrane, F/m.
+    m : float
+        Moving mass: the load hung at the bottom disk, kg.
+    c : float
+        Lumped viscous damping of the disk, N s/m (eq 30; c >= 0).
+    tau : float
+        RC time constant of the electrical circuit, s (eq 31).
+    g : float
+        Gravitational acceleration, m/s^2 (may be 0, not negative).
+    """
+
+    R: float = 8.2e-3
+    H: float = 0.52e-3
+    L: float = 80e-3
+    mu: float = 76500.0
+    eps: float = 5.6234e-11
+    m: float = 20.04e-3
+    c: float = 12.4962 * 20.04e-3
+    tau: float = 1.0 / 3.5038
+    g: float = G0
+
+    def __post_init__(self):
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f"parameter {f.name} must be a real number, got {value!r}")
+            if not math.isfinite(value):
+                raise ValueError(f"parameter {f.name} must be finite, got {value!r}")
+            if f.name in ("c", "g"):
+                if value < 0.0:
+                    raise ValueError(f"parameter {f.name} must be >= 0, got {value!r}")
+            elif value <= 0.0:
+                raise ValueError(f"parameter {f.name} must be > 0, got {value!r}")
+            object.__setattr__(self, f.name, float(value))
+
+    # Derived scales -------------------------------------------------------
+    @property
+    def force_scale(self) -> float:
+        """2 pi R H mu, N: the axial force per unit nominal stress s1/mu (eq 15)."""
+        return 2.0 * math.pi * self.R * self.H * self.mu
+
+    @property
+    def voltage_scale(self) -> float:
+        """H sqrt(mu/eps), V: the voltage at which Phi* = 1 (section 2.1)."""
+        return self.H * math.sqrt(self.mu / self.eps)
+
+    @property
+    def weight(self) -> float:
+        """m g, N: the load's weight."""
+        return self.m * self.g
+
+    def e(self, phi: float) -> float:
+        """Phi*^2 = eps Phi^2 / (mu H^2), the dimensionless electrostatic loading."""
+        return self.eps * phi * phi / (self.mu * self.H * self.H)
+
+    def check_aspect_ratio(self) -> None:
+        """Raise ValueError if L/R is outside what the shape solver supports."""
+        lo, hi = ASPECT_RATIO_RANGE
+        ratio = self.L / self.R
+        if not lo <= ratio <= hi:
+            raise ValueError(
+                f"aspect ratio L/R = {ratio:.4g} is outside the shape solver's range [{lo}, {hi}]"
+            )
+
+    def with_(self, **changes) -> "Parameters":
+        """A copy with some values changed (validated again)."""
+        return replace(self, **changes)
+
+
+#: Section 3.3 setup (Table 3 geometry, mu = 76500 Pa, 20.04 g).
+TABLE3 = Parameters()
+
+#: Section 2.3 setup (Table 1 geometry); mu calibrated to the 3.846 % strain.
+TABLE1 = Parameters(R=20.66e-3, H=1.0e-3, L=78e-3, mu=13209.0)
+
+PRESETS = {"table3": TABLE3, "table1": TABLE1}
+
+
+def preset(name: str) -> Parameters:
+    """Return the preset called *name* (``"table1"`` or ``"table3"``)."""
+    try:
+        return PRESETS[name.lower()]
+    except KeyError:
+        raise ValueError(f"unknown preset {name!r}; choose one of {sorted(PRESETS)}") from None

@@ -1,0 +1,200 @@
+"""The membrane as the nonlinear spring of the lumped model: F_el(x1, Phi).
+
+Three shape models, from cheapest to exact, share one interface: ``force``
+returns the axial force in N (0 when the membrane is slack) and
+``force_and_gradient`` adds dF/dx1 (N/m) and dF/dPhi (N/V).
+
+* :class:`CylinderSpring` -- the uniform-cylinder approximation behind eq 34
+  (theta = 90 deg, r = R, so lambda2 = 1 and lambda1 = x1/L everywhere).
+* :class:`UniaxialSpring` -- the free uniaxial state (hoop stress s2 = 0),
+  which the middle of a long tube approaches; closed form.
+* :class:`ExactSpring` -- the full shape of eqs 21-24, solved at each call
+  (:class:`tubular_dea.shape.ShapeSolver`, warm-started).
+"""
+from __future__ import annotations
+
+import math
+
+from .errors import NoPositiveRootError, PullInError, SlackMembraneError
+from .params import Parameters
+from .shape import ShapeSolver
+
+
+class CylinderSpring:
+    """Eq 34: F_el = 2 pi R H mu [(1 - Phi*^2) lambda - lambda^-3], lambda = x1/L.
+
+    Eq 34 is m x2' = -(2 pi H mu R L^3/x1^3)([1 - eps x3^2/(mu H^2)] x1^4/L^4 - 1) - c x2,
+    i.e. m x2' = -F_el - c x2 with the F_el above (gravity is added by the
+    consistent model of :mod:`tubular_dea.dynamics`). It is the positive root
+    of eq 24 at r = R, theta = 90 deg solved for the force instead of lambda1.
+    """
+
+    name = "cylinder"
+    uses_shape_solver = False
+
+    def __init__(self, params: Parameters):
+        self.p = params
+        self._fs = params.force_scale
+        self._k_e = params.eps / (params.mu * params.H * params.H)
+        self._inv_L = 1.0 / params.L
+
+    def force(self, x1: float, phi: float) -> float:
+        e = self._k_e * phi * phi
+        if e >= 1.0:
+            raise NoPositiveRootError(
+                f"phi = {phi:.6g} V reaches H sqrt(mu/eps) = {self.p.voltage_scale:.6g} V: "
+                "A = 1 - Phi*^2 <= 0, eq 24 has no positive root"
+            )
+        lam = x1 * self._inv_L
+        f = self._fs * ((1.0 - e) * lam - 1.0 / (lam * lam * lam))
+        return f if f > 0.0 else 0.0
+
+    def force_and_gradient(self, x1: float, phi: float):
+        F = self.force(x1, phi)
+        if F == 0.0:
+            return 0.0, 0.0, 0.0
+        e = self._k_e * phi * phi
+        lam = x1 * self._inv_L
+        dF_dx1 = self._fs * self._inv_L * ((1.0 - e) + 3.0 / lam ** 4)
+        dF_dphi = -self._fs * lam * 2.0 * self._k_e * phi
+        return F, dF_dx1, dF_dphi
+
+    def equilibrium(self, F: float, phi: float) -> float:
+        """x1 where F_el = F (eq 24 at r = R): the positive quartic root times L."""
+        from .shape import cylinder_stretch_dimensionless
+
+        e = self._k_e * phi * phi
+        if e >= 1.0:
+            raise NoPositiveRootError(f"phi = {phi:.6g} V: A = 1 - Phi*^2 <= 0, eq 24 has no positive root")
+        if F <= 0.0:
+            raise SlackMembraneError(f"load {F:.6g} N is not positive: the membrane would be slack")
+        return self.p.L * cylinder_stretch_dimensionless(F / self._fs, e)
+
+    def r_min(self, x1: float, phi: float) -> float:
+        return self.p.R
+
+
+class UniaxialSpring:
+    """Free uniaxial state: s2 = 0 gives lambda2 = [lambda^2 (1 - Phi*^2 lambda^2)]^(-1/4).
+
+    F_el = 2 pi R H mu s1(lambda, lambda2)/mu with lambda = x1/L. Unlike the
+    cylinder, it has a largest force at each voltage (the pull-in limit
+    point); beyond the stretch where 1 - Phi*^2 lambda^2 = 0 it has no state.
+    """
+
+    name = "uniaxial"
+    uses_shape_solver = False
+
+    def __init__(self, params: Parameters):
+        self.p = params
+        self._fs = params.force_scale
+        self._k_e = params.eps / (params.mu * params.H * params.H)
+        self._inv_L = 1.0 / params.L
+
+    def _state(self, x1, phi):
+        e = self._k_e * phi * phi
+        lam = x1 * self._inv_L
+        a = 1.0 - e * lam * lam
+        if a <= 0.0:
+            raise NoPositiveRootError(
+                f"x1/L = {lam:.6g} at phi = {phi:.6g} V: 1 - Phi*^2 lambda^2 <= 0, no free uniaxial state"
+            )
+        rho2 = 1.0 / math.sqrt(lam * lam * a)
+        return e, lam, a, rho2
+
+    def force(self, x1: float, phi: float) -> float:
+        e, lam, a, rho2 = self._state(x1, phi)
+        t = lam - 1.0 / (lam ** 3 * rho2) - e * lam * rho2
+        return self._fs * t if t > 0.0 else 0.0
+
+    def force_and_gradient(self, x1: float, phi: float, h: float = 1e-7):
+        F = self.force(x1, phi)
+        if F == 0.0:
+            return 0.0, 0.0, 0.0
+        # Central differences: the closed form is cheap and smooth where taut.
+        dx = h * x1
+        dF_dx1 = (self.force(x1 + dx, phi) - self.force(x1 - dx, phi)) / (2 * dx)
+        dp = h * max(abs(phi), self.p.voltage_scale * 1e-3)
+        dF_dphi = (self.force(x1, phi + dp) - self.force(x1, phi - dp)) / (2 * dp)
+        return F, dF_dx1, dF_dphi
+
+    def equilibrium(self, F: float, phi: float) -> float:
+        """x1 on the rising branch where F_el = F; PullInError above the largest force."""
+        from scipy.optimize import brentq
+
+        from .shape import uniaxial_limit
+
+        e = self._k_e * phi * phi
+        if e >= 1.0:
+            raise NoPositiveRootError(f"phi = {phi:.6g} V: A <= 0, eq 24 has no positive root")
+        if F <= 0.0:
+            raise SlackMembraneError(f"load {F:.6g} N is not positive: the membrane would be slack")
+        t_max, lam_max = uniaxial_limit(e)
+        t = F / self._fs
+        if t > t_max:
+            raise PullInError(
+                f"load {F:.6g} N exceeds the free uniaxial state's largest force "
+                f"{t_max * self._fs:.6g} N at {phi:.6g} V (pull-in)"
+            )
+        # Slack end: where t = 0 (equibiaxial-free stretch) or lambda = 1e-3.
+        from .shape import uniaxial_force_dimensionless as tu
+
+        lo = 1e-3
+        while tu(lo, e)[0] >= t and lo < lam_max:
+            lo *= 2.0
+        lam = brentq(lambda l: tu(l, e)[0] - t, lo, lam_max, xtol=1e-15, rtol=1e-15)
+        return lam * self.p.L
+
+    def r_min(self, x1: float, phi: float) -> float:
+        _, _, _, rho2 = self._state(x1, phi)
+        return self.p.R * min(1.0, math.sqrt(rho2))
+
+
+class ExactSpring:
+    """Full shape of eqs 21-24 at every call (displacement-controlled problem)."""
+
+    name = "exact"
+    uses_shape_solver = True
+
+    def __init__(self, params: Parameters, rtol: float = 1e-10):
+        self.p = params
+        self.solver = ShapeSolver(params, rtol=rtol)
+
+    @property
+    def n_solves(self) -> int:
+        return self.solver.n_solves
+
+    def force(self, x1: float, phi: float) -> float:
+        try:
+            return self.solver.force(x1, phi)
+        except SlackMembraneError:
+            return 0.0
+
+    def force_and_gradient(self, x1: float, phi: float):
+        try:
+            return self.solver.force_and_gradient(x1, phi)
+        except SlackMembraneError:
+            return 0.0, 0.0, 0.0
+
+    def equilibrium(self, F: float, phi: float) -> float:
+        if F <= 0.0:
+            raise SlackMembraneError(f"load {F:.6g} N is not positive: the membrane would be slack")
+        return self.solver.solve_force(F, phi).x1
+
+    def r_min(self, x1: float, phi: float) -> float:
+        try:
+            return self.solver.solve_displacement(x1, phi).r_min
+        except SlackMembraneError:
+            return self.p.R  # slack: no taut shape; the disks' radius is what remains defined
+
+
+SPRINGS = {"cylinder": CylinderSpring, "uniaxial": UniaxialSpring, "exact": ExactSpring}
+
+
+def make_spring(shape_model: str, params: Parameters, **kwargs):
+    """Spring for *shape_model* (``cylinder``, ``uniaxial`` or ``exact``)."""
+    try:
+        cls = SPRINGS[shape_model]
+    except KeyError:
+        raise ValueError(f"unknown shape_model {shape_model!r}; choose one of {sorted(SPRINGS)}") from None
+    return cls(params, **kwargs)

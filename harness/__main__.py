@@ -1,0 +1,36 @@
+"""Command line of the harness: ``python -m harness COMMAND``."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(prog="python -m harness", description=__doc__)
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    c = sub.add_parser("curves", help="quasi-static curves (Figs 2-3) and pull-in against load")
+    c.add_argument("--preset", default="table3", choices=["table1", "table3"])
+    c.add_argument("--quick", action="store_true", help="fewer points")
+    b = sub.add_parser("bench-shape", help="timing of the shape solver (printed figures)")
+    b.add_argument("--repeat", type=int, default=50)
+    b.add_argument("--json", action="store_true")
+    d = sub.add_parser("demo", help="the main job: build the FMUs and run the experiments")
+    d.add_argument("--quick", action="store_true")
+    args = ap.parse_args(argv)
+    if args.cmd == "curves":
+        from . import curves
+
+        curves.run(args.preset, quick=args.quick)
+    elif args.cmd == "bench-shape":
+        from . import bench_shape
+
+        bench_shape.run(args.repeat, as_json=args.json)
+    elif args.cmd == "demo":
+        from . import demo
+
+        demo.run(quick=args.quick)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
