@@ -1,0 +1,95 @@
+"""FMI 2.0 co-simulation adapter (pythonfmu) over :mod:`fmu_common`.
+
+Thin: the variables come from ``fmu_common.VARIABLES``, the numerics from
+``fmu_common.TubularDEAModel``. pythonfmu has no unit attributes, so
+:meth:`TubularDEA.to_xml` adds UnitDefinitions, the ``unit`` of every Real
+and the InitialUnknowns of the ModelStructure.
+"""
+from xml.etree.ElementTree import Element, SubElement
+
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, String
+from pythonfmu.default_experiment import DefaultExperiment
+from pythonfmu.enums import Fmi2Initial, Fmi2Status
+
+from fmu_common import DEFAULT_EXPERIMENT, DESCRIPTION, UNITS, VARIABLES, StepRejected, TubularDEAModel
+
+_KINDS = {"real": Real, "string": String, "boolean": Boolean}
+_OUT_GETTERS = {"phi": "phi_out"}
+
+
+class TubularDEA(Fmi2Slave):
+    author = "tubular-dea project"
+    description = DESCRIPTION
+    license = "MIT"
+    version = "0.1.0"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.model = TubularDEAModel()
+        self.default_experiment = DefaultExperiment(**DEFAULT_EXPERIMENT)
+        self._units = {}
+        for var in VARIABLES:
+            if var.me_only:
+                continue
+            self._register(var)
+
+    def _register(self, var):
+        model = self.model
+        attr = _OUT_GETTERS.get(var.name, var.name)
+        kw = dict(
+            causality=getattr(Fmi2Causality, var.causality),
+            variability=getattr(Fmi2Variability, var.variability),
+            description=var.description,
+            getter=lambda a=attr: getattr(model, a),
+        )
+        if var.causality in ("parameter", "input"):
+            kw["setter"] = lambda value, n=var.name: setattr(model, n, value)
+        if var.causality == "parameter":
+            kw["initial"] = Fmi2Initial.exact
+        self.register_variable(_KINDS[var.kind](var.name, **kw))
+        if var.unit:
+            self._units[var.name] = var.unit
+
+    # -- FMI calls ---------------------------------------------------------------
+    def exit_initialization_mode(self):
+        error = self.model.try_initialize()
+        if error:
+            self.log(error, Fmi2Status.error)
+
+    def do_step(self, current_time, step_size):
+        try:
+            self.model.step(current_time, step_size)
+        except StepRejected as exc:
+            # pythonfmu can only return fmi2Discard (False) short of fmi2Fatal.
+            self.log(str(exc), Fmi2Status.error if self.model.error else Fmi2Status.discard)
+            return False
+        return True
+
+    def _get_fmu_state(self):
+        return {"model": self.model.get_state()}
+
+    def _set_fmu_state(self, state):
+        self.model.set_state(state["model"])
+
+    # -- model description -----------------------------------------------------------
+    def to_xml(self, model_options=dict()):
+        root = super().to_xml(model_options)
+        # UnitDefinitions follow CoSimulation in the FMI 2.0 schema.
+        units = Element("UnitDefinitions")
+        for name in sorted(set(self._units.values())):
+            u = SubElement(units, "Unit", name=name)
+            SubElement(u, "BaseUnit", {k: str(e) for k, e in UNITS[name].items()})
+        cs_index = list(root).index(root.find("CoSimulation"))
+        root.insert(cs_index + 1, units)
+        index = {}
+        for i, sv in enumerate(root.find("ModelVariables"), start=1):
+            index[sv.get("name")] = i
+            unit = self._units.get(sv.get("name"))
+            if unit:
+                sv.find("Real").set("unit", unit)
+        structure = root.find("ModelStructure")
+        outputs = [v.name for v in VARIABLES if v.causality == "output"]
+        init = SubElement(structure, "InitialUnknowns")
+        for name in outputs:
+            SubElement(init, "Unknown", index=str(index[name]))
+        return root

@@ -1,0 +1,105 @@
+"""FMI 3.0 adapter (pythonfmu3): model exchange and co-simulation in one FMU.
+
+Thin: the variables come from ``fmu_common.VARIABLES``, the numerics from
+``fmu_common.TubularDEAModel``. Model exchange exposes the states x1, v, phi
+and their derivatives; the importer integrates.
+"""
+from pythonfmu3 import Boolean, Fmi3Causality, Fmi3Slave, Fmi3Status, Fmi3StepResult, Fmi3Variability, Float64, String
+from pythonfmu3.default_experiment import DefaultExperiment
+from pythonfmu3.enums import Fmi3Initial
+from pythonfmu3.modelexchange import ModelExchange
+from pythonfmu3.unit import Unit
+
+from fmu_common import DEFAULT_EXPERIMENT, DESCRIPTION, UNITS, VARIABLES, StepRejected, TubularDEAModel
+
+_KINDS = {"real": Float64, "string": String, "boolean": Boolean}
+_OUT_GETTERS = {"phi": "phi_out"}
+
+
+class TubularDEA(Fmi3Slave, ModelExchange):
+    author = "tubular-dea project"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.description = DESCRIPTION
+        self.license = "MIT"
+        self.version = "0.1.0"
+        self.model = TubularDEAModel()
+        self.time = 0.0
+        self.default_experiment = DefaultExperiment(**DEFAULT_EXPERIMENT)
+        self.register_units([Unit(name, **exps) for name, exps in UNITS.items()
+                             if any(v.unit == name for v in VARIABLES)])
+        # FMI 3.0 requires the independent variable.
+        self.register_variable(Float64("time", causality=Fmi3Causality.independent,
+                                       variability=Fmi3Variability.continuous, unit="s",
+                                       description="Simulation time", getter=lambda: self.time))
+        vr = {}
+        for var in VARIABLES:
+            vr[var.name] = len(self.vars)
+            self._register(var, vr)
+
+    def _register(self, var, vr):
+        model = self.model
+        attr = _OUT_GETTERS.get(var.name, var.name)
+        kw = dict(
+            causality=getattr(Fmi3Causality, var.causality),
+            variability=getattr(Fmi3Variability, var.variability),
+            description=var.description,
+        )
+        if var.derivative_of:
+            i = ("x1", "v", "phi").index(var.derivative_of)
+            kw["getter"] = lambda i=i: self._derivatives()[i]
+            kw["derivative"] = vr[var.derivative_of]
+        elif var.causality == "output":
+            kw["getter"] = lambda a=attr: getattr(model, a)
+            if var.name in ("x1", "v", "phi"):
+                # continuous states: the importer may set them (model exchange)
+                kw["setter"] = lambda value, n=var.name: setattr(model, n, value)
+        else:
+            kw["getter"] = lambda a=attr: getattr(model, a)
+            kw["setter"] = lambda value, n=var.name: setattr(model, n, value)
+        if var.causality == "parameter":
+            kw["initial"] = Fmi3Initial.exact
+        if var.unit and var.kind == "real":
+            kw["unit"] = var.unit
+        self.register_variable(_KINDS[var.kind](var.name, **kw))
+
+    # -- FMI calls ---------------------------------------------------------------------
+    def exit_initialization_mode(self):
+        error = self.model.try_initialize()
+        if error:
+            self.log(error, Fmi3Status.error)
+
+    def do_step(self, current_time, step_size):
+        try:
+            self.model.step(current_time, step_size)
+        except StepRejected as exc:
+            if self.model.error is not None:
+                self.log(str(exc), Fmi3Status.error)
+                return Fmi3StepResult(status=Fmi3Status.error)
+            self.log(str(exc), Fmi3Status.discard)
+            return Fmi3StepResult(status=Fmi3Status.discard)
+        return Fmi3StepResult()
+
+    # model exchange
+    def set_time(self, time):
+        self.time = time
+        self.model.time = time
+
+    def _derivatives(self):
+        return self.model.derivatives()
+
+    def get_continuous_state_derivatives(self):
+        model = self.model
+        model.domain_message = None
+        der = model.derivatives()
+        if model.domain_message:
+            self.log(model.domain_message + "; F_el = 0 used", Fmi3Status.warning)
+        return der
+
+    def _get_fmu_state(self):
+        return {"model": self.model.get_state(), "time": self.time}
+
+    def _set_fmu_state(self, state):
+        self.model.set_state(state["model"])
+        self.time = state["time"]
