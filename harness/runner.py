@@ -1,0 +1,143 @@
+"""Low-level co-simulation runner on fmpy's FMU2Slave / FMU3Slave.
+
+One class, :class:`CoSimFMU`, opens either FMU, sets parameters, and steps
+it with inputs set between steps: the loop a Python controller needs.
+
+>>> fmu = CoSimFMU("dist/TubularDEA.fmu", {"shape_model": "cylinder"})
+>>> fmu.set(u=2000.0); fmu.step(1e-3); fmu.get("x1")
+"""
+from __future__ import annotations
+
+import shutil
+
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave
+from fmpy.fmi3 import FMU3Slave
+
+DISCARD, ERROR = 2, 3
+
+
+class StepDiscarded(RuntimeError):
+    def __init__(self, status, time):
+        super().__init__(f"doStep at t = {time:.9g} s returned status {status}")
+        self.status = status
+        self.time = time
+
+
+class CoSimFMU:
+    """An FMU instance in co-simulation mode (FMI 2.0 or 3.0), ready to step."""
+
+    def __init__(self, path, parameters=None, inputs=None, start_time=0.0, instance_name="dea",
+                 logger=None, unzipdir=None):
+        self.path = str(path)
+        self.md = read_model_description(self.path)
+        self.fmi3 = self.md.fmiVersion.startswith("3")
+        self._own_dir = unzipdir is None
+        self.unzipdir = unzipdir or extract(self.path)
+        self.vars = {v.name: v for v in self.md.modelVariables}
+        cls = FMU3Slave if self.fmi3 else FMU2Slave
+        self.fmu = cls(guid=self.md.guid, unzipDirectory=self.unzipdir,
+                       modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=instance_name)
+        self.messages = []
+
+        def log(*args):
+            # fmpy passes (env, instance, status, category, message) for FMI 2 and
+            # (env, status, category, message) for FMI 3
+            msg = args[-1].decode() if isinstance(args[-1], bytes) else str(args[-1])
+            self.messages.append((int(args[-3]), msg))
+            if logger:
+                logger(msg)
+
+        self._log = log
+        if self.fmi3:
+            self.fmu.instantiate(loggingOn=True, logMessage=log)
+        else:
+            self.fmu.instantiate(loggingOn=True, callbacks=self._fmi2_callbacks(log))
+        self.time = start_time
+        if not self.fmi3:
+            self.fmu.setupExperiment(startTime=start_time)
+        self.fmu.enterInitializationMode()
+        self.set(**(parameters or {}))
+        self.set(**(inputs or {}))
+        self.fmu.exitInitializationMode()
+
+    @staticmethod
+    def _fmi2_callbacks(log):
+        from ctypes import byref
+
+        from fmpy import calloc, free
+        from fmpy.fmi2 import (
+            fmi2CallbackAllocateMemoryTYPE,
+            fmi2CallbackFreeMemoryTYPE,
+            fmi2CallbackFunctions,
+            fmi2CallbackLoggerTYPE,
+        )
+        from fmpy.logging import addLoggerProxy
+
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(log)
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        addLoggerProxy(byref(cb))  # formats the variadic FMI 2 message
+        return cb
+
+    # -- values ------------------------------------------------------------------
+    def _vr(self, name):
+        return self.vars[name].valueReference
+
+    def set(self, **values):
+        for name, value in values.items():
+            v = self.vars[name]
+            vr = [v.valueReference]
+            if v.type in ("Real", "Float64"):
+                (self.fmu.setFloat64 if self.fmi3 else self.fmu.setReal)(vr, [float(value)])
+            elif v.type == "String":
+                self.fmu.setString(vr, [str(value)])
+            elif v.type == "Boolean":
+                self.fmu.setBoolean(vr, [bool(value)])
+            else:
+                (self.fmu.setInt32 if self.fmi3 else self.fmu.setInteger)(vr, [int(value)])
+
+    def get(self, *names):
+        vrs = [self._vr(n) for n in names]
+        vals = (self.fmu.getFloat64 if self.fmi3 else self.fmu.getReal)(vrs)
+        return vals[0] if len(names) == 1 else list(vals)
+
+    # -- stepping ------------------------------------------------------------------
+    def step(self, h):
+        """doStep from the current time by h; raises StepDiscarded on Discard or Error."""
+        try:
+            if self.fmi3:
+                self.fmu.doStep(currentCommunicationPoint=self.time, communicationStepSize=h)
+            else:
+                self.fmu.doStep(currentCommunicationPoint=self.time, communicationStepSize=h)
+        except FMICallException as exc:
+            raise StepDiscarded(exc.status, self.time) from None
+        self.time += h
+
+    def get_state(self):
+        state = self.fmu.getFMUState() if self.fmi3 else self.fmu.getFMUstate()
+        return state, self.time
+
+    def set_state(self, saved):
+        state, t = saved
+        (self.fmu.setFMUState if self.fmi3 else self.fmu.setFMUstate)(state)
+        self.time = t
+
+    def free_state(self, saved):
+        (self.fmu.freeFMUState if self.fmi3 else self.fmu.freeFMUstate)(saved[0])
+
+    def close(self):
+        try:
+            self.fmu.terminate()
+        finally:
+            self.fmu.freeInstance()
+            if self._own_dir:
+                shutil.rmtree(self.unzipdir, ignore_errors=True)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()

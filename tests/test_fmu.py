@@ -1,0 +1,257 @@
+"""The FMUs (issue 3): built, validated, simulated in fmpy and libcosim, against the physics core."""
+import gc
+import math
+import re
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from tubular_dea import TABLE3, DynamicModel
+
+import build_fmu
+from harness.runner import CoSimFMU, StepDiscarded
+
+
+@pytest.fixture(scope="session")
+def fmus(tmp_path_factory):
+    out = tmp_path_factory.mktemp("dist")
+    built = build_fmu.build(out, validate=False)
+    return {"fmi2": built[0], "fmi3": built[1]}
+
+
+@pytest.fixture(scope="session")
+def reference():
+    """Physics core: x1(t) for a 2 kV step at t = 0 from the 0 V equilibrium (solve_ivp, rtol 1e-12)."""
+    dm = DynamicModel(TABLE3, "cylinder", "rc")
+    x0 = dm.equilibrium(0.0)
+    sol = solve_ivp(lambda t, y: dm.rhs(*y, 2000.0), (0, 1.0), [x0, 0.0, 0.0], method="DOP853",
+                    rtol=1e-12, atol=1e-15, dense_output=True)
+    return x0, sol.sol
+
+
+STEP_START = lambda x0: dict(init_equilibrium=False, x1_0=x0, v_0=0.0, phi_0=0.0)  # noqa: E731
+
+
+def _run_cs(path, params, inputs, t_end, h):
+    with CoSimFMU(path, params, inputs) as f:
+        n = int(round(t_end / h))
+        ts, xs = [0.0], [f.get("x1")]
+        for _ in range(n):
+            f.step(h)
+            ts.append(f.time)
+            xs.append(f.get("x1"))
+    return np.array(ts), np.array(xs)
+
+
+def test_both_fmus_validate(fmus):
+    from fmpy.validation import validate_fmu
+
+    for path in fmus.values():
+        assert validate_fmu(str(path)) == []
+
+
+@pytest.mark.parametrize("kind", ["fmi2", "fmi3"])
+def test_model_description_declares_units_descriptions_and_structure(fmus, kind):
+    from fmpy import read_model_description
+
+    md = read_model_description(str(fmus[kind]))
+    assert float(md.defaultExperiment.stepSize) == pytest.approx(1e-3)
+    reals = [v for v in md.modelVariables if v.type in ("Real", "Float64")]
+    units = {u.name for u in md.unitDefinitions}
+    for v in reals:
+        assert v.unit in units, v.name
+        assert v.description, v.name
+    names = {v.name for v in md.modelVariables}
+    assert {"u", "F_ext", "x1", "v", "phi", "F_el", "stretch", "r_min", "R", "H", "L", "mu", "eps",
+            "m", "c", "tau", "g", "shape_model", "electrical_model"} <= names
+    outputs = {o.variable.name for o in md.outputs}
+    assert outputs == {"x1", "v", "phi", "F_el", "stretch", "r_min"}
+    assert {u.variable.name for u in md.initialUnknowns} >= outputs
+    cs = md.coSimulation
+    assert cs.canGetAndSetFMUstate
+    if kind == "fmi3":
+        assert md.modelExchange is not None
+        assert [d.variable.name for d in md.derivatives] == ["der_x1", "der_v", "der_phi"]
+    with zipfile.ZipFile(fmus[kind]) as z:
+        req = z.read("resources/requirements.txt").decode()
+    assert "numpy" in req and "scipy" in req
+
+
+def test_fmi2_fmi3_cs_and_me_agree_with_the_physics_core(fmus, reference):
+    from fmpy import simulate_fmu
+
+    x0, ref = reference
+    start = STEP_START(x0)
+    t2, x2 = _run_cs(fmus["fmi2"], start, {"u": 2000.0}, 1.0, 1e-3)
+    t3, x3 = _run_cs(fmus["fmi3"], start, {"u": 2000.0}, 1.0, 1e-3)
+    res = simulate_fmu(str(fmus["fmi3"]), fmi_type="ModelExchange", solver="CVode", stop_time=1.0,
+                       output_interval=1e-3, relative_tolerance=1e-10, start_values={**start, "u": 2000.0},
+                       output=["x1"])
+    x_ref = ref(t2)[0]
+    amplitude = np.ptp(x_ref)
+    assert amplitude > 1e-4  # the step moves the disk (0.2 mm)
+    np.testing.assert_array_equal(x2, x3)  # one shared model: identical to the bit
+    assert np.max(np.abs(x2 - x_ref)) < 1e-9  # CS: Dormand-Prince 5(4) at cs_tolerance 1e-8
+    x_me = np.interp(t2, res["time"], res["x1"])
+    assert np.max(np.abs(x_me - x_ref)) < 2e-8  # ME: CVode at rtol 1e-10
+
+
+def test_initializes_at_equilibrium_and_stays_put(fmus):
+    for path in fmus.values():
+        _, xs = _run_cs(path, {}, {"u": 3000.0, "F_ext": 0.01}, 0.2, 1e-3)
+        x_eq = DynamicModel(TABLE3, "cylinder").equilibrium(3000.0, 0.01)
+        assert np.max(np.abs(xs - x_eq)) < 1e-12
+
+
+@pytest.mark.parametrize("h, t_end", [(1e-6, 2e-3), (1e-4, 0.1), (1e-3, 0.3), (1e-2, 0.3), (0.1, 0.3)])
+def test_cs_accurate_for_any_communication_step(fmus, reference, h, t_end):
+    x0, ref = reference
+    ts, xs = _run_cs(fmus["fmi2"], STEP_START(x0), {"u": 2000.0}, t_end, h)
+    # cs_tolerance 1e-8: within 1e-8 m of the reference (1e-4 of the 0.1 mm response) at any step.
+    assert np.max(np.abs(xs - ref(ts)[0])) < 1e-8
+
+
+def test_stiff_rc_circuit_is_integrated_exactly(fmus):
+    # tau = 1 us with 1 ms steps: phi reaches u within one step, no instability.
+    x0 = DynamicModel(TABLE3, "cylinder").equilibrium(0.0)
+    with CoSimFMU(fmus["fmi2"], {**STEP_START(x0), "tau": 1e-6}, {"u": 2000.0}) as f:
+        f.step(1e-3)
+        assert f.get("phi") == pytest.approx(2000.0, rel=1e-12)
+        for _ in range(300):
+            f.step(1e-3)
+        ideal = DynamicModel(TABLE3, "cylinder", "ideal").equilibrium(2000.0)
+        assert abs(f.get("x1") - ideal) < 5e-5  # settling towards the ideal-source equilibrium
+
+
+def test_runs_in_libcosim(fmus, reference):
+    pytest.importorskip("libcosimpy")
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    log_output_level(CosimLogLevel.ERROR)
+    x0, ref = reference
+    ns = 10 ** 9
+    ex = CosimExecution.from_step_size(step_size=ns // 1000)
+    idx = ex.add_local_slave(local_slave=CosimLocalSlave(fmu_path=str(fmus["fmi2"]), instance_name="dea"))
+    vr = {v.name.decode(): v.reference for v in ex.slave_variables(idx)}
+    obs = CosimObserver.create_last_value()
+    ex.add_observer(obs)
+    for name, value in {**STEP_START(x0), "u": 2000.0}.items():
+        if name == "init_equilibrium":
+            ex.boolean_initial_value(idx, vr[name], value)
+        else:
+            ex.real_initial_value(idx, vr[name], value)
+    assert ex.simulate_until(ns // 2)
+    assert obs.last_real_values(idx, [vr["x1"]])[0] == pytest.approx(ref(0.5)[0], abs=1e-9)
+
+
+def test_two_instances_stay_independent(fmus):
+    a = CoSimFMU(fmus["fmi2"], {"m": 0.02}, {"u": 2000.0}, instance_name="a")
+    b = CoSimFMU(fmus["fmi2"], {"m": 0.05}, {"u": 0.0}, instance_name="b")
+    try:
+        xa, xb = [], []
+        for _ in range(200):
+            a.step(1e-3)
+            b.step(1e-3)
+            xa.append(a.get("x1"))
+            xb.append(b.get("x1"))
+    finally:
+        a.close()
+        b.close()
+    _, alone = _run_cs(fmus["fmi2"], {"m": 0.02}, {"u": 2000.0}, 0.2, 1e-3)
+    np.testing.assert_array_equal(np.array(xa), alone[1:])
+    assert xb[-1] == pytest.approx(DynamicModel(TABLE3.with_(m=0.05), "cylinder").equilibrium(0.0), abs=1e-12)
+
+
+def _rss_kib():
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1])
+    return 0
+
+
+def test_instantiate_and_free_100_times(fmus):
+    from fmpy import extract
+
+    d = extract(str(fmus["fmi2"]))
+    for _ in range(10):
+        CoSimFMU(fmus["fmi2"], unzipdir=d).close()
+    gc.collect()
+    before = _rss_kib()
+    for _ in range(100):
+        f = CoSimFMU(fmus["fmi2"], unzipdir=d)
+        f.step(1e-3)
+        f.close()
+    gc.collect()
+    assert _rss_kib() - before < 20 * 1024  # no growth beyond noise (20 MiB over 100 cycles)
+
+
+@pytest.mark.parametrize("kind", ["fmi2", "fmi3"])
+@pytest.mark.parametrize("shape_model", ["cylinder", "exact"])
+def test_state_rollback_reproduces_the_trajectory_bit_for_bit(fmus, kind, shape_model):
+    with CoSimFMU(fmus[kind], {"shape_model": shape_model}, {"u": 0.0}) as f:
+        for _ in range(20):
+            f.step(1e-3)
+        saved = f.get_state()
+
+        def run():
+            out = []
+            for k in range(30):
+                f.set(u=1500.0 * math.sin(0.3 * k), F_ext=0.001 * (k % 3))
+                f.step(1e-3 if k % 2 else 2.5e-4)
+                out.append(f.get("x1", "v", "phi", "F_el"))
+            return out
+
+        first = run()
+        f.set_state(saved)
+        second = run()
+        f.free_state(saved)
+    assert first == second
+
+
+@pytest.mark.parametrize("kind, status", [("fmi2", 2), ("fmi3", 3)])
+def test_invalid_parameter_is_reported_and_refused(fmus, kind, status):
+    for name, value in (("mu", -1.0), ("L", 0.0), ("tau", float("nan"))):
+        with CoSimFMU(fmus[kind], {name: value}) as f:
+            assert any(s == 3 and re.search(rf"\b{name}\b", m) for s, m in f.messages), f.messages
+            with pytest.raises(StepDiscarded) as err:
+                f.step(1e-3)
+            assert err.value.status == status
+    with CoSimFMU(fmus[kind], {"shape_model": "spline"}) as f:
+        assert any("shape_model" in m and "cylinder" in m for _, m in f.messages)
+
+
+@pytest.mark.parametrize("kind", ["fmi2", "fmi3"])
+def test_step_beyond_the_physics_is_discarded_and_the_state_kept(fmus, kind):
+    with CoSimFMU(fmus[kind], {}, {"u": 0.0}) as f:
+        f.step(1e-3)
+        before = f.get("x1", "v", "phi")
+        f.set(u=float("nan"))
+        with pytest.raises(StepDiscarded) as err:
+            f.step(1e-3)
+        assert err.value.status == 2
+        assert f.get("x1", "v", "phi") == before
+        assert any("non-finite" in m for _, m in f.messages)
+        # Past A = 0: the cylinder's limit voltage H sqrt(mu/eps) = 19.18 kV.
+        f.set(u=25000.0)
+        t_fail = None
+        for _ in range(2000):
+            last = f.get("x1", "v", "phi")
+            try:
+                f.step(1e-3)
+            except StepDiscarded:
+                t_fail = f.time
+                break
+        assert t_fail is not None
+        assert f.get("x1", "v", "phi") == last
+        assert last[2] < TABLE3.voltage_scale
+        assert any("no positive root" in m for _, m in f.messages)
+        # The instance stays usable: a lower voltage steps on.
+        f.set(u=1000.0)
+        f.step(1e-3)
+        assert math.isfinite(f.get("x1"))
