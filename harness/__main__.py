@@ -15,7 +15,7 @@ def main(argv=None):
     b.add_argument("--repeat", type=int, default=50)
     b.add_argument("--json", action="store_true")
     d = sub.add_parser("demo", help="the main job: build the FMUs and run the experiments")
-    d.add_argument("--quick", action="store_true")
+    d.add_argument("--quick", action="store_true", help="60 s instead of 300 s for the 0.003 Hz sine")
     args = ap.parse_args(argv)
     if args.cmd == "curves":
         from . import curves

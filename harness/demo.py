@@ -1,15 +1,72 @@
-"""The main job (``make demo``): build the FMUs, run the experiments, print the summary, write plots."""
+"""The main job (``make demo``): build the FMUs, run the paper's closed-loop experiments,
+print the summary, write plots and out/summary.json."""
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
+import time
 from pathlib import Path
+
+import control as ct
+import numpy as np
+
+from . import controllers as C
+from . import experiments as E
+from .common import OUT
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def run(quick=False):
-    subprocess.run([sys.executable, str(ROOT / "build_fmu.py")], check=True, cwd=ROOT)
-    from . import curves
+def hinf_on_paper_plant():
+    """Section 4.2 on eq 38: the synthesis against eq 43/44 and the small-gain check."""
+    G = C.paper_plant()
+    K, Kr, g_opt, g = C.hinf_mixsyn(G)
+    w = np.logspace(-2, 2, 400)
+    K43 = C.paper_K_eq43()
+    dev = float(np.max(np.abs(np.abs(K(1j * w)) / np.abs(K43(1j * w)) - 1.0)))
+    sg_paper = C.small_gain(K43, G)
+    sg_ours = C.small_gain(K, G)
+    return dict(gamma_opt=g_opt, gamma_used=g, max_gain_deviation_vs_eq43=dev,
+                poles_K=sorted(np.real(K.poles()).tolist()), poles_Kr=sorted(np.real(Kr.poles()).tolist()),
+                poles_eq44=sorted(np.real(C.paper_Kr_eq44().poles()).tolist()),
+                M_inf_eq43=sg_paper["M_inf"], M_inf_synth=sg_ours["M_inf"], M_inf_printed=2778.86,
+                dG_inf=sg_paper["dG_inf"], small_gain_bound=sg_paper["bound"],
+                robustly_stable=sg_ours["robustly_stable"] and sg_paper["robustly_stable"])
 
-    curves.run("table3", quick=True)
+
+def run(quick=False):
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, str(ROOT / "build_fmu.py")], check=True, cwd=ROOT)
+    fmi2, fmi3 = ROOT / "dist" / "TubularDEA.fmu", ROOT / "dist" / "TubularDEA_fmi3.fmu"
+    hinf = hinf_on_paper_plant()
+    records, results, info = E.run_all(fmi2, "cylinder", quick=quick)
+    # The same runner through the FMI 3.0 FMU (co-simulation).
+    r3, res3, _ = E.run_all(fmi3, "cylinder", quick=True, controllers=["PI spec FMU"],
+                            only=lambda e: e.name == "step")
+    records += r3
+    # The full shape on the step (the exact solver at every call: slow, so one short experiment).
+    rx, resx, info_x = E.run_all(fmi2, "exact", quick=True, controllers=["PI spec FMU", "Hinf FMU"],
+                                 only=lambda e: e.name == "step")
+    records += rx
+    E.plot(results + resx, records)
+    checks = E.linear_checks(info)
+    E.write_summary(records)
+    (OUT / "design.json").write_text(json.dumps(dict(operating_point=info, exact_operating_point=info_x,
+                                                     hinf_paper_plant=hinf, linear_checks=checks), indent=1,
+                                                default=float))
+    print()
+    print(E.summary_table(records))
+    print()
+    print(f"H-infinity on eq 38: gamma_opt {hinf['gamma_opt']:.4f}; controller at {hinf['gamma_used']:.4f}; "
+          f"gain within {100 * hinf['max_gain_deviation_vs_eq43']:.2f} % of eq 43 over 0.01-100 rad/s")
+    print(f"  ||K/(1+KG)||inf: eq 43 {hinf['M_inf_eq43']:.2f}, synthesized {hinf['M_inf_synth']:.2f}, "
+          f"printed 2778.86; small-gain bound 1/||dG_b||inf = {hinf['small_gain_bound']:.2f} "
+          f"-> robustly stable: {hinf['robustly_stable']}")
+    print(f"  reduced poles: synthesized {hinf['poles_Kr']}, eq 44 {hinf['poles_eq44']}")
+    print("Continuous loops, step settling (2 %):")
+    for c in checks:
+        print(f"  {c['controller']:26s} on {c['plant']:5s}: stable {c['stable']}, settling {c['settling_s']:9.2f} s, "
+              f"overshoot {c['overshoot_pct']:5.2f} %")
+    print(f"\nwrote {OUT / 'summary.json'}, plots and signals in {OUT / 'experiments'}/, "
+          f"in {time.perf_counter() - t0:.0f} s")

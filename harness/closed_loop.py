@@ -1,0 +1,153 @@
+"""Closed loops of section 5: a Python controller between co-simulation steps.
+
+The plant is anything with ``set(u=..., F_ext=...)``, ``step(h)`` and
+``get("x1")``: the FMI 2.0 or FMI 3.0 FMU through :class:`harness.runner.CoSimFMU`,
+or :class:`LinearPlant` (a discretized transfer function, for checks).
+
+Per sample k (period ``ts``): the sensor reads y_k = x1(t_k) + noise; the
+controller maps e_k = r_k - y_k (mm) to u_k (V); u_k and the disturbance
+force are held over [t_k, t_k + ts) (zero-order hold); the plant steps.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+def rms(x):
+    """Eq 45: sqrt(sum(x^2)/N)."""
+    x = np.asarray(x, dtype=float)
+    return float(np.sqrt(np.mean(x * x)))
+
+
+@dataclass
+class Experiment:
+    """A reference, disturbances and sensor noise for one closed-loop run (SI units).
+
+    kind : "sine" or "step"; the reference is x_op + amplitude sin(2 pi f t)
+    or x_op + amplitude for t >= step_time. Taps are force pulses of
+    ``tap_force`` N lasting ``tap_duration`` s on the bottom disk (F_ext),
+    standing for the paper's taps on the stand.
+    """
+
+    name: str
+    kind: str
+    t_end: float
+    amplitude: float = 1e-4  # m
+    frequency: float = 0.0  # Hz
+    step_time: float = 0.5  # s
+    taps: tuple = ()
+    tap_force: float = 0.02  # N
+    tap_duration: float = 0.01  # s
+    noise_std: float = 2e-6  # m, laser sensor
+    seed: int = 0
+
+    def reference(self, t, x_op):
+        if self.kind == "sine":
+            return x_op + self.amplitude * math.sin(2.0 * math.pi * self.frequency * t)
+        return x_op + (self.amplitude if t >= self.step_time else 0.0)
+
+    def force(self, t):
+        for t0 in self.taps:
+            if t0 <= t < t0 + self.tap_duration:
+                return self.tap_force
+        return 0.0
+
+    def with_disturbance(self, taps):
+        return Experiment(**{**self.__dict__, "name": self.name + "+taps", "taps": tuple(taps)})
+
+
+@dataclass
+class Result:
+    experiment: str
+    controller: str
+    t: np.ndarray
+    r: np.ndarray
+    y: np.ndarray
+    u: np.ndarray
+    F_ext: np.ndarray
+    u_bias: float
+    status: str = "ok"
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def error(self):
+        return self.r - self.y
+
+    def metrics(self):
+        """RMS (eq 45) of the tracking error (m) and of the control effort u - u_bias (V)."""
+        return dict(rms_error_m=rms(self.error), rms_effort_V=rms(self.u - self.u_bias),
+                    rms_u_V=rms(self.u), max_abs_error_m=float(np.max(np.abs(self.error))))
+
+
+def run(plant, controller, exp: Experiment, x_op, u_bias, ts=1e-3, progress=None):
+    """Close the loop for ``exp.t_end`` seconds. Returns a :class:`Result`.
+
+    A discarded step (the plant left its domain) ends the run early with
+    status ``discarded``; a run whose error exceeds 50 times the amplitude is
+    marked ``diverged``.
+    """
+    from .runner import StepDiscarded
+
+    n = int(round(exp.t_end / ts))
+    rng = np.random.default_rng(exp.seed)
+    noise = rng.normal(0.0, exp.noise_std, n) if exp.noise_std > 0 else np.zeros(n)
+    t = np.arange(n) * ts
+    r = np.empty(n)
+    y = np.empty(n)
+    u = np.empty(n)
+    F = np.empty(n)
+    controller.reset()
+    status = "ok"
+    limit = 50.0 * max(exp.amplitude, 1e-6)
+    ref, force = exp.reference, exp.force
+    k_end = n
+    for k in range(n):
+        tk = t[k]
+        yk = plant.get("x1")
+        rk = ref(tk, x_op)
+        uk = controller(1e3 * (rk - yk - noise[k]))
+        fk = force(tk)
+        r[k], y[k], u[k], F[k] = rk, yk, uk, fk
+        if abs(rk - yk) > limit:
+            status, k_end = "diverged", k + 1
+            break
+        plant.set(u=uk, F_ext=fk)
+        try:
+            plant.step(ts)
+        except StepDiscarded:
+            status, k_end = "discarded", k + 1
+            break
+        if progress is not None and k % 1000 == 0:
+            progress.update(min(1000, n - k))
+    sl = slice(0, k_end)
+    return Result(exp.name, controller.name, t[sl], r[sl], y[sl], u[sl], F[sl], u_bias, status)
+
+
+class LinearPlant:
+    """A continuous transfer function (input V, output m) discretized with zero-order hold.
+
+    Stands in for the FMU in tests of the loop itself: ``get("x1")`` is
+    y0 + G(u - u0) in discrete time.
+    """
+
+    def __init__(self, G, ts, y0=0.0, u0=0.0):
+        import control as ct
+
+        self.sys = ct.ss(ct.c2d(ct.ss(G), ts, method="zoh"))
+        self.x = np.zeros(self.sys.nstates)
+        self.y0, self.u0, self.ts = y0, u0, ts
+        self.u = u0
+
+    def set(self, u=None, F_ext=None):
+        if u is not None:
+            self.u = u
+
+    def step(self, h):
+        assert abs(h - self.ts) < 1e-15
+        self.x = self.sys.A @ self.x + self.sys.B[:, 0] * (self.u - self.u0)
+
+    def get(self, name):
+        return self.y0 + float(self.sys.C @ self.x)

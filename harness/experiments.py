@@ -1,0 +1,193 @@
+"""The paper's closed-loop experiments (section 5) through the FMU.
+
+Operating point: the Table 3 preset with its 20.04 g load, biased at
+u0 = 2 kV (the paper's x3 = 2000 V), amplifier limits 0 ... 10 kV (below
+the 12.85 kV pull-in at this load). References: sines of 0.003 Hz and 1 Hz
+and a step, 0.1 mm amplitude, each with and without taps (force pulses
+F_ext = 0.02 N for 10 ms at the paper's times) and with 2 um RMS laser
+noise. Controllers, each mapping mm to V (see :mod:`harness.controllers`):
+
+* ``PID eq40`` -- eq 40 as printed with unit gain;
+* ``PID eq40 x perf`` -- times the paper's performance gain (2e-4 fast, 1.43e-5 slow);
+* ``Hinf eq44`` -- the printed reduced controller, unit gain;
+* ``Hinf eq44 x perf`` -- times 5e-4 (fast) or 7e-5 (slow);
+* ``Hinf FMU`` -- mixsyn with eqs 41-42 on the FMU's own linearization, reduced to order 2;
+* ``PI spec FMU`` -- tuned on the FMU's linearization to the paper's
+  specification (settling within 2 s, no overshoot).
+
+Writes out/experiments/: signals as CSV, Figs 10-17-like PNGs; returns
+the summary records (also written to out/summary.json by the demo).
+"""
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import control as ct
+import numpy as np
+from tqdm import tqdm
+
+from tubular_dea import TABLE3, DynamicModel
+
+from . import controllers as C
+from .closed_loop import Experiment, run
+from .common import OUT, pyplot, write_csv
+from .runner import CoSimFMU
+
+U_BIAS = 2000.0
+U_MIN, U_MAX = 0.0, 10000.0
+AMPLITUDE = 1e-4
+
+
+def experiments(quick=False):
+    slow_t = 60.0 if quick else 300.0
+    base = [
+        (Experiment("sine 0.003 Hz", "sine", slow_t, AMPLITUDE, 0.003), (20.0, 90.0, 190.0, 250.0), "slow"),
+        (Experiment("sine 1 Hz", "sine", 10.0, AMPLITUDE, 1.0), (6.0, 7.0, 8.0), "fast"),
+        (Experiment("step", "step", 5.0, AMPLITUDE, step_time=0.5), (3.0,), "fast"),
+    ]
+    out = []
+    for exp, taps, speed in base:
+        out.append((exp, speed))
+        out.append((exp.with_disturbance([t for t in taps if t < exp.t_end]), speed))
+    return out
+
+
+def design(shape_model="cylinder", params=TABLE3):
+    """Controllers for the operating point; returns (controllers dict factory, info dict)."""
+    dm = DynamicModel(params, shape_model)
+    x_op = dm.equilibrium(U_BIAS)
+    lin = dm.jacobian(x_op, U_BIAS)
+    G_fmu = C.plant_from_linearization(lin)  # mm/V
+    G_paper = C.paper_plant()
+    K_full, K_red, g_opt, g_used = C.hinf_mixsyn(G_fmu)
+    pi_spec = C.pid_for_spec(G_fmu)
+    info = dict(x_op_m=x_op, linearization=lin.as_dict(), gamma_opt_fmu=g_opt, gamma_fmu=g_used,
+                pi_spec=pi_spec.__dict__, G_fmu_dc_mm_per_V=float(ct.dcgain(G_fmu)),
+                G_paper_dc_mm_per_V=float(ct.dcgain(G_paper)))
+
+    def make(speed):
+        kw = dict(bias=U_BIAS, u_min=U_MIN, u_max=U_MAX)
+        return {
+            "PID eq40": C.DiscreteController("PID eq40", pid=C.pid_eq40(), **kw),
+            "PID eq40 x perf": C.DiscreteController("PID eq40 x perf", pid=C.pid_eq40(), gain=C.PID_GAIN[speed], **kw),
+            "Hinf eq44": C.DiscreteController("Hinf eq44", K=C.paper_Kr_eq44(), **kw),
+            "Hinf eq44 x perf": C.DiscreteController("Hinf eq44 x perf", K=C.paper_Kr_eq44(), gain=C.HINF_GAIN[speed], **kw),
+            "Hinf FMU": C.DiscreteController("Hinf FMU", K=K_red, **kw),
+            "PI spec FMU": C.DiscreteController("PI spec FMU", pid=pi_spec, **kw),
+        }
+
+    return make, info
+
+
+def linear_checks(info_fmu):
+    """Stability of each continuous loop on eq 38 and on the FMU's linearization, and step specs."""
+    G_paper = C.paper_plant()
+    G_fmu = C.plant_from_linearization(DynamicModel(TABLE3).jacobian(info_fmu["x_op_m"], U_BIAS))
+    K_full, K_red, _, _ = C.hinf_mixsyn(G_fmu)
+    candidates = {
+        "PID eq40": C.pid_eq40().tf(),
+        "PID eq40 x perf (fast)": C.pid_eq40().scaled(C.PID_GAIN["fast"]).tf(),
+        "Hinf eq44": C.paper_Kr_eq44(),
+        "Hinf eq44 x perf (fast)": C.paper_Kr_eq44() * C.HINF_GAIN["fast"],
+        "Hinf FMU": K_red,
+        "PI spec FMU": C.PIDGains(**info_fmu["pi_spec"]).tf(),
+    }
+    rows = []
+    for name, K in candidates.items():
+        for plant_name, G in (("eq 38", G_paper), ("FMU", G_fmu)):
+            cl = ct.feedback(K * G, 1)
+            stable = bool(np.all(np.real(cl.poles()) < 0))
+            si = ct.step_info(cl, SettlingTimeThreshold=0.02) if stable else {}
+            rows.append(dict(controller=name, plant=plant_name, stable=stable,
+                             settling_s=float(si.get("SettlingTime", np.nan)),
+                             overshoot_pct=float(si.get("Overshoot", np.nan))))
+    return rows
+
+
+def run_all(fmu_path, shape_model="cylinder", quick=False, out=OUT / "experiments", controllers=None,
+            only=None):
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "signals").mkdir(exist_ok=True)
+    make, info = design(shape_model)
+    x_op = info["x_op_m"]
+    records, results = [], []
+    exps = experiments(quick)
+    if only:
+        exps = [(e, s) for e, s in exps if only(e)]
+    total = sum(int(round(e.t_end / 1e-3)) for e, _ in exps) * len(controllers or make("fast"))
+    with tqdm(total=total, desc=f"closed loops ({shape_model})", unit="step", unit_scale=True) as bar:
+        for exp, speed in exps:
+            ctrls = make(speed)
+            for cname in controllers or ctrls:
+                ctrl = ctrls[cname]
+                with CoSimFMU(fmu_path, {"shape_model": shape_model}, {"u": U_BIAS}) as plant:
+                    t0 = time.perf_counter()
+                    res = run(plant, ctrl, exp, x_op, U_BIAS, progress=bar)
+                    wall = time.perf_counter() - t0
+                results.append(res)
+                rec = dict(experiment=exp.name, controller=cname, shape_model=shape_model,
+                           reference_amplitude_m=exp.amplitude, disturbance=bool(exp.taps),
+                           noise_std_m=exp.noise_std, status=res.status, duration_s=float(res.t[-1] + 1e-3),
+                           wall_s=wall, fmu=Path(fmu_path).name, **res.metrics())
+                records.append(rec)
+                fname = f"{exp.name}__{cname}__{shape_model}".replace(" ", "_").replace("+", "_")
+                write_csv(out / "signals" / f"{fname}.csv", ["t_s", "r_m", "y_m", "u_V", "F_ext_N"],
+                          zip(res.t, res.r, res.y, res.u, res.F_ext))
+    return records, results, info
+
+
+def plot(results, records, out=OUT / "experiments"):
+    plt = pyplot()
+    by_exp = {}
+    for r in results:
+        by_exp.setdefault(r.experiment, []).append(r)
+    for name, rs in by_exp.items():
+        fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+        a1.plot(rs[0].t, rs[0].r * 1e3, "k--", lw=1, label="reference")
+        for r in rs:
+            a1.plot(r.t, r.y * 1e3, lw=0.8, label=f"{r.controller} ({r.status})")
+            a2.plot(r.t, r.u / 1e3, lw=0.8)
+        a1.set(ylabel="x1 (mm)", title=f"{name} (cf. Figs 10-13)")
+        a2.set(xlabel="time (s)", ylabel="u (kV)")
+        a1.legend(fontsize=7, loc="upper right")
+        fig.tight_layout()
+        fig.savefig(out / f"{name.replace(' ', '_').replace('+', '_')}.png", dpi=110)
+        plt.close(fig)
+    # Figs 14-17: RMS error and effort without and with disturbance.
+    for metric, label, fname in (("rms_error_m", "RMS tracking error (um)", "rms_error"),
+                                 ("rms_effort_V", "RMS control effort u - u0 (V)", "rms_effort")):
+        fig, axes = plt.subplots(1, 2, figsize=(11, 4), sharey=True)
+        for ax, dist in zip(axes, (False, True)):
+            recs = [r for r in records if r["disturbance"] == dist]
+            exps = sorted({r["experiment"] for r in recs})
+            ctrls = list(dict.fromkeys(r["controller"] for r in recs))
+            w = 0.8 / max(1, len(ctrls))
+            for i, c in enumerate(ctrls):
+                vals = [next((r[metric] for r in recs if r["experiment"] == e and r["controller"] == c), np.nan)
+                        for e in exps]
+                scale = 1e6 if metric == "rms_error_m" else 1.0
+                ax.bar(np.arange(len(exps)) + i * w, np.array(vals) * scale, w, label=c)
+            ax.set_xticks(np.arange(len(exps)) + 0.4 - w / 2, exps, fontsize=8)
+            ax.set_yscale("log")
+            ax.set_title("with taps (cf. Figs 16-17)" if dist else "no taps (cf. Figs 14-15)")
+        axes[0].set_ylabel(label)
+        axes[1].legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(out / f"{fname}.png", dpi=110)
+        plt.close(fig)
+
+
+def summary_table(records):
+    lines = [f"{'experiment':22s} {'controller':18s} {'shape':8s} {'status':9s} {'RMS e (um)':>11s} {'RMS u-u0 (V)':>13s}"]
+    for r in records:
+        lines.append(f"{r['experiment']:22s} {r['controller']:18s} {r['shape_model']:8s} {r['status']:9s} "
+                     f"{r['rms_error_m'] * 1e6:11.2f} {r['rms_effort_V']:13.2f}")
+    return "\n".join(lines)
+
+
+def write_summary(records, path=OUT / "summary.json"):
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(records, indent=1))
+    return path
