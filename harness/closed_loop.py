@@ -150,4 +150,4 @@ class LinearPlant:
         self.x = self.sys.A @ self.x + self.sys.B[:, 0] * (self.u - self.u0)
 
     def get(self, name):
-        return self.y0 + float(self.sys.C @ self.x)
+        return self.y0 + float((self.sys.C @ self.x)[0])

@@ -126,6 +126,7 @@ def run_all(fmu_path, shape_model="cylinder", quick=False, out=OUT / "experiment
                     t0 = time.perf_counter()
                     res = run(plant, ctrl, exp, x_op, U_BIAS, progress=bar)
                     wall = time.perf_counter() - t0
+                res.extra["shape_model"] = shape_model
                 results.append(res)
                 rec = dict(experiment=exp.name, controller=cname, shape_model=shape_model,
                            reference_amplitude_m=exp.amplitude, disturbance=bool(exp.taps),
@@ -142,7 +143,9 @@ def plot(results, records, out=OUT / "experiments"):
     plt = pyplot()
     by_exp = {}
     for r in results:
-        by_exp.setdefault(r.experiment, []).append(r)
+        shape = r.extra.get("shape_model", "cylinder")
+        key = r.experiment if shape == "cylinder" else f"{r.experiment} ({shape})"
+        by_exp.setdefault(key, []).append(r)
     for name, rs in by_exp.items():
         fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
         a1.plot(rs[0].t, rs[0].r * 1e3, "k--", lw=1, label="reference")
@@ -153,7 +156,8 @@ def plot(results, records, out=OUT / "experiments"):
         a2.set(xlabel="time (s)", ylabel="u (kV)")
         a1.legend(fontsize=7, loc="upper right")
         fig.tight_layout()
-        fig.savefig(out / f"{name.replace(' ', '_').replace('+', '_')}.png", dpi=110)
+        fname = "".join(ch if ch.isalnum() or ch in "._-" else "_" for ch in name)
+        fig.savefig(out / f"{fname}.png", dpi=110)
         plt.close(fig)
     # Figs 14-17: RMS error and effort without and with disturbance.
     for metric, label, fname in (("rms_error_m", "RMS tracking error (um)", "rms_error"),
