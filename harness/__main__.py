@@ -14,6 +14,11 @@ def main(argv=None):
     b = sub.add_parser("bench-shape", help="timing of the shape solver (printed figures)")
     b.add_argument("--repeat", type=int, default=50)
     b.add_argument("--json", action="store_true")
+    li = sub.add_parser("linearize", help="linearize the FMU (model exchange and co-simulation) against eq 34")
+    li.add_argument("--json", action="store_true", help="print one JSON object")
+    li.add_argument("--shape-model", default="cylinder", choices=["cylinder", "uniaxial", "exact"])
+    fr = sub.add_parser("freqresp", help="sine sweep through the co-simulation FMU, Bode plot")
+    fr.add_argument("--quick", action="store_true")
     d = sub.add_parser("demo", help="the main job: build the FMUs and run the experiments")
     d.add_argument("--quick", action="store_true", help="60 s instead of 300 s for the 0.003 Hz sine")
     args = ap.parse_args(argv)
@@ -25,6 +30,14 @@ def main(argv=None):
         from . import bench_shape
 
         bench_shape.run(args.repeat, as_json=args.json)
+    elif args.cmd == "linearize":
+        from . import linearize
+
+        linearize.run(as_json=args.json, shape_model=args.shape_model)
+    elif args.cmd == "freqresp":
+        from . import freqresp
+
+        freqresp.run(quick=args.quick)
     elif args.cmd == "demo":
         from . import demo
 
