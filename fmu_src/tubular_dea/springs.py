@@ -20,7 +20,27 @@ from .params import Parameters
 from .shape import ShapeSolver
 
 
-class CylinderSpring:
+def _check_static(e: float, F: float, phi: float) -> None:
+    """Refuse a static problem outside the domain: A <= 0 at r = R, or a non-positive load."""
+    if e >= 1.0:
+        raise NoPositiveRootError(f"phi = {phi:.6g} V: A = 1 - Phi*^2 <= 0, eq 24 has no positive root")
+    if F <= 0.0:
+        raise SlackMembraneError(f"load {F:.6g} N is not positive: the membrane would be slack")
+
+
+class _ClosedForm:
+    """Common constants of the closed-form springs."""
+
+    uses_shape_solver = False
+
+    def __init__(self, params: Parameters):
+        self.p = params
+        self._fs = params.force_scale
+        self._k_e = params.eps / (params.mu * params.H * params.H)
+        self._inv_L = 1.0 / params.L
+
+
+class CylinderSpring(_ClosedForm):
     """Eq 34: F_el = 2 pi R H mu [(1 - Phi*^2) lambda - lambda^-3], lambda = x1/L.
 
     Eq 34 is m x2' = -(2 pi H mu R L^3/x1^3)([1 - eps x3^2/(mu H^2)] x1^4/L^4 - 1) - c x2,
@@ -30,13 +50,6 @@ class CylinderSpring:
     """
 
     name = "cylinder"
-    uses_shape_solver = False
-
-    def __init__(self, params: Parameters):
-        self.p = params
-        self._fs = params.force_scale
-        self._k_e = params.eps / (params.mu * params.H * params.H)
-        self._inv_L = 1.0 / params.L
 
     def force(self, x1: float, phi: float) -> float:
         e = self._k_e * phi * phi
@@ -64,17 +77,14 @@ class CylinderSpring:
         from .shape import cylinder_stretch_dimensionless
 
         e = self._k_e * phi * phi
-        if e >= 1.0:
-            raise NoPositiveRootError(f"phi = {phi:.6g} V: A = 1 - Phi*^2 <= 0, eq 24 has no positive root")
-        if F <= 0.0:
-            raise SlackMembraneError(f"load {F:.6g} N is not positive: the membrane would be slack")
+        _check_static(e, F, phi)
         return self.p.L * cylinder_stretch_dimensionless(F / self._fs, e)
 
     def r_min(self, x1: float, phi: float) -> float:
         return self.p.R
 
 
-class UniaxialSpring:
+class UniaxialSpring(_ClosedForm):
     """Free uniaxial state: s2 = 0 gives lambda2 = [lambda^2 (1 - Phi*^2 lambda^2)]^(-1/4).
 
     F_el = 2 pi R H mu s1(lambda, lambda2)/mu with lambda = x1/L. Unlike the
@@ -83,13 +93,6 @@ class UniaxialSpring:
     """
 
     name = "uniaxial"
-    uses_shape_solver = False
-
-    def __init__(self, params: Parameters):
-        self.p = params
-        self._fs = params.force_scale
-        self._k_e = params.eps / (params.mu * params.H * params.H)
-        self._inv_L = 1.0 / params.L
 
     def _state(self, x1, phi):
         e = self._k_e * phi * phi
@@ -125,10 +128,7 @@ class UniaxialSpring:
         from .shape import uniaxial_limit
 
         e = self._k_e * phi * phi
-        if e >= 1.0:
-            raise NoPositiveRootError(f"phi = {phi:.6g} V: A <= 0, eq 24 has no positive root")
-        if F <= 0.0:
-            raise SlackMembraneError(f"load {F:.6g} N is not positive: the membrane would be slack")
+        _check_static(e, F, phi)
         t_max, lam_max = uniaxial_limit(e)
         t = F / self._fs
         if t > t_max:
@@ -177,8 +177,7 @@ class ExactSpring:
             return 0.0, 0.0, 0.0
 
     def equilibrium(self, F: float, phi: float) -> float:
-        if F <= 0.0:
-            raise SlackMembraneError(f"load {F:.6g} N is not positive: the membrane would be slack")
+        _check_static(self.p.e(phi), F, phi)
         return self.solver.solve_force(F, phi).x1
 
     def r_min(self, x1: float, phi: float) -> float:
