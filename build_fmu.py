@@ -13,6 +13,7 @@ import argparse
 import shutil
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent
@@ -36,15 +37,51 @@ def _builder(package):
     return FmuBuilder
 
 
+CACHE = ROOT / "build"
+
+
+def surrogate_table() -> Path:
+    """The surrogate table for the default parameters, cached under build/ by a hash of its sources.
+
+    Prints its worst error against the exact solver when it is (re)built.
+    """
+    import hashlib
+
+    if str(SRC) not in sys.path:
+        sys.path.insert(0, str(SRC))
+    from tubular_dea.params import TABLE3
+    from tubular_dea.surrogate import SurrogateSpring, build_table
+
+    h = hashlib.sha256()
+    for name in ("material.py", "shape.py", "surrogate.py", "params.py"):
+        h.update((SRC / "tubular_dea" / name).read_bytes())
+    path = CACHE / f"surrogate_{h.hexdigest()[:16]}.npz"
+    if not path.exists():
+        CACHE.mkdir(exist_ok=True)
+        t0 = time.perf_counter()
+        table = build_table(TABLE3)
+        table.save(path)
+        worst_abs, worst_rel = SurrogateSpring(TABLE3, table).worst_error(n=200)
+        print(f"surrogate table: {table.t.size} exact solutions in {time.perf_counter() - t0:.1f} s; "
+              f"worst error against the exact solver over 200 random points: {worst_abs * 1e3:.3f} mN "
+              f"({100 * worst_rel:.3f} % of max(F, 2 gf))")
+    return path
+
+
 def build(dest: Path = ROOT / "dist", validate: bool = True) -> list[Path]:
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
     if str(SRC) not in sys.path:
         sys.path.insert(0, str(SRC))
+    from fmu_common import SURROGATE_TABLE
+
     built = []
     for name, (package, script, options) in TARGETS.items():
         with tempfile.TemporaryDirectory() as tmp:
-            fmu = _builder(package).build_FMU(script, dest=tmp, project_files=PROJECT_FILES, **options)
+            table = Path(tmp) / "res" / SURROGATE_TABLE
+            table.parent.mkdir()
+            shutil.copy(surrogate_table(), table)
+            fmu = _builder(package).build_FMU(script, dest=tmp, project_files=PROJECT_FILES + [table], **options)
             target = dest / name
             shutil.move(str(fmu), target)
         built.append(target)

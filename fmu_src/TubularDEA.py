@@ -7,13 +7,13 @@ and the InitialUnknowns of the ModelStructure.
 """
 from xml.etree.ElementTree import Element, SubElement
 
-from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Real, String
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 from fmu_common import DEFAULT_EXPERIMENT, DESCRIPTION, UNITS, VARIABLES, StepRejected, TubularDEAModel
 
-_KINDS = {"real": Real, "string": String, "boolean": Boolean}
+_KINDS = {"real": Real, "string": String, "boolean": Boolean, "integer": Integer}
 _OUT_GETTERS = {"phi": "phi_out"}
 
 
@@ -26,6 +26,7 @@ class TubularDEA(Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.model = TubularDEAModel()
+        self.model.resources = self.resources
         self.default_experiment = DefaultExperiment(**DEFAULT_EXPERIMENT)
         self._units = {}
         for var in VARIABLES:

@@ -4,7 +4,17 @@ Thin: the variables come from ``fmu_common.VARIABLES``, the numerics from
 ``fmu_common.TubularDEAModel``. Model exchange exposes the states x1, v, phi
 and their derivatives; the importer integrates.
 """
-from pythonfmu3 import Boolean, Fmi3Causality, Fmi3Slave, Fmi3Status, Fmi3StepResult, Fmi3Variability, Float64, String
+from pythonfmu3 import (
+    Boolean,
+    Fmi3Causality,
+    Fmi3Slave,
+    Fmi3Status,
+    Fmi3StepResult,
+    Fmi3Variability,
+    Float64,
+    Int32,
+    String,
+)
 from pythonfmu3.default_experiment import DefaultExperiment
 from pythonfmu3.enums import Fmi3Initial
 from pythonfmu3.modelexchange import ModelExchange
@@ -12,7 +22,7 @@ from pythonfmu3.unit import Unit
 
 from fmu_common import DEFAULT_EXPERIMENT, DESCRIPTION, UNITS, VARIABLES, StepRejected, TubularDEAModel
 
-_KINDS = {"real": Float64, "string": String, "boolean": Boolean}
+_KINDS = {"real": Float64, "string": String, "boolean": Boolean, "integer": Int32}
 _OUT_GETTERS = {"phi": "phi_out"}
 
 
@@ -25,6 +35,7 @@ class TubularDEA(Fmi3Slave, ModelExchange):
         self.license = "MIT"
         self.version = "0.1.0"
         self.model = TubularDEAModel()
+        self.model.resources = self.resources
         self.time = 0.0
         self.default_experiment = DefaultExperiment(**DEFAULT_EXPERIMENT)
         self.register_units([Unit(name, **exps) for name, exps in UNITS.items()

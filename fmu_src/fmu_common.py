@@ -25,6 +25,7 @@ from __future__ import annotations
 import copy
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 from tubular_dea import DynamicModel, Parameters
 from tubular_dea.errors import ConvergenceError, DomainError
@@ -78,7 +79,9 @@ VARIABLES = (
         "Axial force of the membrane on the bottom disk, upward (0 when the membrane is slack)"),
     Var("stretch", "real", "output", "continuous", None, "1", "End-to-end stretch x1/L"),
     Var("r_min", "real", "output", "continuous", None, "m",
-        "Smallest radius of the tube (R for the cylinder model)"),
+        "Smallest radius of the tube (R for the cylinder model); computed only when read"),
+    Var("n_shape_solves", "integer", "output", "discrete", None, None,
+        "Number of shape solves (eqs 21-24) so far: 0 when no effect needs the shape"),
     # physical parameters (Table 3 preset)
     Var("R", "real", "parameter", "fixed", P.R, "m", "Undeformed tube radius (and the disks' radius)"),
     Var("H", "real", "parameter", "fixed", P.H, "m", "Undeformed membrane thickness"),
@@ -91,7 +94,8 @@ VARIABLES = (
     Var("g", "real", "parameter", "fixed", P.g, "m/s2", "Gravitational acceleration"),
     # structural parameters
     Var("shape_model", "string", "parameter", "fixed", "cylinder", None,
-        "Membrane spring: cylinder (eq 34), uniaxial (free uniaxial state) or exact (full shape, eqs 21-24)"),
+        "Membrane spring: cylinder (eq 34), uniaxial (free uniaxial state), surrogate (table of exact "
+        "solutions) or exact (full shape, eqs 21-24)"),
     Var("electrical_model", "string", "parameter", "fixed", "rc", None,
         "rc: tau dphi/dt = u - phi; ideal: phi = u"),
     # initialization and numerics
@@ -109,6 +113,7 @@ VARIABLES = (
 )
 
 PHYSICAL = ("R", "H", "L", "mu", "eps", "m", "c", "tau", "g")
+SURROGATE_TABLE = "surrogate_table.npz"  # in the FMU's resources, built by build_fmu.py
 STATES = ("x1", "v", "phi")
 
 DEFAULT_EXPERIMENT = dict(start_time=0.0, stop_time=2.0, step_size=1e-3, tolerance=1e-8)
@@ -148,6 +153,7 @@ class TubularDEAModel:
         self._h = None  # sub-step size carried between communication steps
         self._rmin_cache = (None, None, None)
         self.domain_message = None
+        self.resources = None  # the FMU's resources folder (the surrogate table lives there)
         self.error = None  # set when initialization failed: every later step reports it
 
     # -- initialization -------------------------------------------------------
@@ -165,6 +171,9 @@ class TubularDEAModel:
         except (ValueError, ConvergenceError) as exc:
             self.error = f"initialization failed: {exc}"
             self.dyn = None
+        except Exception as exc:  # noqa: BLE001 -- never let it reach the wrapper (fatal)
+            self.error = f"initialization failed: internal error {type(exc).__name__}: {exc}"
+            self.dyn = None
         return self.error
 
     def initialize(self):
@@ -177,7 +186,12 @@ class TubularDEAModel:
         for name in ("u", "F_ext"):
             if not math.isfinite(getattr(self, name)):
                 raise ValueError(f"input {name} must be finite, got {getattr(self, name)!r}")
-        self.dyn = DynamicModel(params, self.shape_model, self.electrical_model)
+        kwargs = {}
+        if self.shape_model == "surrogate" and self.resources:
+            table = Path(self.resources) / SURROGATE_TABLE
+            if table.exists():
+                kwargs["path"] = table  # else built at initialization (a few seconds)
+        self.dyn = DynamicModel(params, self.shape_model, self.electrical_model, **kwargs)
         if self.init_equilibrium:
             phi = self.u
             try:
@@ -215,8 +229,13 @@ class TubularDEAModel:
             return 0.0
         try:
             return self._force(self.x1, self._phi_eff())
-        except (DomainError, ConvergenceError):
-            return 0.0  # outside the domain (model exchange may set any state): no force
+        except Exception:  # noqa: BLE001 -- outside the domain (ME may set any state): no force
+            return 0.0
+
+    @property
+    def n_shape_solves(self):
+        spring = self.dyn.spring if self.dyn is not None else None
+        return int(getattr(spring, "n_solves", 0))
 
     @property
     def stretch(self):
@@ -230,7 +249,7 @@ class TubularDEAModel:
         if self._rmin_cache[0] != key:
             try:
                 r = self.dyn.spring.r_min(*key)
-            except (DomainError, ConvergenceError):
+            except Exception:  # noqa: BLE001 -- no shape there: report the disks' radius
                 r = self.R
             self._rmin_cache = (key, None, r)
         return self._rmin_cache[2]
@@ -245,7 +264,7 @@ class TubularDEAModel:
         phi = self._phi_eff()
         try:
             F = dyn.spring.force(self.x1, phi)
-        except (DomainError, ConvergenceError):
+        except Exception:  # noqa: BLE001 -- domain errors above all; never fatal
             F = 0.0  # outside the domain the membrane carries no force; the caller logs it
             self.domain_message = f"t = {self.time:.6g} s: x1 = {self.x1!r} m, phi = {phi!r} V outside the model's domain"
         p = dyn.p
@@ -269,6 +288,10 @@ class TubularDEAModel:
         except (DomainError, ConvergenceError) as exc:
             self.x1, self.v, self.phi, self._h = saved
             raise StepRejected(f"step from t = {t:.9g} s by {h:.3g} s rejected, state kept: {exc}") from None
+        except Exception as exc:  # noqa: BLE001 -- an unexpected failure must not become fmiFatal
+            self.x1, self.v, self.phi, self._h = saved
+            raise StepRejected(f"step from t = {t:.9g} s rejected by an internal error, state kept: "
+                               f"{type(exc).__name__}: {exc}") from None
         if not (math.isfinite(self.x1) and math.isfinite(self.v)):
             self.x1, self.v, self.phi, self._h = saved
             raise StepRejected(f"step from t = {t:.9g} s by {h:.3g} s gave a non-finite state; state kept")
@@ -344,15 +367,21 @@ class TubularDEAModel:
         self.phi = u if ideal else u + d0 * math.exp(-h / tau)
 
     # -- state save / restore -------------------------------------------------------
+    def _solver(self):
+        """The spring's shape solver if it has one yet (never creates it)."""
+        if self.dyn is None:
+            return None
+        d = vars(self.dyn.spring)
+        return d.get("solver") or d.get("_exact")
+
     def get_state(self):
-        spring = self.dyn.spring if self.dyn is not None else None
-        solver = getattr(spring, "solver", None)
+        solver = self._solver()
         warm = copy.deepcopy(solver._last) if solver is not None else None
         return (self.time, self.x1, self.v, self.phi, self.u, self.F_ext, self._h, warm)
 
     def set_state(self, state):
         self.time, self.x1, self.v, self.phi, self.u, self.F_ext, self._h, warm = state
-        solver = getattr(self.dyn.spring, "solver", None) if self.dyn is not None else None
+        solver = self._solver()
         if solver is not None:
             solver._last = copy.deepcopy(warm)
             solver._pending_small = None

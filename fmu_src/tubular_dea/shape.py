@@ -293,14 +293,17 @@ class ShapeSolver:
         """Displacement-controlled solve in dimensionless variables, with fallbacks."""
         start = self._last if (warm and self._last is not None) else None
         try:
-            st = self._solve_from(zeta, e, start)
-        except (ConvergenceError, ShapeFamilyEndError, SlackMembraneError):
-            far = start is not None and (abs(start.e - e) > 0.02 or abs(start.zeta / zeta - 1.0) > 0.05)
-            if not far:
-                raise
-            # A distant warm start can lead Newton or the path to another branch
-            # or around the domain's edges: retry from the undeformed tube.
-            st = self._solve_from(zeta, e, None)
+            try:
+                st = self._solve_from(zeta, e, start)
+            except (ConvergenceError, ShapeFamilyEndError, SlackMembraneError, _NewtonFailure):
+                far = start is not None and (abs(start.e - e) > 0.02 or abs(start.zeta / zeta - 1.0) > 0.05)
+                if not far:
+                    raise
+                # A distant warm start can lead Newton or the path to another branch
+                # or around the domain's edges: retry from the undeformed tube.
+                st = self._solve_from(zeta, e, None)
+        except _NewtonFailure as exc:  # internal: never leaves the solver
+            raise self._classify_failure(zeta, e, exc, start) from None
         self.n_solves += 1
         small, self._pending_small = self._pending_small, None
         self._last = small if small is not None else st
@@ -594,20 +597,28 @@ class ShapeSolver:
             raise NoPositiveRootError("A = 1 - (Phi* r/R)^2 <= 0 at the disks: eq 24 has no positive root")
         half = self.half
         lam_c = cylinder_stretch_dimensionless(t_target, e)
-        if warm and self._last is not None and abs(self._last.e - e) < 0.05:
-            zeta = self._last.zeta
+        if warm and self._last is not None and abs(self._last.e - e) < 0.05 and \
+                abs(self._last.t - t_target) < 0.5 * t_target:
+            zeta = self._last.zeta  # a nearby solution: start from it
         else:
             zeta = half * lam_c
         lo, hi = half * min(1.0, lam_c), None
+        taut = False  # a taut shape has been found on the way up
         for _ in range(100):
             try:
                 st = self._solve_zeta(zeta, e)
-            except SlackMembraneError:
-                lo = zeta
-                zeta = 0.5 * (zeta + hi) if hi is not None else zeta + 0.01 * half
-                continue
-            except (ShapeFamilyEndError, ConvergenceError):
+            except (SlackMembraneError, ConvergenceError) as exc:
+                if isinstance(exc, ConvergenceError) and taut:
+                    st = None  # above a taut state: the shape family ends
+                else:
+                    # Slack, or the singular shape just above the slack end: move up.
+                    lo = zeta
+                    zeta = 0.5 * (zeta + hi) if hi is not None else zeta + 0.01 * half
+                    continue
+            except ShapeFamilyEndError:
                 st = None
+            else:
+                taut = True
             if st is None or st.dt_dzeta <= 0.0:
                 # Past the fold: is the load above the largest force?
                 fold = self._fold(lo, zeta, e)
@@ -632,7 +643,7 @@ class ShapeSolver:
             z_new = zeta - g / st.dt_dzeta
             if not (z_new > lo and (hi is None or z_new < hi)):
                 z_new = 0.5 * (lo + hi) if hi is not None else zeta + 2.0 * (zeta - lo) + 1e-3
-            if abs(z_new - zeta) <= 1e-14 * zeta:
+            if abs(z_new - zeta) <= 1e-14 * zeta or (hi is not None and hi - lo <= 1e-14 * hi):
                 return st
             zeta = z_new
         raise ConvergenceError(f"force-controlled solve did not converge (t = {t_target:.6g}, e = {e:.6g})")
@@ -651,7 +662,7 @@ class ShapeSolver:
         z_beyond = None
         z_slack = self.half  # below: compression for sure
         for z in (z_a, z_b):
-            kind, st = self._classify(z, e)
+            kind, st = self._classify(z, e, rise)
             if kind == "rise":
                 rise = st if rise is None or st.zeta > rise.zeta else rise
             elif kind == "beyond":
@@ -666,7 +677,7 @@ class ShapeSolver:
                 z += 0.02 * self.half
                 if z > 3.0 * self.half:
                     raise ConvergenceError(f"no limit point below x1/L = 3 at Phi*^2 = {e:.6g}")
-                kind, st = self._classify(z, e)
+                kind, st = self._classify(z, e, rise)
                 if kind == "beyond":
                     z_beyond, beyond = z, st
                 elif kind == "rise":
@@ -682,7 +693,7 @@ class ShapeSolver:
                     z = 0.5 * (rise.zeta + beyond.zeta)
             else:
                 z = 0.5 * (rise.zeta + z_beyond)
-            kind, st = self._classify(z, e)
+            kind, st = self._classify(z, e, rise)
             if kind == "rise":
                 rise = st
             elif kind == "beyond":
@@ -700,12 +711,20 @@ class ShapeSolver:
             raise SlackMembraneError(f"no taut rising branch at Phi*^2 = {e:.6g}")
         return rise if (beyond is None or rise.t >= beyond.t) else beyond
 
-    def _classify(self, z, e):
+    def _classify(self, z, e, rise=None):
+        """Kind of end position z: rising branch, beyond the fold, or slack.
+
+        A shape that needs more Chebyshev points than allowed is singular:
+        below a known rising state that is the slack end, above it the end
+        of the family.
+        """
         try:
             st = self._solve_zeta(z, e)
         except SlackMembraneError:
             return "slack", None
-        except (ShapeFamilyEndError, ConvergenceError):
+        except ConvergenceError:
+            return ("beyond" if rise is not None and z > rise.zeta else "slack"), None
+        except ShapeFamilyEndError:
             return "beyond", None
         return ("rise" if st.dt_dzeta > 0.0 else "beyond"), st
 

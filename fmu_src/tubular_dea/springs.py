@@ -1,6 +1,6 @@
 """The membrane as the nonlinear spring of the lumped model: F_el(x1, Phi).
 
-Three shape models, from cheapest to exact, share one interface: ``force``
+Four shape models (the fourth, ``surrogate``, is in :mod:`tubular_dea.surrogate`), from cheapest to exact, share one interface: ``force``
 returns the axial force in N (0 when the membrane is slack) and
 ``force_and_gradient`` adds dF/dx1 (N/m) and dF/dPhi (N/V).
 
@@ -187,11 +187,18 @@ class ExactSpring:
             return self.p.R  # slack: no taut shape; the disks' radius is what remains defined
 
 
-SPRINGS = {"cylinder": CylinderSpring, "uniaxial": UniaxialSpring, "exact": ExactSpring}
+def _surrogate(params, **kwargs):
+    from .surrogate import SurrogateSpring
+
+    return SurrogateSpring(params, **kwargs)
+
+
+SPRINGS = {"cylinder": CylinderSpring, "uniaxial": UniaxialSpring, "surrogate": _surrogate, "exact": ExactSpring}
 
 
 def make_spring(shape_model: str, params: Parameters, **kwargs):
-    """Spring for *shape_model* (``cylinder``, ``uniaxial`` or ``exact``)."""
+    """Spring for *shape_model*: ``cylinder``, ``uniaxial``, ``surrogate`` (table of exact
+    solutions, :mod:`tubular_dea.surrogate`) or ``exact``."""
     try:
         cls = SPRINGS[shape_model]
     except KeyError:
