@@ -5,6 +5,15 @@ import argparse
 import sys
 
 
+def _ensure_fmus():
+    from pathlib import Path
+    import subprocess
+
+    root = Path(__file__).resolve().parents[1]
+    if not all((root / "dist" / n).exists() for n in ("TubularDEA.fmu", "TubularDEA_fmi3.fmu")):
+        subprocess.run([sys.executable, str(root / "build_fmu.py")], check=True, cwd=root)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="python -m harness", description=__doc__)
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -19,6 +28,11 @@ def main(argv=None):
     li.add_argument("--shape-model", default="cylinder", choices=["cylinder", "uniaxial", "exact"])
     fr = sub.add_parser("freqresp", help="sine sweep through the co-simulation FMU, Bode plot")
     fr.add_argument("--quick", action="store_true")
+    sc = sub.add_parser("scene", help="run a scene file (TOML)")
+    sc.add_argument("file")
+    sc.add_argument("--duration", type=float, help="override the scene's duration (s)")
+    sb = sub.add_parser("scene-bench", help="wall time per simulated second of each shipped scene and effect")
+    sb.add_argument("--quick", action="store_true")
     d = sub.add_parser("demo", help="the main job: build the FMUs and run the experiments")
     d.add_argument("--quick", action="store_true", help="60 s instead of 300 s for the 0.003 Hz sine")
     args = ap.parse_args(argv)
@@ -38,6 +52,26 @@ def main(argv=None):
         from . import freqresp
 
         freqresp.run(quick=args.quick)
+    elif args.cmd == "scene":
+        from . import scenes
+
+        try:
+            scene = scenes.load(args.file)
+            if args.duration:
+                scene = scene.with_changes(duration=args.duration)
+        except scenes.SceneError as exc:
+            print(f"scene error: {exc}", file=sys.stderr)
+            return 2
+        _ensure_fmus()
+        for s in scenes.run_scene(scene):
+            print({k: v for k, v in s.items() if k != "messages"})
+            for m in s.get("messages", []):
+                print("   FMU:", m)
+    elif args.cmd == "scene-bench":
+        from . import scenes
+
+        _ensure_fmus()
+        scenes.print_bench(scenes.bench(quick=args.quick))
     elif args.cmd == "demo":
         from . import demo
 

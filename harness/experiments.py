@@ -1,5 +1,6 @@
 """The paper's closed-loop experiments (section 5) through the FMU.
 
+The experiments are the scene files harness/scenes/paper_*.toml.
 Operating point: the Table 3 preset with its 20.04 g load, biased at
 u0 = 2 kV (the paper's x3 = 2000 V), amplifier limits 0 ... 10 kV (below
 the 12.85 kV pull-in at this load). References: sines of 0.003 Hz and 1 Hz
@@ -41,16 +42,15 @@ AMPLITUDE = 1e-4
 
 
 def experiments(quick=False):
-    slow_t = 60.0 if quick else 300.0
-    base = [
-        (Experiment("sine 0.003 Hz", "sine", slow_t, AMPLITUDE, 0.003), (20.0, 90.0, 190.0, 250.0), "slow"),
-        (Experiment("sine 1 Hz", "sine", 10.0, AMPLITUDE, 1.0), (6.0, 7.0, 8.0), "fast"),
-        (Experiment("step", "step", 5.0, AMPLITUDE, step_time=0.5), (3.0,), "fast"),
-    ]
+    """The paper's experiments from the scene files harness/scenes/paper_*.toml: [(Experiment, speed)]."""
+    from .scenes import SCENES_DIR, _experiment, load
+
     out = []
-    for exp, taps, speed in base:
-        out.append((exp, speed))
-        out.append((exp.with_disturbance([t for t in taps if t < exp.t_end]), speed))
+    for path in sorted(SCENES_DIR.glob("paper_*.toml")):
+        scene = load(path)
+        if quick and scene["duration"] > 60.0:
+            scene = scene.with_changes(duration=60.0)
+        out.append((_experiment(scene), scene["control.speed"]))
     return out
 
 

@@ -100,9 +100,18 @@ class CoSimFMU:
                 (self.fmu.setInt32 if self.fmi3 else self.fmu.setInteger)(vr, [int(value)])
 
     def get(self, *names):
+        """Real outputs by name (an Integer such as n_shape_solves is returned as a float)."""
+        if any(self.vars[n].type not in ("Real", "Float64") for n in names):
+            vals = [float(self.get_int(n)) if self.vars[n].type in ("Integer", "Int32") else self.get(n)
+                    for n in names]
+            return vals[0] if len(names) == 1 else vals
         vrs = [self._vr(n) for n in names]
         vals = (self.fmu.getFloat64 if self.fmi3 else self.fmu.getReal)(vrs)
         return vals[0] if len(names) == 1 else list(vals)
+
+    def get_int(self, name):
+        vr = [self._vr(name)]
+        return int((self.fmu.getInt32 if self.fmi3 else self.fmu.getInteger)(vr)[0])
 
     # -- stepping ------------------------------------------------------------------
     def step(self, h):

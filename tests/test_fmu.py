@@ -68,7 +68,7 @@ def test_model_description_declares_units_descriptions_and_structure(fmus, kind)
     assert {"u", "F_ext", "x1", "v", "phi", "F_el", "stretch", "r_min", "R", "H", "L", "mu", "eps",
             "m", "c", "tau", "g", "shape_model", "electrical_model"} <= names
     outputs = {o.variable.name for o in md.outputs}
-    assert outputs == {"x1", "v", "phi", "F_el", "stretch", "r_min"}
+    assert outputs == {"x1", "v", "phi", "F_el", "stretch", "r_min", "n_shape_solves"}
     assert {u.variable.name for u in md.initialUnknowns} >= outputs
     cs = md.coSimulation
     assert cs.canGetAndSetFMUstate

@@ -1,0 +1,345 @@
+"""Scenes: a TOML file says what one experiment needs, and only that is simulated.
+
+A scene maps onto the FMU's parameters, so that what is switched off costs
+nothing: ``electrical_model = "ideal"`` integrates no RC circuit, the
+``cylinder`` and ``uniaxial`` shape models never call the shape solver,
+and shape outputs (``r_min``) are computed only when recorded. The FMU
+output ``n_shape_solves`` counts the shape solves.
+
+Keys (every one optional but ``name``; defaults in :data:`SCHEMA`)::
+
+    name = "..."            duration = 2.0 (s)      step = 1e-3 (s)     fmu = "fmi2" | "fmi3"
+    [plant]    shape_model, electrical_model, damping (N s/m), gravity (m/s2), load (kg), tau (s),
+               x1_0 (m), v_0 (m/s)  -- given initial states instead of the equilibrium
+    [input]    kind = constant | step | sine | ramp, u0, u1 (V), t_step (s), amplitude (V),
+               frequency (Hz), rate (V/s)                      -- open loop
+    [control]  controllers = [...], speed = slow | fast, reference = sine | step,
+               amplitude (m), frequency (Hz), t_step (s)       -- closed loop about u0 = input.u0
+    [disturbance] taps = [t, ...] (s), force (N), duration (s)
+    [sensor]   noise (m RMS), seed
+    [record]   outputs = [x1, v, phi, F_el, stretch, r_min, n_shape_solves]
+
+``python -m harness scene FILE`` runs one; ``python -m harness scene-bench``
+times every shipped scene and what each effect costs.
+"""
+from __future__ import annotations
+
+import math
+import time
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .common import OUT, write_csv
+
+SCENES_DIR = Path(__file__).resolve().parent / "scenes"
+ROOT = Path(__file__).resolve().parents[1]
+
+CONTROLLERS = ("PID eq40", "PID eq40 x perf", "Hinf eq44", "Hinf eq44 x perf", "Hinf FMU", "PI spec FMU")
+OUTPUTS = ("x1", "v", "phi", "F_el", "stretch", "r_min", "n_shape_solves")
+
+
+class SceneError(ValueError):
+    """A scene file with an unknown key, an unknown effect or a value out of range."""
+
+
+def _pos(x):
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) and x > 0
+
+
+def _nonneg(x):
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) and x >= 0
+
+
+def _finite(x):
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+# key -> (default, check, description of the allowed values)
+SCHEMA = {
+    "": {
+        "name": (None, lambda x: isinstance(x, str) and x, "a non-empty string"),
+        "description": ("", lambda x: isinstance(x, str), "a string"),
+        "duration": (2.0, _pos, "a duration > 0 in s"),
+        "step": (1e-3, lambda x: _pos(x) and x <= 1.0, "a communication step in (0, 1] s"),
+        "fmu": ("fmi2", lambda x: x in ("fmi2", "fmi3"), "fmi2 or fmi3"),
+    },
+    "plant": {
+        "shape_model": ("cylinder", lambda x: x in ("cylinder", "uniaxial", "surrogate", "exact"),
+                        "cylinder, uniaxial, surrogate or exact"),
+        "electrical_model": ("rc", lambda x: x in ("rc", "ideal"), "rc or ideal"),
+        "damping": (None, _nonneg, "c >= 0 in N s/m"),
+        "gravity": (None, _nonneg, "g >= 0 in m/s2"),
+        "load": (None, _pos, "a mass > 0 in kg"),
+        "tau": (None, _pos, "a time constant > 0 in s"),
+        "x1_0": (None, _pos, "an initial position > 0 in m"),
+        "v_0": (None, _finite, "a finite initial velocity in m/s"),
+    },
+    "input": {
+        "kind": ("constant", lambda x: x in ("constant", "step", "sine", "ramp"), "constant, step, sine or ramp"),
+        "u0": (2000.0, _finite, "a finite voltage in V"),
+        "u1": (0.0, _finite, "a finite voltage in V"),
+        "t_step": (0.0, _nonneg, "a time >= 0 in s"),
+        "amplitude": (0.0, _finite, "a finite voltage amplitude in V"),
+        "frequency": (1.0, _pos, "a frequency > 0 in Hz"),
+        "rate": (0.0, _finite, "a finite ramp rate in V/s"),
+    },
+    "control": {
+        "controllers": (None, lambda x: isinstance(x, list) and x and all(c in CONTROLLERS for c in x),
+                        "a non-empty list from " + ", ".join(CONTROLLERS)),
+        "speed": ("fast", lambda x: x in ("slow", "fast"), "slow or fast"),
+        "reference": ("step", lambda x: x in ("sine", "step"), "sine or step"),
+        "amplitude": (1e-4, _finite, "a finite amplitude in m"),
+        "frequency": (1.0, _pos, "a frequency > 0 in Hz"),
+        "t_step": (0.5, _nonneg, "a time >= 0 in s"),
+    },
+    "disturbance": {
+        "taps": ([], lambda x: isinstance(x, list) and all(_nonneg(t) for t in x), "a list of times >= 0 in s"),
+        "force": (0.02, _finite, "a finite force in N"),
+        "duration": (0.01, _pos, "a duration > 0 in s"),
+    },
+    "sensor": {
+        "noise": (0.0, _nonneg, "a noise level >= 0 in m RMS"),
+        "seed": (0, lambda x: isinstance(x, int) and not isinstance(x, bool), "an integer"),
+    },
+    "record": {
+        "outputs": (["x1"], lambda x: isinstance(x, list) and x and all(o in OUTPUTS for o in x),
+                    "a non-empty list from " + ", ".join(OUTPUTS)),
+    },
+}
+
+
+@dataclass
+class Scene:
+    name: str
+    values: dict  # section -> key -> value, defaults filled in
+    path: Path | None = None
+    raw: dict | None = None  # as given
+
+    def __getitem__(self, key):
+        section, _, k = key.rpartition(".")
+        return self.values[section][k]
+
+    @property
+    def closed_loop(self) -> bool:
+        return self.values["control"]["controllers"] is not None
+
+    def fmu_path(self):
+        name = "TubularDEA.fmu" if self["fmu"] == "fmi2" else "TubularDEA_fmi3.fmu"
+        return ROOT / "dist" / name
+
+    def fmu_parameters(self):
+        p = self.values["plant"]
+        params = {"shape_model": p["shape_model"], "electrical_model": p["electrical_model"]}
+        for key, fmu_name in (("damping", "c"), ("gravity", "g"), ("load", "m"), ("tau", "tau")):
+            if p[key] is not None:
+                params[fmu_name] = p[key]
+        if p["x1_0"] is not None:
+            params.update(init_equilibrium=False, x1_0=p["x1_0"], v_0=p["v_0"] or 0.0,
+                          phi_0=self["input.u0"])
+        return params
+
+    def with_changes(self, **changes):
+        """A copy with ``section.key = value`` changes (validated again)."""
+        import copy
+
+        raw = copy.deepcopy(self.raw or {})
+        for dotted, value in changes.items():
+            section, _, k = dotted.rpartition(".")
+            (raw.setdefault(section, {}) if section else raw)[k] = value
+        return parse(raw, self.path)
+
+
+def parse(data: dict, path=None) -> Scene:
+    """Validate a scene dictionary (as read from TOML); SceneError names the key and the allowed values."""
+    where = f" in {path}" if path else ""
+    values = {}
+    top = SCHEMA[""]
+    for key in data:
+        if key not in top and key not in SCHEMA:
+            raise SceneError(f"unknown key {key!r}{where}; allowed: {', '.join(list(top) + list(SCHEMA)[1:])}")
+    for section, spec in SCHEMA.items():
+        given = data if section == "" else data.get(section, {})
+        if section and not isinstance(given, dict):
+            raise SceneError(f"[{section}]{where} must be a table")
+        out = {}
+        for key, value in given.items():
+            if section == "" and key in SCHEMA:
+                continue
+            if key not in spec:
+                raise SceneError(f"unknown key {section + '.' if section else ''}{key!r}{where}; "
+                                 f"allowed: {', '.join(spec)}")
+            default, check, allowed = spec[key]
+            if not check(value):
+                raise SceneError(f"{section + '.' if section else ''}{key} = {value!r}{where}: "
+                                 f"expected {allowed}")
+            out[key] = value
+        for key, (default, _, allowed) in spec.items():
+            if key not in out:
+                if default is None and section == "" and key == "name":
+                    raise SceneError(f"missing key 'name'{where}: {allowed}")
+                out[key] = list(default) if isinstance(default, list) else default
+        values[section] = out
+    if data.get("control") and not values["control"]["controllers"]:
+        raise SceneError(f"control.controllers{where}: expected {SCHEMA['control']['controllers'][2]}")
+    return Scene(values[""]["name"], values, path, data)
+
+
+def load(path) -> Scene:
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError(f"{path}: not valid TOML: {exc}") from None
+    return parse(data, path)
+
+
+def shipped():
+    return [load(p) for p in sorted(SCENES_DIR.glob("*.toml"))]
+
+
+def _drive(scene):
+    i = scene.values["input"]
+    kind, u0, u1, ts, a, f, rate = i["kind"], i["u0"], i["u1"], i["t_step"], i["amplitude"], i["frequency"], i["rate"]
+    if kind == "constant":
+        return lambda t: u0
+    if kind == "step":
+        return lambda t: u1 if t >= ts else u0
+    if kind == "sine":
+        return lambda t: u0 + a * math.sin(2 * math.pi * f * t)
+    return lambda t: u0 + rate * max(0.0, t - ts)
+
+
+def _experiment(scene):
+    from .closed_loop import Experiment
+
+    c, d, s = scene.values["control"], scene.values["disturbance"], scene.values["sensor"]
+    return Experiment(scene.name, c["reference"], scene["duration"], c["amplitude"], c["frequency"],
+                      step_time=c["t_step"], taps=tuple(d["taps"]), tap_force=d["force"],
+                      tap_duration=d["duration"], noise_std=s["noise"], seed=s["seed"])
+
+
+def run_open_loop(scene: Scene, out=None, progress=None):
+    """Run an open-loop scene; returns (summary dict, recorded arrays)."""
+    from .runner import CoSimFMU, StepDiscarded
+
+    h = scene["step"]
+    n = int(round(scene["duration"] / h))
+    outputs = scene["record.outputs"]
+    drive = _drive(scene)
+    d = scene.values["disturbance"]
+    taps, f_tap, dur = d["taps"], d["force"], d["duration"]
+    rows = np.full((n + 1, len(outputs) + 3), np.nan)
+    status = "ok"
+    t0 = time.perf_counter()
+    with CoSimFMU(scene.fmu_path(), scene.fmu_parameters(), {"u": drive(0.0)}) as fmu:
+        k_end = n
+        for k in range(n + 1):
+            t = k * h
+            u = drive(t)
+            F = f_tap if any(t0_ <= t < t0_ + dur for t0_ in taps) else 0.0
+            rows[k, :3] = (t, u, F)
+            rows[k, 3:] = fmu.get(*outputs) if len(outputs) > 1 else [fmu.get(*outputs)]
+            if k == n:
+                break
+            fmu.set(u=u, F_ext=F)
+            try:
+                fmu.step(h)
+            except StepDiscarded:
+                status, k_end = "discarded", k
+                break
+        n_solves = fmu.get_int("n_shape_solves")
+        messages = [m for s, m in fmu.messages if s >= 2]
+    wall = time.perf_counter() - t0
+    rows = rows[: k_end + 1]
+    summary = dict(scene=scene.name, mode="open loop", status=status, simulated_s=float(rows[-1, 0]),
+                   wall_s=wall, seconds_per_simulated_second=float(wall / max(rows[-1, 0], h)),
+                   n_shape_solves=n_solves, messages=messages[-3:],
+                   final={o: float(rows[-1, 3 + i]) for i, o in enumerate(outputs)})
+    if out is not None:
+        write_csv(Path(out) / f"{_fname(scene.name)}.csv", ["t_s", "u_V", "F_ext_N", *outputs], rows)
+    return summary, rows
+
+
+def run_closed_loop(scene: Scene, out=None):
+    """Run a closed-loop scene for each of its controllers; returns a list of summaries."""
+    from . import experiments as E
+    from .closed_loop import run
+    from .runner import CoSimFMU
+
+    shape = scene["plant.shape_model"]
+    make, info = E.design(shape)
+    ctrls = make(scene["control.speed"])
+    exp = _experiment(scene)
+    u0 = scene["input.u0"]
+    if u0 != E.U_BIAS:
+        raise SceneError(f"input.u0 = {u0!r}: closed-loop scenes use the designs' bias {E.U_BIAS} V")
+    summaries = []
+    for name in scene["control.controllers"]:
+        t0 = time.perf_counter()
+        with CoSimFMU(scene.fmu_path(), scene.fmu_parameters(), {"u": u0}) as fmu:
+            res = run(fmu, ctrls[name], exp, info["x_op_m"], u0, ts=scene["step"])
+            n_solves = fmu.get_int("n_shape_solves")
+        wall = time.perf_counter() - t0
+        summaries.append(dict(scene=scene.name, mode="closed loop", controller=name, status=res.status,
+                              simulated_s=float(res.t[-1] + scene["step"]), wall_s=wall,
+                              seconds_per_simulated_second=wall / float(res.t[-1] + scene["step"]),
+                              n_shape_solves=n_solves, shape_model=shape, **res.metrics()))
+        if out is not None:
+            write_csv(Path(out) / f"{_fname(scene.name + '__' + name)}.csv", ["t_s", "r_m", "y_m", "u_V", "F_ext_N"],
+                      zip(res.t, res.r, res.y, res.u, res.F_ext))
+    return summaries
+
+
+def run_scene(scene: Scene, out=OUT / "scenes"):
+    out.mkdir(parents=True, exist_ok=True)
+    if scene.closed_loop:
+        return run_closed_loop(scene, out)
+    return [run_open_loop(scene, out)[0]]
+
+
+def _fname(name):
+    return "".join(ch if ch.isalnum() or ch in "._-" else "_" for ch in name)
+
+
+# -- benchmark -------------------------------------------------------------------------
+EFFECT_OFF = {
+    "rc circuit": {"plant.electrical_model": "ideal"},
+    "damping": {"plant.damping": 0.0},
+    "shape (-> cylinder)": {"plant.shape_model": "cylinder"},
+    "disturbance": {"disturbance.taps": []},
+    "sensor noise": {"sensor.noise": 0.0},
+    "recorded outputs (-> x1)": {"record.outputs": ["x1"]},
+}
+
+
+def bench(quick=False, scenes=None):
+    """Wall time per simulated second of each scene, and of the same scene with one effect off."""
+    rows = []
+    for scene in scenes or shipped():
+        limit = 2.0 if quick else 10.0
+        sc = scene.with_changes(duration=min(scene["duration"], limit))
+        if sc.closed_loop:
+            sc = sc.with_changes(**{"control.controllers": sc["control.controllers"][:1]})
+        base = run_scene(sc, out=OUT / "scenes" / "bench")[0]["seconds_per_simulated_second"]
+        row = {"scene": scene.name, "s_per_s": base}
+        for effect, change in EFFECT_OFF.items():
+            key, value = next(iter(change.items()))
+            if sc[key] == value:
+                row[effect] = None  # already off in this scene
+                continue
+            off = run_scene(sc.with_changes(**change), out=OUT / "scenes" / "bench")[0]
+            row[effect] = base - off["seconds_per_simulated_second"]
+        rows.append(row)
+    return rows
+
+
+def print_bench(rows):
+    effects = list(EFFECT_OFF)
+    print(f"{'scene':32s} {'s/s':>9s} " + " ".join(f"{e[:14]:>14s}" for e in effects))
+    for r in rows:
+        cells = " ".join(f"{'--':>14s}" if r[e] is None else f"{r[e]:14.4f}" for e in effects)
+        print(f"{r['scene'][:32]:32s} {r['s_per_s']:9.4f} {cells}")
+    print("s/s: wall seconds per simulated second; effect columns: what it costs (s/s saved when switched off)")

@@ -1,0 +1,82 @@
+"""Scenes (issue 6): parsing, effects, the shape-solve counter, shape models against each other."""
+import numpy as np
+import pytest
+
+import build_fmu
+from harness import scenes as S
+
+
+@pytest.fixture(scope="module", autouse=True)
+def fmus():
+    build_fmu.build(validate=False)  # scenes run the FMUs in dist/
+
+
+def _scene(**changes):
+    base = S.load(S.SCENES_DIR / "open_step_2kV.toml")
+    return base.with_changes(**changes)
+
+
+def test_shipped_scenes_parse_and_cover_the_paper():
+    names = {s.name for s in S.shipped()}
+    assert {"sine 0.003 Hz", "sine 0.003 Hz+taps", "sine 1 Hz", "sine 1 Hz+taps", "step", "step+taps"} <= names
+
+
+@pytest.mark.parametrize("data, words", [
+    ({"name": "x", "durration": 1.0}, ["durration", "duration"]),
+    ({"name": "x", "plant": {"shape_model": "spline"}}, ["shape_model", "surrogate", "exact"]),
+    ({"name": "x", "plant": {"electrical": "rc"}}, ["electrical", "electrical_model"]),
+    ({"name": "x", "step": -1e-3}, ["step", "(0, 1]"]),
+    ({"name": "x", "sensor": {"noise": -1.0}}, ["noise", ">= 0"]),
+    ({"name": "x", "record": {"outputs": ["x1", "z"]}}, ["outputs", "r_min"]),
+    ({"name": "x", "control": {"controllers": ["LQR"]}}, ["controllers", "PID eq40"]),
+    ({"duration": 1.0}, ["name"]),
+])
+def test_bad_scene_names_the_key_and_the_allowed_values(data, words):
+    with pytest.raises(S.SceneError) as err:
+        S.parse(data)
+    for w in words:
+        assert w in str(err.value)
+
+
+def test_rc_circuit_tends_to_the_ideal_source_as_tau_goes_to_zero():
+    ideal = S.run_open_loop(_scene(**{"plant.electrical_model": "ideal", "duration": 0.5}))[1][:, 3]
+    errors = []
+    for tau in (1e-2, 1e-3, 1e-4):
+        rc = S.run_open_loop(_scene(**{"plant.tau": tau, "duration": 0.5}))[1][:, 3]
+        errors.append(np.max(np.abs(rc - ideal)))
+    # first order in tau: each tenfold reduction cuts the difference about tenfold
+    assert errors[0] / errors[1] > 5 and errors[1] / errors[2] > 5
+    assert errors[2] < 1e-2 * np.ptp(ideal)
+
+
+def test_shape_models_agree_within_the_measured_differences():
+    runs = {}
+    for shape in ("cylinder", "uniaxial", "surrogate", "exact"):
+        runs[shape] = S.run_open_loop(_scene(**{"plant.shape_model": shape, "duration": 0.3}))[1][:, 3]
+    # surrogate vs exact: the table's interpolation error (~1e-4 relative in force) -> < 1e-8 m
+    assert np.max(np.abs(runs["surrogate"] - runs["exact"])) < 1e-8
+    # the shape matters: the cylinder is stiffer by a quarter of the strain at 20 gf (0.5 mm)
+    assert 3e-4 < np.max(np.abs(runs["cylinder"] - runs["exact"])) < 1e-3
+    # the free uniaxial state is close to the full shape (within 5 % of the strain)
+    strain_exact = runs["exact"][0] / 0.08 - 1.0
+    assert abs(runs["uniaxial"][0] - runs["exact"][0]) / 0.08 < 0.05 * strain_exact
+
+
+def test_shape_solve_counter_stays_at_zero_unless_the_shape_is_needed():
+    for shape in ("cylinder", "uniaxial", "surrogate"):
+        summary, _ = S.run_open_loop(_scene(**{"plant.shape_model": shape, "duration": 0.2,
+                                               "record.outputs": ["x1", "F_el", "n_shape_solves"]}))
+        assert summary["n_shape_solves"] == 0, shape
+    # recording r_min asks for the shape: the surrogate then solves it, once per recorded sample
+    summary, _ = S.run_open_loop(_scene(**{"plant.shape_model": "surrogate", "duration": 0.05,
+                                           "record.outputs": ["x1", "r_min"]}))
+    assert 0 < summary["n_shape_solves"] <= 51
+    summary, _ = S.run_open_loop(_scene(**{"plant.shape_model": "exact", "duration": 0.02}))
+    assert summary["n_shape_solves"] > 0
+
+
+def test_a_closed_loop_scene_runs():
+    scene = S.load(S.SCENES_DIR / "paper_step_taps.toml").with_changes(
+        duration=1.5, **{"control.controllers": ["PI spec FMU"]})
+    (summary,) = S.run_scene(scene, out=None) if False else S.run_closed_loop(scene)
+    assert summary["status"] == "ok" and summary["rms_error_m"] < 1e-4
