@@ -151,6 +151,7 @@ class TubularDEAModel:
         self.time = 0.0
         self.dyn: DynamicModel | None = None
         self._h = None  # sub-step size carried between communication steps
+        self._fsal = None  # (x1, v, phi, F_ext, dv/dt) at the end of the last step
         self._rmin_cache = (None, None, None)
         self.domain_message = None
         self.resources = None  # the FMU's resources folder (the surrogate table lives there)
@@ -211,6 +212,7 @@ class TubularDEAModel:
             self.phi = self.u if self.electrical_model == "ideal" else self.phi_0
         self._force(self.x1, self.phi)  # raises if the initial state is outside the domain
         self._h = None
+        self._fsal = None
 
     # -- outputs --------------------------------------------------------------
     def _phi_eff(self):
@@ -298,54 +300,63 @@ class TubularDEAModel:
         self.time = t + h
 
     def _integrate(self, h, u, F_ext):
-        """Exact RC circuit plus adaptive Dormand-Prince 5(4) for the mechanics (see module doc)."""
+        """Exact RC circuit plus adaptive Dormand-Prince 5(4) for the mechanics (see module doc).
+
+        Hot path: plain floats, no per-stage function call for phi (d0 = 0 for
+        the ideal source makes phi = u), and the first stage reused (FSAL)
+        when the state and the force input are those the last step ended with.
+        """
         dyn = self.dyn
         p = dyn.p
         force = dyn.spring.force
         g, c, inv_m = p.g, p.c, 1.0 / p.m
-        ideal = self.electrical_model == "ideal"
-        phi0 = self.phi
-        tau = p.tau
-        d0 = phi0 - u
+        exp = math.exp
+        d0 = 0.0 if self.electrical_model == "ideal" else self.phi - u
+        inv_tau = 1.0 / p.tau
         rtol = self.cs_tolerance
         atol_x = rtol * p.L
         atol_v = rtol * p.L * 100.0  # 1/s: velocity scale L per 10 ms
-
-        def phi_at(s):
-            return u if ideal else u + d0 * math.exp(-s / tau)
-
-        def acc(x, v, s):
-            return g + (F_ext - force(x, phi_at(s)) - c * v) * inv_m
 
         x, v = self.x1, self.v
         s = 0.0
         hs = self._h if self._h is not None else min(h, 1e-3)
         hs = min(hs, h)
-        k1x, k1v = v, acc(x, v, 0.0)
+        fsal = self._fsal
+        if fsal is not None and fsal[0] == x and fsal[1] == v and fsal[2] == self.phi and fsal[3] == F_ext:
+            k1v = fsal[4]
+        else:
+            k1v = g + (F_ext - force(x, u + d0) - c * v) * inv_m
+        k1x = v
         n_reject = 0
         while s < h:
             last = s + hs >= h * (1.0 - 1e-12)
             if last:
                 hs = h - s
-            # stages (dx/dt = v, dv/dt = acc)
             x2 = x + hs * _A21 * k1x
             v2 = v + hs * _A21 * k1v
-            k2x, k2v = v2, acc(x2, v2, s + _C2 * hs)
+            k2x = v2
+            k2v = g + (F_ext - force(x2, u + d0 * exp(-(s + _C2 * hs) * inv_tau)) - c * v2) * inv_m
             x3 = x + hs * (_A31 * k1x + _A32 * k2x)
             v3 = v + hs * (_A31 * k1v + _A32 * k2v)
-            k3x, k3v = v3, acc(x3, v3, s + _C3 * hs)
+            k3x = v3
+            k3v = g + (F_ext - force(x3, u + d0 * exp(-(s + _C3 * hs) * inv_tau)) - c * v3) * inv_m
             x4 = x + hs * (_A41 * k1x + _A42 * k2x + _A43 * k3x)
             v4 = v + hs * (_A41 * k1v + _A42 * k2v + _A43 * k3v)
-            k4x, k4v = v4, acc(x4, v4, s + _C4 * hs)
+            k4x = v4
+            k4v = g + (F_ext - force(x4, u + d0 * exp(-(s + _C4 * hs) * inv_tau)) - c * v4) * inv_m
             x5 = x + hs * (_A51 * k1x + _A52 * k2x + _A53 * k3x + _A54 * k4x)
             v5 = v + hs * (_A51 * k1v + _A52 * k2v + _A53 * k3v + _A54 * k4v)
-            k5x, k5v = v5, acc(x5, v5, s + _C5 * hs)
+            k5x = v5
+            k5v = g + (F_ext - force(x5, u + d0 * exp(-(s + _C5 * hs) * inv_tau)) - c * v5) * inv_m
+            ph_end = u + d0 * exp(-(s + hs) * inv_tau)
             x6 = x + hs * (_A61 * k1x + _A62 * k2x + _A63 * k3x + _A64 * k4x + _A65 * k5x)
             v6 = v + hs * (_A61 * k1v + _A62 * k2v + _A63 * k3v + _A64 * k4v + _A65 * k5v)
-            k6x, k6v = v6, acc(x6, v6, s + hs)
+            k6x = v6
+            k6v = g + (F_ext - force(x6, ph_end) - c * v6) * inv_m
             xn = x + hs * (_B1 * k1x + _B3 * k3x + _B4 * k4x + _B5 * k5x + _B6 * k6x)
             vn = v + hs * (_B1 * k1v + _B3 * k3v + _B4 * k4v + _B5 * k5v + _B6 * k6v)
-            k7x, k7v = vn, acc(xn, vn, s + hs)
+            k7x = vn
+            k7v = g + (F_ext - force(xn, ph_end) - c * vn) * inv_m
             ex = hs * (_E1 * k1x + _E3 * k3x + _E4 * k4x + _E5 * k5x + _E6 * k6x + _E7 * k7x)
             ev = hs * (_E1 * k1v + _E3 * k3v + _E4 * k4v + _E5 * k5v + _E6 * k6v + _E7 * k7v)
             sx = atol_x + rtol * max(abs(x), abs(xn))
@@ -363,8 +374,10 @@ class TubularDEAModel:
                 if n_reject > 200:
                     raise ConvergenceError("internal integration: too many rejected sub-steps")
                 hs *= max(0.1, 0.9 * err ** -0.25)
-        self.x1, self.v = x, v
-        self.phi = u if ideal else u + d0 * math.exp(-h / tau)
+        phi = u + d0 * exp(-h * inv_tau)
+        self.x1, self.v, self.phi = x, v, phi
+        # k7 is the derivative at the new state for this F_ext: reusable while nothing changes.
+        self._fsal = (x, v, phi, F_ext, k1v)
 
     # -- state save / restore -------------------------------------------------------
     def _solver(self):
@@ -377,10 +390,10 @@ class TubularDEAModel:
     def get_state(self):
         solver = self._solver()
         warm = copy.deepcopy(solver._last) if solver is not None else None
-        return (self.time, self.x1, self.v, self.phi, self.u, self.F_ext, self._h, warm)
+        return (self.time, self.x1, self.v, self.phi, self.u, self.F_ext, self._h, self._fsal, warm)
 
     def set_state(self, state):
-        self.time, self.x1, self.v, self.phi, self.u, self.F_ext, self._h, warm = state
+        self.time, self.x1, self.v, self.phi, self.u, self.F_ext, self._h, self._fsal, warm = state
         solver = self._solver()
         if solver is not None:
             solver._last = copy.deepcopy(warm)

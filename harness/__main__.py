@@ -33,6 +33,9 @@ def main(argv=None):
     sc.add_argument("--duration", type=float, help="override the scene's duration (s)")
     sb = sub.add_parser("scene-bench", help="wall time per simulated second of each shipped scene and effect")
     sb.add_argument("--quick", action="store_true")
+    bb = sub.add_parser("bench", help="performance: cost per step against an empty FMU, start-up, real-time factor")
+    bb.add_argument("--json", action="store_true")
+    bb.add_argument("--quick", action="store_true")
     d = sub.add_parser("demo", help="the main job: build the FMUs and run the experiments")
     d.add_argument("--quick", action="store_true", help="60 s instead of 300 s for the 0.003 Hz sine")
     args = ap.parse_args(argv)
@@ -72,6 +75,10 @@ def main(argv=None):
 
         _ensure_fmus()
         scenes.print_bench(scenes.bench(quick=args.quick))
+    elif args.cmd == "bench":
+        from . import bench
+
+        bench.run(as_json=args.json, quick=args.quick)
     elif args.cmd == "demo":
         from . import demo
 

@@ -40,6 +40,8 @@ def run(repeat=50, as_json=False, rtol=1e-8):
     # a 1 ms step of a 10 mm/s motion: dx1 = 1e-5 m
     res["displacement_warm_ms"] = 1e3 * _median(lambda i: s.force(x1 + 1e-5 * (i % 2), phi), repeat)
     res["rtol"] = rtol
+    if as_json is None:
+        return res
     if as_json:
         print(json.dumps(res))
     else:

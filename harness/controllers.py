@@ -98,7 +98,9 @@ def hinf_mixsyn(G, suboptimality=0.005, order=2):
     gamma_opt = float(info[0])
     P = ct.augw(G, Ws, Wks)
     gamma = gamma_opt * (1.0 + suboptimality)
-    Ak, Bk, Ck, Dk = slycot.sb10fd(P.nstates, P.ninputs, P.noutputs, 1, 1, gamma, P.A, P.B, P.C, P.D)[:4]
+    # A generous workspace: slycot's automatic size for sb10fd can fall short and overrun the heap.
+    Ak, Bk, Ck, Dk = slycot.sb10fd(P.nstates, P.ninputs, P.noutputs, 1, 1, gamma, P.A, P.B, P.C, P.D,
+                                   ldwork=200_000)[:4]
     K = ct.ss(Ak, Bk, Ck, Dk)
     Kr = ct.balred(K, order)
     return K, Kr, gamma_opt, gamma

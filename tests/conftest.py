@@ -8,3 +8,20 @@ for sub in ("fmu_src", ""):
         sys.path.insert(0, p)
 
 GF = 9.80665e-3  # N per gram-force
+
+
+import subprocess
+
+import pytest
+
+
+@pytest.fixture(scope="session")
+def built_fmus():
+    """Build the FMUs once per test session into dist/, in a separate process.
+
+    (pythonfmu's builder imports the model module in-process; keeping it out of
+    the test process keeps the FMUs' embedded-Python state independent of it.)
+    """
+    subprocess.run([sys.executable, str(ROOT / "build_fmu.py")], check=True, cwd=ROOT,
+                   stdout=subprocess.DEVNULL)
+    return ROOT / "dist" / "TubularDEA.fmu", ROOT / "dist" / "TubularDEA_fmi3.fmu"

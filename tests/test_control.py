@@ -7,7 +7,6 @@ import pytest
 
 from tubular_dea import TABLE3, DynamicModel
 
-import build_fmu
 from harness import controllers as C
 from harness import experiments as E
 from harness.closed_loop import Experiment, LinearPlant, rms, run
@@ -15,8 +14,8 @@ from harness.runner import CoSimFMU
 
 
 @pytest.fixture(scope="module")
-def fmu2(tmp_path_factory):
-    return build_fmu.build(tmp_path_factory.mktemp("dist"), validate=False)[0]
+def fmu2(built_fmus):
+    return built_fmus[0]
 
 
 def test_rms_of_eq45_on_signals_with_known_rms():

@@ -11,15 +11,12 @@ from scipy.integrate import solve_ivp
 
 from tubular_dea import TABLE3, DynamicModel
 
-import build_fmu
 from harness.runner import CoSimFMU, StepDiscarded
 
 
 @pytest.fixture(scope="session")
-def fmus(tmp_path_factory):
-    out = tmp_path_factory.mktemp("dist")
-    built = build_fmu.build(out, validate=False)
-    return {"fmi2": built[0], "fmi3": built[1]}
+def fmus(built_fmus):
+    return {"fmi2": built_fmus[0], "fmi3": built_fmus[1]}
 
 
 @pytest.fixture(scope="session")

@@ -10,13 +10,12 @@ import pytest
 
 from tubular_dea import TABLE3, DynamicModel, analytic_linearization
 
-import build_fmu
 from harness import freqresp, linearize as L
 
 
 @pytest.fixture(scope="module")
-def fmus(tmp_path_factory):
-    return build_fmu.build(tmp_path_factory.mktemp("dist"), validate=False)
+def fmus(built_fmus):
+    return built_fmus
 
 
 @pytest.fixture(scope="module")

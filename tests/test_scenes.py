@@ -2,13 +2,12 @@
 import numpy as np
 import pytest
 
-import build_fmu
 from harness import scenes as S
 
 
 @pytest.fixture(scope="module", autouse=True)
-def fmus():
-    build_fmu.build(validate=False)  # scenes run the FMUs in dist/
+def fmus(built_fmus):
+    return built_fmus  # scenes run the FMUs in dist/
 
 
 def _scene(**changes):

@@ -1,0 +1,191 @@
+"""Performance benchmark (printed figures; exits non-zero only when the code errs, never on a timing).
+
+    python -m harness bench [--json] [--quick]
+
+All ratios are measured side by side in one process:
+
+* floor: an empty FMU built with the same wrapper (pythonfmu; one input, one
+  output, a do_step that does nothing), stepped by fmpy at 1 ms with the same
+  loop (set u, doStep, get x1) as the tubular DEA FMU at each shape model;
+* the shape solver: median warm-started displacement-controlled solve, and
+  the time to build the surrogate table;
+* start-up: instantiate + initialize of each FMU;
+* the paper's longest experiment (0.003 Hz sine, 300 s at 1 kHz) in closed
+  loop through the FMI 2.0 FMU: wall time and real-time factor;
+* model exchange: one derivative call, and a CVode run of the step scene.
+"""
+from __future__ import annotations
+
+import json
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+from .runner import CoSimFMU
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _floor_fmu(dest):
+    """Build the empty FMU in a separate process (the builder imports the model module in-process,
+    which, next to slycot, corrupted the heap at exit)."""
+    import subprocess
+    import sys
+
+    script = Path(__file__).parent / "floor" / "EmptyFloor.py"
+    subprocess.run([sys.executable, "-c", "import sys; from pythonfmu.builder import FmuBuilder; "
+                    "FmuBuilder.build_FMU(sys.argv[1], dest=sys.argv[2])", str(script), str(dest)],
+                   check=True, stdout=subprocess.DEVNULL)
+    return Path(dest) / "EmptyFloor.fmu"
+
+
+def _per_step(path, params=None, n=2000, inputs=("u",), output="x1", repeats=3):
+    """Median over repeats of the mean cost (us) of one set-input/doStep/get-output cycle."""
+    costs = []
+    with CoSimFMU(path, params or {}, {"u": 2000.0} if output == "x1" else {}) as f:
+        vr_in = f._vr(inputs[0])
+        vr_out = f._vr(output)
+        set_, get_ = (f.fmu.setReal, f.fmu.getReal) if not f.fmi3 else (f.fmu.setFloat64, f.fmu.getFloat64)
+        do = f.fmu.doStep
+        for _ in range(repeats):
+            t = f.time
+            t0 = time.perf_counter()
+            for k in range(n):
+                set_([vr_in], [2000.0 + 10.0 * (k & 1)])
+                do(t, 1e-3)
+                t += 1e-3
+                get_([vr_out])
+            costs.append((time.perf_counter() - t0) / n * 1e6)
+            f.time = t
+    return statistics.median(costs)
+
+
+def _startup(path, params=None, repeats=3):
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        f = CoSimFMU(path, params or {}, {"u": 2000.0})
+        times.append(time.perf_counter() - t0)
+        f.close()
+    return statistics.median(times)
+
+
+def run(as_json=False, quick=False):
+    from .__main__ import _ensure_fmus
+
+    _ensure_fmus()
+    res = {}
+    fmi2, fmi3 = ROOT / "dist" / "TubularDEA.fmu", ROOT / "dist" / "TubularDEA_fmi3.fmu"
+    n = 500 if quick else 2000
+    # The floor and the default fidelity side by side in one separate process: two different
+    # pythonfmu FMUs in one process next to slycot corrupt the heap at process exit.
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-m", "harness.bench", "--floor-pair", str(n)], check=True,
+                         capture_output=True, text=True, cwd=ROOT)
+    pair = json.loads(out.stdout.strip().splitlines()[-1])
+    res["floor_us_per_step"] = pair["floor"]
+    res["default_us_per_step"] = pair["default"]
+    res["ratio_to_floor"] = pair["default"] / pair["floor"]
+    res["fmi3_cs_us_per_step"] = _per_step(fmi3, {"shape_model": "cylinder"}, n=n)
+    for shape, nn in (("uniaxial", n), ("surrogate", n), ("exact", 50 if quick else 200)):
+        res[f"{shape}_us_per_step"] = _per_step(fmi2, {"shape_model": shape}, n=nn, repeats=1 if shape == "exact" else 3)
+    res["ideal_source_us_per_step"] = _per_step(fmi2, {"electrical_model": "ideal"}, n=n)
+    # shape solver
+    from . import bench_shape
+
+    shape = bench_shape.run(repeat=20 if quick else 50, as_json=None)
+    res["shape_solve_warm_ms"] = shape["displacement_warm_ms"]
+    res["shape_solve_cold_ms"] = shape["displacement_cold_ms"]
+    from tubular_dea import TABLE3
+    from tubular_dea.surrogate import build_table
+
+    t0 = time.perf_counter()
+    build_table(TABLE3, ne=12 if quick else 40, ns=12 if quick else 40)
+    res["surrogate_build_s"] = time.perf_counter() - t0
+    res["surrogate_build_table_size"] = "12x12" if quick else "40x40"
+    # start-up
+    res["startup_s"] = max(_startup(fmi2), _startup(fmi3))
+    res["startup_fmi2_s"], res["startup_fmi3_s"] = _startup(fmi2), _startup(fmi3)
+    res["startup_exact_s"] = _startup(fmi2, {"shape_model": "exact"})
+    # the paper's longest experiment
+    from . import experiments as E
+    from .closed_loop import run as close_loop
+    from .scenes import SCENES_DIR, _experiment, load
+
+    scene = load(SCENES_DIR / "paper_sine_0.003Hz.toml")
+    if quick:
+        scene = scene.with_changes(duration=30.0)
+    make, info = E.design("cylinder")
+    with CoSimFMU(fmi2, {"shape_model": "cylinder"}, {"u": E.U_BIAS}) as fmu:
+        t0 = time.perf_counter()
+        r = close_loop(fmu, make("slow")["PI spec FMU"], _experiment(scene), info["x_op_m"], E.U_BIAS)
+        wall = time.perf_counter() - t0
+    res["paper_300s_wall_s"] = wall * (300.0 / scene["duration"])
+    res["rtf_paper_300s"] = 300.0 / res["paper_300s_wall_s"]
+    res["paper_300s_status"] = r.status
+    # model exchange
+    res.update(_model_exchange(fmi3, quick))
+    if as_json:
+        print(json.dumps(res))
+    else:
+        for k, v in res.items():
+            print(f"  {k:28s} {v:12.4g}" if isinstance(v, float) else f"  {k:28s} {v}")
+    return res
+
+
+def _model_exchange(fmi3, quick):
+    from fmpy import extract, read_model_description, simulate_fmu
+    from fmpy.fmi3 import FMU3Model
+
+    md = read_model_description(str(fmi3))
+    d = extract(str(fmi3))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu = FMU3Model(guid=md.guid, unzipDirectory=d, modelIdentifier=md.modelExchange.modelIdentifier,
+                    instanceName="bench")
+    fmu.instantiate()
+    fmu.enterInitializationMode()
+    fmu.setFloat64([vr["u"]], [2000.0])
+    fmu.exitInitializationMode()
+    fmu.enterContinuousTimeMode()
+    from ctypes import c_double
+
+    n = 1000 if quick else 5000
+    buf = (c_double * 3)()
+    states = (c_double * 3)()
+    fmu.getContinuousStates(states, 3)
+    t0 = time.perf_counter()
+    for k in range(n):
+        fmu.setContinuousStates(states, 3)
+        fmu.getContinuousStateDerivatives(buf, 3)
+    per_call = (time.perf_counter() - t0) / n * 1e6
+    fmu.terminate()
+    fmu.freeInstance()
+    t0 = time.perf_counter()
+    simulate_fmu(str(fmi3), fmi_type="ModelExchange", solver="CVode", stop_time=2.0, output_interval=1e-3,
+                 start_values={"u": 2000.0}, relative_tolerance=1e-8)
+    return {"me_derivative_us": per_call, "me_cvode_step_scene_s": time.perf_counter() - t0}
+
+
+def floor_pair(n):
+    """Floor and default fidelity, interleaved in this process: {'floor': us, 'default': us}."""
+    fmi2 = ROOT / "dist" / "TubularDEA.fmu"
+    with tempfile.TemporaryDirectory() as tmp:
+        floor = _floor_fmu(tmp)
+        f, d = [], []
+        for _ in range(3):
+            f.append(_per_step(floor, n=n, output="y", repeats=1))
+            d.append(_per_step(fmi2, {"shape_model": "cylinder"}, n=n, repeats=1))
+    return {"floor": statistics.median(f), "default": statistics.median(d)}
+
+
+if __name__ == "__main__":
+    import os
+    import sys
+
+    if sys.argv[1:2] == ["--floor-pair"]:
+        sys.path.insert(0, str(ROOT))
+        print(json.dumps(floor_pair(int(sys.argv[2]))), flush=True)
+        os._exit(0)  # skip the teardown of two pythonfmu libraries (see run())
