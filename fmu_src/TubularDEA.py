@@ -62,7 +62,7 @@ class TubularDEA(Fmi2Slave):
             self.model.step(current_time, step_size)
         except StepRejected as exc:
             # pythonfmu can only return fmi2Discard (False) short of fmi2Fatal.
-            self.log(str(exc), Fmi2Status.error if self.model.error else Fmi2Status.discard)
+            self.log(str(exc), Fmi2Status.error if exc.error else Fmi2Status.discard)
             return False
         return True
 

@@ -85,7 +85,7 @@ class TubularDEA(Fmi3Slave, ModelExchange):
         try:
             self.model.step(current_time, step_size)
         except StepRejected as exc:
-            if self.model.error is not None:
+            if exc.error:
                 self.log(str(exc), Fmi3Status.error)
                 return Fmi3StepResult(status=Fmi3Status.error)
             self.log(str(exc), Fmi3Status.discard)

@@ -135,7 +135,15 @@ _E1, _E3, _E4, _E5, _E6, _E7 = (71 / 57600, -71 / 16695, 71 / 1920, -17253 / 339
 
 
 class StepRejected(Exception):
-    """A communication step the physics cannot take; the state is left as it was."""
+    """A communication step the physics cannot take; the state is left as it was.
+
+    ``error`` marks a step refused because the instance cannot step at all
+    (failed or missing initialization): FMI 3 returns Error for it, not Discard.
+    """
+
+    def __init__(self, message, error=False):
+        super().__init__(message)
+        self.error = error
 
 
 class TubularDEAModel:
@@ -278,7 +286,9 @@ class TubularDEAModel:
     def step(self, t, h):
         """Advance from t to t + h. Raises StepRejected (state unchanged) if the physics cannot."""
         if self.error is not None:
-            raise StepRejected(self.error)
+            raise StepRejected(self.error, error=True)
+        if self.dyn is None:
+            raise StepRejected("doStep called before initialization (exitInitializationMode)", error=True)
         u, F_ext = self.u, self.F_ext
         if not (math.isfinite(u) and math.isfinite(F_ext)):
             raise StepRejected(f"non-finite input at t = {t:.6g} s: u = {u!r}, F_ext = {F_ext!r}")
