@@ -59,7 +59,7 @@ def surrogate_table() -> Path:
     if not path.exists():
         CACHE.mkdir(exist_ok=True)
         t0 = time.perf_counter()
-        table = build_table(TABLE3)
+        table = build_table(TABLE3, ne=40, ns=40)
         table.save(path)
         worst_abs, worst_rel = SurrogateSpring(TABLE3, table).worst_error(n=200)
         print(f"surrogate table: {table.t.size} exact solutions in {time.perf_counter() - t0:.1f} s; "

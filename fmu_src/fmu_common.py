@@ -106,6 +106,10 @@ VARIABLES = (
     Var("phi_0", "real", "parameter", "fixed", 0.0, "V", "Initial phi when init_equilibrium is false"),
     Var("cs_tolerance", "real", "parameter", "fixed", 1e-8, "1",
         "Co-simulation: relative tolerance of the internal Dormand-Prince 5(4) integration"),
+    Var("shape_rtol", "real", "parameter", "fixed", 1e-10, "1",
+        "Exact shape model: tolerance of the shape solver (Chebyshev coefficient tail)"),
+    Var("surrogate_points", "integer", "parameter", "fixed", 40, None,
+        "Surrogate: table points per axis; other than the shipped 40 builds a table at initialization"),
     # model exchange derivatives
     Var("der_x1", "real", "local", "continuous", None, "m/s", "Derivative of x1", derivative_of="x1", me_only=True),
     Var("der_v", "real", "local", "continuous", None, "m/s2", "Derivative of v", derivative_of="v", me_only=True),
@@ -114,6 +118,7 @@ VARIABLES = (
 
 PHYSICAL = ("R", "H", "L", "mu", "eps", "m", "c", "tau", "g")
 SURROGATE_TABLE = "surrogate_table.npz"  # in the FMU's resources, built by build_fmu.py
+SURROGATE_POINTS = 40  # per axis, the shipped table
 STATES = ("x1", "v", "phi")
 
 DEFAULT_EXPERIMENT = dict(start_time=0.0, stop_time=2.0, step_size=1e-3, tolerance=1e-8)
@@ -195,11 +200,21 @@ class TubularDEAModel:
         for name in ("u", "F_ext"):
             if not math.isfinite(getattr(self, name)):
                 raise ValueError(f"input {name} must be finite, got {getattr(self, name)!r}")
+        if not (isinstance(self.shape_rtol, float) and 1e-14 <= self.shape_rtol <= 1e-4):
+            raise ValueError(f"parameter shape_rtol must be in [1e-14, 1e-4], got {self.shape_rtol!r}")
+        if not (isinstance(self.surrogate_points, int) and 6 <= self.surrogate_points <= 80):
+            raise ValueError(f"parameter surrogate_points must be an integer in [6, 80], got {self.surrogate_points!r}")
         kwargs = {}
-        if self.shape_model == "surrogate" and self.resources:
-            table = Path(self.resources) / SURROGATE_TABLE
-            if table.exists():
-                kwargs["path"] = table  # else built at initialization (a few seconds)
+        if self.shape_model == "exact":
+            kwargs["rtol"] = self.shape_rtol
+        elif self.shape_model == "surrogate":
+            table = Path(self.resources) / SURROGATE_TABLE if self.resources else None
+            if self.surrogate_points == SURROGATE_POINTS and table is not None and table.exists():
+                kwargs["path"] = table
+            else:  # another resolution (or no shipped table): built now, a few seconds
+                from tubular_dea.surrogate import build_table
+
+                kwargs["table"] = build_table(params, ne=self.surrogate_points, ns=self.surrogate_points)
         self.dyn = DynamicModel(params, self.shape_model, self.electrical_model, **kwargs)
         if self.init_equilibrium:
             phi = self.u

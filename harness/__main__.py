@@ -36,6 +36,9 @@ def main(argv=None):
     bb = sub.add_parser("bench", help="performance: cost per step against an empty FMU, start-up, real-time factor")
     bb.add_argument("--json", action="store_true")
     bb.add_argument("--quick", action="store_true")
+    ac = sub.add_parser("accuracy", help="work-precision study: error against wall time per simulated second")
+    ac.add_argument("--quick", action="store_true", help="reduced sweep (under two minutes)")
+    ac.add_argument("--jobs", type=int, default=2, help="parallel processes")
     d = sub.add_parser("demo", help="the main job: build the FMUs and run the experiments")
     d.add_argument("--quick", action="store_true", help="60 s instead of 300 s for the 0.003 Hz sine")
     args = ap.parse_args(argv)
@@ -79,6 +82,10 @@ def main(argv=None):
         from . import bench
 
         bench.run(as_json=args.json, quick=args.quick)
+    elif args.cmd == "accuracy":
+        from . import accuracy
+
+        accuracy.run(quick=args.quick, jobs=args.jobs)
     elif args.cmd == "demo":
         from . import demo
 
