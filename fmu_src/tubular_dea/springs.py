@@ -28,6 +28,15 @@ def _check_static(e: float, F: float, phi: float) -> None:
         raise SlackMembraneError(f"load {F:.6g} N is not positive: the membrane would be slack")
 
 
+def central_gradient(force, x1, phi, voltage_scale, h=1e-7):
+    """(F, dF/dx1, dF/dphi) of a smooth force(x1, phi) by central differences."""
+    F = force(x1, phi)
+    dx = h * x1
+    dp = h * max(abs(phi), voltage_scale * 1e-3)
+    return (F, (force(x1 + dx, phi) - force(x1 - dx, phi)) / (2 * dx),
+            (force(x1, phi + dp) - force(x1, phi - dp)) / (2 * dp))
+
+
 class _ClosedForm:
     """Common constants of the closed-form springs."""
 
@@ -110,16 +119,11 @@ class UniaxialSpring(_ClosedForm):
         t = lam - 1.0 / (lam ** 3 * rho2) - e * lam * rho2
         return self._fs * t if t > 0.0 else 0.0
 
-    def force_and_gradient(self, x1: float, phi: float, h: float = 1e-7):
-        F = self.force(x1, phi)
-        if F == 0.0:
+    def force_and_gradient(self, x1: float, phi: float):
+        if self.force(x1, phi) == 0.0:
             return 0.0, 0.0, 0.0
         # Central differences: the closed form is cheap and smooth where taut.
-        dx = h * x1
-        dF_dx1 = (self.force(x1 + dx, phi) - self.force(x1 - dx, phi)) / (2 * dx)
-        dp = h * max(abs(phi), self.p.voltage_scale * 1e-3)
-        dF_dphi = (self.force(x1, phi + dp) - self.force(x1, phi - dp)) / (2 * dp)
-        return F, dF_dx1, dF_dphi
+        return central_gradient(self.force, x1, phi, self.p.voltage_scale)
 
     def equilibrium(self, F: float, phi: float) -> float:
         """x1 on the rising branch where F_el = F; PullInError above the largest force."""

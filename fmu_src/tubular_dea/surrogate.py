@@ -150,13 +150,10 @@ class SurrogateSpring:
         s = (lam - lo) / (hi - lo)
         return self._fs * float(self._spline.ev(e, s))
 
-    def force_and_gradient(self, x1: float, phi: float, h: float = 1e-7):
-        F = self.force(x1, phi)
-        dx = h * x1
-        dF_dx1 = (self.force(x1 + dx, phi) - self.force(x1 - dx, phi)) / (2 * dx)
-        dp = h * max(abs(phi), self.p.voltage_scale * 1e-3)
-        dF_dphi = (self.force(x1, phi + dp) - self.force(x1, phi - dp)) / (2 * dp)
-        return F, dF_dx1, dF_dphi
+    def force_and_gradient(self, x1: float, phi: float):
+        from .springs import central_gradient
+
+        return central_gradient(self.force, x1, phi, self.p.voltage_scale)
 
     def equilibrium(self, F: float, phi: float) -> float:
         from scipy.optimize import brentq
