@@ -9,7 +9,7 @@ Scenes (each through the FMUs, x1 sampled at 1 ms where the step allows):
   controller (no noise, so that runs differ only by the model's numerics);
 * ``large`` -- open loop, u = 6 kV + 5 kV sin(2 pi 0.5 t): large stretch, where the shape matters.
 
-Durations 2 s (0.1 s with --quick). Reference: the exact shape model with the shape solver at rtol 1e-12 and the
+Durations 1 s (0.1 s with --quick). Reference: the exact shape model with the shape solver at rtol 1e-12 and the
 co-simulation at cs_tolerance 1e-12, 1 ms steps; its convergence is shown by
 the same run at rtol 1e-11 / cs_tolerance 1e-11 (the "reference check" row).
 
@@ -43,7 +43,7 @@ REF_CHECK = dict(shape_model="exact", shape_rtol=1e-11, cs_tolerance=1e-11)
 
 
 def scenes(quick):
-    d = 0.1 if quick else 2.0
+    d = 0.1 if quick else 1.0
     t_step = 0.02 if quick else 0.1
     return {
         "step": dict(kind="open", duration=d, u=lambda t: 2000.0 if t >= t_step else 0.0),

@@ -22,6 +22,7 @@ cubic splines in e. Outside [0, e_max] the exact solver is called too.
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from dataclasses import dataclass
 
 import numpy as np
@@ -110,9 +111,10 @@ class SurrogateSpring:
         self._inv_L = 1.0 / params.L
         self._e_max = float(table.e[-1])
         self._spline = RectBivariateSpline(table.e, table.s, table.t, kx=3, ky=3)
-        self._lo = CubicSpline(table.e, table.lam_lo)
-        self._hi = CubicSpline(table.e, table.lam_hi)
-        self._dlo = CubicSpline(table.e, table.dt_lo)
+        self._lo = _PlainCubic(CubicSpline(table.e, table.lam_lo))
+        self._hi = _PlainCubic(CubicSpline(table.e, table.lam_hi))
+        self._dlo = _PlainCubic(CubicSpline(table.e, table.dt_lo))
+        self._bicubic = _PlainBicubic(self._spline)
         self._exact = None
         self._rtol = rtol
 
@@ -139,16 +141,16 @@ class SurrogateSpring:
         lam = x1 * self._inv_L
         if e > self._e_max:
             return self._exact_force(x1, phi)
-        lo = float(self._lo(e))
+        lo = self._lo(e)
         if lam < lo:
             # Near-slack band: continue linearly from the table's lower end to zero.
-            t = T_FLOOR + float(self._dlo(e)) * (lam - lo)
+            t = T_FLOOR + self._dlo(e) * (lam - lo)
             return self._fs * t if t > 0.0 else 0.0
-        hi = float(self._hi(e))
+        hi = self._hi(e)
         if lam > hi:
             return self._exact_force(x1, phi)
         s = (lam - lo) / (hi - lo)
-        return self._fs * float(self._spline.ev(e, s))
+        return self._fs * self._bicubic(e, s)
 
     def force_and_gradient(self, x1: float, phi: float):
         from .springs import central_gradient
@@ -192,3 +194,58 @@ class SurrogateSpring:
             worst_abs = max(worst_abs, err)
             worst_rel = max(worst_rel, err / max(F_ex, T_FLOOR * self._fs))
         return worst_abs, worst_rel
+
+
+class _PlainCubic:
+    """A scipy CubicSpline evaluated in plain floats (the hot path: ~1 us, not ~5 us)."""
+
+    def __init__(self, spline):
+        self.x = [float(v) for v in spline.x]
+        self.c = [[float(v) for v in col] for col in spline.c.T]
+        self.n = len(self.x) - 2
+
+    def __call__(self, x):
+        i = min(max(bisect_right(self.x, x) - 1, 0), self.n)
+        d = x - self.x[i]
+        c0, c1, c2, c3 = self.c[i]
+        return ((c0 * d + c1) * d + c2) * d + c3
+
+
+class _PlainBicubic:
+    """A scipy RectBivariateSpline (cubic x cubic) as piecewise bicubic polynomials in plain floats.
+
+    Within each knot span the spline is one bicubic polynomial; its 16
+    coefficients are fitted exactly from 4 x 4 samples of the spline at
+    build time, so evaluation is two bisections and a Horner scheme (~2 us
+    against ~5 us for scipy's ev) with the spline's own values to rounding.
+    """
+
+    def __init__(self, spline):
+        ux = np.unique(spline.tck[0])
+        uy = np.unique(spline.tck[1])
+        frac = np.array([0.0, 1.0 / 3.0, 2.0 / 3.0, 1.0])
+        hx, hy = np.diff(ux), np.diff(uy)
+        xs = (ux[:-1, None] + hx[:, None] * frac).ravel()
+        ys = (uy[:-1, None] + hy[:, None] * frac).ravel()
+        V = spline(xs, ys).reshape(len(hx), 4, len(hy), 4)
+        Ax = np.linalg.inv(np.vander(frac, 4, increasing=True)[None] * (hx[:, None, None] ** np.arange(4)))
+        Ay = np.linalg.inv(np.vander(frac, 4, increasing=True)[None] * (hy[:, None, None] ** np.arange(4)))
+        C = np.einsum("iab,ibjc,jdc->ijad", Ax, V, Ay)  # C[i, j, a, d]: coefficient of dx^a dy^d
+        self.ux = [float(v) for v in ux]
+        self.uy = [float(v) for v in uy]
+        self.C = [[[float(v) for v in C[i, j].ravel()] for j in range(len(hy))] for i in range(len(hx))]
+        self.nx, self.ny = len(hx) - 1, len(hy) - 1
+
+    def __call__(self, x, y):
+        i = bisect_right(self.ux, x) - 1
+        i = 0 if i < 0 else (self.nx if i > self.nx else i)
+        j = bisect_right(self.uy, y) - 1
+        j = 0 if j < 0 else (self.ny if j > self.ny else j)
+        dx = x - self.ux[i]
+        dy = y - self.uy[j]
+        c = self.C[i][j]
+        p0 = ((c[3] * dy + c[2]) * dy + c[1]) * dy + c[0]
+        p1 = ((c[7] * dy + c[6]) * dy + c[5]) * dy + c[4]
+        p2 = ((c[11] * dy + c[10]) * dy + c[9]) * dy + c[8]
+        p3 = ((c[15] * dy + c[14]) * dy + c[13]) * dy + c[12]
+        return ((p3 * dx + p2) * dx + p1) * dx + p0
