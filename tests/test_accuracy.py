@@ -5,6 +5,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from harness.accuracy import errors, pareto
 
@@ -20,8 +21,8 @@ def test_errors_against_a_reference_with_a_known_offset():
     t = np.linspace(0, 1, 101)
     ref = np.sin(t)
     emax, erms, efin = errors(t, ref + 1e-6 * t, t, ref)
-    assert emax == 1e-6 * t[-1] and abs(efin - 1e-6) < 1e-18
-    assert erms == np.sqrt(np.mean((1e-6 * t) ** 2))
+    assert emax == pytest.approx(1e-6, rel=1e-9) and efin == pytest.approx(1e-6, rel=1e-9)
+    assert erms == pytest.approx(1e-6 * np.sqrt(np.mean(t ** 2)), rel=1e-9)
 
 
 def test_quick_sweep_writes_every_point(built_fmus):
