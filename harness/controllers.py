@@ -129,7 +129,6 @@ def pid_for_spec(G, settling=2.0, n_filter=None):
     overshoot. The smallest gain meeting the settling time (2 % band) with
     a margin is returned as PIDGains (kd = 0).
     """
-    poles = np.sort(np.real(G.poles()))
     real_poles = [p for p in G.poles() if abs(p.imag) < 1e-9]
     a = -float(max(np.real(real_poles)))  # the RC pole (slowest real pole)
     dc_mech = float(ct.dcgain(G)) * a  # G(0) a: DC gain of the part without the RC pole

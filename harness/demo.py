@@ -8,7 +8,6 @@ import sys
 import time
 from pathlib import Path
 
-import control as ct
 import numpy as np
 
 from . import controllers as C

@@ -32,7 +32,7 @@ from tqdm import tqdm
 from tubular_dea import TABLE3, DynamicModel
 
 from . import controllers as C
-from .closed_loop import Experiment, run
+from .closed_loop import run
 from .common import OUT, pyplot, write_csv
 from .runner import CoSimFMU
 

@@ -18,7 +18,6 @@ Both give A, B, C, D of eq 32 (python-control StateSpace) and f1, f2, f3,
 from __future__ import annotations
 
 import json
-import math
 import shutil
 from pathlib import Path
 

@@ -117,10 +117,7 @@ class CoSimFMU:
     def step(self, h):
         """doStep from the current time by h; raises StepDiscarded on Discard or Error."""
         try:
-            if self.fmi3:
-                self.fmu.doStep(currentCommunicationPoint=self.time, communicationStepSize=h)
-            else:
-                self.fmu.doStep(currentCommunicationPoint=self.time, communicationStepSize=h)
+            self.fmu.doStep(currentCommunicationPoint=self.time, communicationStepSize=h)
         except FMICallException as exc:
             raise StepDiscarded(exc.status, self.time) from None
         self.time += h

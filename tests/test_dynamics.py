@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from conftest import GF
 from tubular_dea import TABLE3, DynamicModel, ShapeSolver, analytic_linearization
 from tubular_dea.dynamics import PAPER, paper_eq37
 

@@ -8,7 +8,6 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
-from conftest import GF
 from tubular_dea import TABLE3, DynamicModel, ShapeSolver
 from tubular_dea.errors import DomainError
 

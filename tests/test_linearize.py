@@ -8,7 +8,7 @@ import control as ct
 import numpy as np
 import pytest
 
-from tubular_dea import TABLE3, DynamicModel, analytic_linearization
+from tubular_dea import TABLE3, DynamicModel
 
 from harness import freqresp, linearize as L
 

@@ -1,10 +1,9 @@
 """Parameters and the material law (eqs 17-20, 24)."""
-import math
 
 import numpy as np
 import pytest
 
-from tubular_dea import TABLE1, TABLE3, Parameters, preset
+from tubular_dea import TABLE1, TABLE3, preset
 from tubular_dea.errors import NoPositiveRootError
 from tubular_dea.material import NEO_HOOKEAN, neo_hookean_eqs_18_20, positive_quartic_root, potential, stresses
 

@@ -64,7 +64,7 @@ from .errors import (
     ShapeFamilyEndError,
     SlackMembraneError,
 )
-from .material import NEO_HOOKEAN, potential, positive_quartic_root, stresses
+from .material import NEO_HOOKEAN, positive_quartic_root, stresses
 from .params import Parameters
 
 HALF_PI = 0.5 * math.pi
@@ -193,7 +193,6 @@ class _State:
     t: float
     zeta: float  # half length z(L/2)/R
     e: float
-    jac_lu: tuple | None = None  # (J, ...) of the last Newton iteration
     dt_dzeta: float = float("nan")
     dt_de: float = float("nan")
     dy: np.ndarray | None = None  # d(rho, theta, lam, t)/d(zeta, e), shape (3n+4, 2)
@@ -925,7 +924,6 @@ def track_lambda1_eq26(sol: ShapeSolution, params: Parameters, n_out: int = 400)
 
     p = params
     st = sol.state
-    n = st.n
     half = 0.5 * p.L / p.R
     a_rho = cheb_coefficients(st.rho)
     a_th = cheb_coefficients(st.theta)
