@@ -29,7 +29,7 @@ import control as ct
 import numpy as np
 from tqdm import tqdm
 
-from tubular_dea import TABLE3, DynamicModel
+from tubular_dea import TABLE3, DynamicModel, Linearization
 
 from . import controllers as C
 from .closed_loop import run
@@ -84,7 +84,7 @@ def design(shape_model="cylinder", params=TABLE3):
 def linear_checks(info_fmu):
     """Stability of each continuous loop on eq 38 and on the FMU's linearization, and step specs."""
     G_paper = C.paper_plant()
-    G_fmu = C.plant_from_linearization(DynamicModel(TABLE3).jacobian(info_fmu["x_op_m"], U_BIAS))
+    G_fmu = C.plant_from_linearization(Linearization(**info_fmu["linearization"]))
     K_full, K_red, _, _ = C.hinf_mixsyn(G_fmu)
     candidates = {
         "PID eq40": C.pid_eq40().tf(),

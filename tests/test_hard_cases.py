@@ -90,11 +90,11 @@ def test_slack_membrane_free_flight_then_caught(fmu2):
     F = rows[:, 5]
     slack = F == 0.0
     assert slack[:5].all()  # thrown from above the natural length: no force
-    # free flight: the acceleration is g while slack (from the recorded velocity)
+    # free flight: while slack only gravity and damping act, dv/dt = g - c v/m
     v = rows[:, 4]
-    k = np.nonzero(slack)[0]
-    k = k[k < len(v) - 1][:20]
-    assert np.allclose(np.diff(v)[k] / 1e-3, TABLE3.g + TABLE3.c * 0.3 / TABLE3.m * 0, rtol=0.5)
+    k = np.nonzero(slack[:-1] & slack[1:])[0][:20]
+    v_mid = 0.5 * (v[k] + v[k + 1])
+    assert np.allclose(np.diff(v)[k] / 1e-3, TABLE3.g - TABLE3.c * v_mid / TABLE3.m, rtol=1e-4)
     assert not slack[-100:].any()  # caught again: the membrane carries the load
     assert F[-1] == pytest.approx(TABLE3.m * TABLE3.g, rel=0.05)
 

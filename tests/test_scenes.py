@@ -77,5 +77,5 @@ def test_shape_solve_counter_stays_at_zero_unless_the_shape_is_needed():
 def test_a_closed_loop_scene_runs():
     scene = S.load(S.SCENES_DIR / "paper_step_taps.toml").with_changes(
         duration=1.5, **{"control.controllers": ["PI spec FMU"]})
-    (summary,) = S.run_scene(scene, out=None) if False else S.run_closed_loop(scene)
+    (summary,) = S.run_closed_loop(scene)
     assert summary["status"] == "ok" and summary["rms_error_m"] < 1e-4
