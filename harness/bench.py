@@ -28,8 +28,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def _floor_fmu(dest):
-    """Build the empty FMU in a separate process (the builder imports the model module in-process,
-    which, next to slycot, corrupted the heap at exit)."""
+    """Build the empty FMU in a separate process (pythonfmu's builder imports the model module)."""
     import subprocess
     import sys
 
@@ -78,8 +77,8 @@ def run(as_json=False, quick=False):
     res = {}
     fmi2, fmi3 = ROOT / "dist" / "TubularDEA.fmu", ROOT / "dist" / "TubularDEA_fmi3.fmu"
     n = 500 if quick else 2000
-    # The floor and the default fidelity side by side in one separate process: two different
-    # pythonfmu FMUs in one process next to slycot corrupt the heap at process exit.
+    # The floor and the default fidelity side by side in one separate process, which loads
+    # no slycot: pythonfmu's heap corruption then cannot abort it at exit (see harness.__main__).
     import subprocess
     import sys
 
@@ -188,4 +187,4 @@ if __name__ == "__main__":
     if sys.argv[1:2] == ["--floor-pair"]:
         sys.path.insert(0, str(ROOT))
         print(json.dumps(floor_pair(int(sys.argv[2]))), flush=True)
-        os._exit(0)  # skip the teardown of two pythonfmu libraries (see run())
+        os._exit(0)  # skip native exit-time finalizers (see harness.__main__._exit)

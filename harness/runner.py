@@ -16,6 +16,7 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
 DISCARD, ERROR = 2, 3
+_KEEP_ALIVE = []  # FMI 2 callback structs handed to fmpy's native logger proxy
 
 
 class StepDiscarded(RuntimeError):
@@ -80,6 +81,9 @@ class CoSimFMU:
         cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         addLoggerProxy(byref(cb))  # formats the variadic FMI 2 message
+        # The native proxy keeps pointers into these ctypes objects beyond the instance's
+        # life; freeing them corrupted the heap (seen as an abort at process exit).
+        _KEEP_ALIVE.append(cb)
         return cb
 
     # -- values ------------------------------------------------------------------
