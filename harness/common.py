@@ -1,11 +1,30 @@
-"""Small helpers shared by the harness commands."""
+"""Small helpers and constants shared by the harness commands (one place for each)."""
 from __future__ import annotations
 
 import csv
+import subprocess
+import sys
 from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+DIST = ROOT / "dist"
+#: The FMUs that build_fmu.py writes, by kind.
+FMU_PATHS = {"fmi2": DIST / "TubularDEA.fmu", "fmi3": DIST / "TubularDEA_fmi3.fmu"}
 
 GF = 9.80665e-3  # N per gram-force
 OUT = Path("out")
+
+#: The paper's operating point (section 3.3: x3 = 2000 V) and the amplifier's range.
+U_BIAS = 2000.0
+U_MIN, U_MAX = 0.0, 10000.0
+
+
+def ensure_fmus(quiet=False):
+    """Build the FMUs with build_fmu.py (in a separate process) unless they are all in dist/."""
+    if not all(p.exists() for p in FMU_PATHS.values()):
+        subprocess.run([sys.executable, str(ROOT / "build_fmu.py")], check=True, cwd=ROOT,
+                       stdout=subprocess.DEVNULL if quiet else None)
+    return FMU_PATHS
 
 
 def write_csv(path: Path, header, rows) -> Path:
