@@ -53,8 +53,9 @@ def surrogate_table() -> Path:
     from tubular_dea.surrogate import SurrogateSpring, build_table
 
     h = hashlib.sha256()
-    for name in ("material.py", "shape.py", "surrogate.py", "params.py"):
-        h.update((SRC / "tubular_dea" / name).read_bytes())
+    for source in sorted((SRC / "tubular_dea").glob("*.py")):  # every file of the core that may produce it
+        h.update(source.name.encode())
+        h.update(source.read_bytes())
     path = CACHE / f"surrogate_{h.hexdigest()[:16]}.npz"
     if not path.exists():
         CACHE.mkdir(exist_ok=True)

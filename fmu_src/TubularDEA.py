@@ -11,7 +11,7 @@ from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Intege
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
-from fmu_common import DEFAULT_EXPERIMENT, DESCRIPTION, UNITS, VARIABLES, StepRejected, TubularDEAModel
+from fmu_common import DEFAULT_EXPERIMENT, DESCRIPTION, UNITS, VARIABLES, VERSION, StepRejected, TubularDEAModel
 
 _KINDS = {"real": Real, "string": String, "boolean": Boolean, "integer": Integer}
 _OUT_GETTERS = {"phi": "phi_out"}
@@ -21,12 +21,13 @@ class TubularDEA(Fmi2Slave):
     author = "tubular-dea project"
     description = DESCRIPTION
     license = "MIT"
-    version = "0.1.0"
+    version = VERSION
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.model = TubularDEAModel()
         self.model.resources = self.resources
+        self.model.report = lambda message: self.log(message, Fmi2Status.error)
         self.default_experiment = DefaultExperiment(**DEFAULT_EXPERIMENT)
         self._units = {}
         for var in VARIABLES:
@@ -41,7 +42,7 @@ class TubularDEA(Fmi2Slave):
             causality=getattr(Fmi2Causality, var.causality),
             variability=getattr(Fmi2Variability, var.variability),
             description=var.description,
-            getter=lambda a=attr: getattr(model, a),
+            getter=model.getter(attr),
         )
         if var.causality in ("parameter", "input"):
             kw["setter"] = lambda value, n=var.name: setattr(model, n, value)

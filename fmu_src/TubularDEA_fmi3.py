@@ -20,7 +20,16 @@ from pythonfmu3.enums import Fmi3Initial
 from pythonfmu3.modelexchange import ModelExchange
 from pythonfmu3.unit import Unit
 
-from fmu_common import DEFAULT_EXPERIMENT, DESCRIPTION, UNITS, VARIABLES, StepRejected, TubularDEAModel
+from fmu_common import (
+    DEFAULT_EXPERIMENT,
+    DESCRIPTION,
+    STATES,
+    UNITS,
+    VARIABLES,
+    VERSION,
+    StepRejected,
+    TubularDEAModel,
+)
 
 _KINDS = {"real": Float64, "string": String, "boolean": Boolean, "integer": Int32}
 _OUT_GETTERS = {"phi": "phi_out"}
@@ -33,9 +42,10 @@ class TubularDEA(Fmi3Slave, ModelExchange):
         super().__init__(**kwargs)
         self.description = DESCRIPTION
         self.license = "MIT"
-        self.version = "0.1.0"
+        self.version = VERSION
         self.model = TubularDEAModel()
         self.model.resources = self.resources
+        self.model.report = lambda message: self.log(message, Fmi3Status.error)
         self.time = 0.0
         self.default_experiment = DefaultExperiment(**DEFAULT_EXPERIMENT)
         self.register_units([Unit(name, **exps) for name, exps in UNITS.items()
@@ -58,16 +68,16 @@ class TubularDEA(Fmi3Slave, ModelExchange):
             description=var.description,
         )
         if var.derivative_of:
-            i = ("x1", "v", "phi").index(var.derivative_of)
+            i = STATES.index(var.derivative_of)
             kw["getter"] = lambda i=i: self._derivatives()[i]
             kw["derivative"] = vr[var.derivative_of]
         elif var.causality == "output":
-            kw["getter"] = lambda a=attr: getattr(model, a)
-            if var.name in ("x1", "v", "phi"):
+            kw["getter"] = model.getter(attr)
+            if var.name in STATES:
                 # continuous states: the importer may set them (model exchange)
                 kw["setter"] = lambda value, n=var.name: setattr(model, n, value)
         else:
-            kw["getter"] = lambda a=attr: getattr(model, a)
+            kw["getter"] = model.getter(attr)
             kw["setter"] = lambda value, n=var.name: setattr(model, n, value)
         if var.causality == "parameter":
             kw["initial"] = Fmi3Initial.exact

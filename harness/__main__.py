@@ -4,17 +4,12 @@ from __future__ import annotations
 import argparse
 import sys
 
+from tubular_dea import SHAPE_MODELS
 
-def _ensure_fmus():
-    from pathlib import Path
-    import subprocess
-
-    root = Path(__file__).resolve().parents[1]
-    if not all((root / "dist" / n).exists() for n in ("TubularDEA.fmu", "TubularDEA_fmi3.fmu")):
-        subprocess.run([sys.executable, str(root / "build_fmu.py")], check=True, cwd=root)
+from .common import ensure_fmus
 
 
-def main(argv=None):
+def _parser():
     ap = argparse.ArgumentParser(prog="python -m harness", description=__doc__)
     sub = ap.add_subparsers(dest="cmd", required=True)
     c = sub.add_parser("curves", help="quasi-static curves (Figs 2-3) and pull-in against load")
@@ -25,7 +20,7 @@ def main(argv=None):
     b.add_argument("--json", action="store_true")
     li = sub.add_parser("linearize", help="linearize the FMU (model exchange and co-simulation) against eq 34")
     li.add_argument("--json", action="store_true", help="print one JSON object")
-    li.add_argument("--shape-model", default="cylinder", choices=["cylinder", "uniaxial", "exact"])
+    li.add_argument("--shape-model", default="cylinder", choices=SHAPE_MODELS)
     fr = sub.add_parser("freqresp", help="sine sweep through the co-simulation FMU, Bode plot")
     fr.add_argument("--quick", action="store_true")
     sc = sub.add_parser("scene", help="run a scene file (TOML)")
@@ -41,7 +36,11 @@ def main(argv=None):
     ac.add_argument("--jobs", type=int, default=2, help="parallel processes")
     d = sub.add_parser("demo", help="the main job: build the FMUs and run the experiments")
     d.add_argument("--quick", action="store_true", help="60 s instead of 300 s for the 0.003 Hz sine")
-    args = ap.parse_args(argv)
+    return ap
+
+
+def main(argv=None):
+    args = _parser().parse_args(argv)
     if args.cmd == "curves":
         from . import curves
 
@@ -68,7 +67,7 @@ def main(argv=None):
         except scenes.SceneError as exc:
             print(f"scene error: {exc}", file=sys.stderr)
             return 2
-        _ensure_fmus()
+        ensure_fmus()
         for s in scenes.run_scene(scene):
             print({k: v for k, v in s.items() if k != "messages"})
             for m in s.get("messages", []):
@@ -76,7 +75,7 @@ def main(argv=None):
     elif args.cmd == "scene-bench":
         from . import scenes
 
-        _ensure_fmus()
+        ensure_fmus()
         scenes.print_bench(scenes.bench(quick=args.quick))
     elif args.cmd == "bench":
         from . import bench

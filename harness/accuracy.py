@@ -29,15 +29,12 @@ import math
 import statistics
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from pathlib import Path
 
 import numpy as np
 
-from .common import OUT, pyplot, write_csv
+from .common import FMU_PATHS, OUT, U_BIAS, ensure_fmus, pyplot, write_csv
 
-ROOT = Path(__file__).resolve().parents[1]
-FMI2 = ROOT / "dist" / "TubularDEA.fmu"
-FMI3 = ROOT / "dist" / "TubularDEA_fmi3.fmu"
+FMI2, FMI3 = FMU_PATHS["fmi2"], FMU_PATHS["fmi3"]
 REF = dict(shape_model="exact", shape_rtol=1e-12, cs_tolerance=1e-12)
 REF_CHECK = dict(shape_model="exact", shape_rtol=1e-11, cs_tolerance=1e-11)
 
@@ -88,14 +85,14 @@ def _run_cs(scene, params, h):
             wall = time.perf_counter() - t0
         t = np.arange(len(xs)) * max(h, 1e-3)
         return t, np.array(xs), wall
-    from . import experiments as E
     from .closed_loop import Experiment, run
+    from .design import design
 
-    make, info = E.design("cylinder")  # the same controller for every setting
+    make, info = design("cylinder")  # the same controller for every setting
     exp = Experiment("closed 1 Hz", "sine", scene["duration"], 1e-4, 1.0, noise_std=0.0)
-    with CoSimFMU(FMI2, params, {"u": E.U_BIAS}) as f:
+    with CoSimFMU(FMI2, params, {"u": U_BIAS}) as f:
         t0 = time.perf_counter()
-        res = run(f, make("fast")["PI spec FMU"], exp, info["x_op_m"], E.U_BIAS)
+        res = run(f, make("fast")["PI spec FMU"], exp, info["x_op_m"], U_BIAS)
         wall = time.perf_counter() - t0
     return res.t, res.y, wall
 
@@ -154,9 +151,7 @@ def pareto(points):
 def run(quick=False, jobs=2, out=OUT / "accuracy"):
     from tqdm import tqdm
 
-    from .__main__ import _ensure_fmus
-
-    _ensure_fmus()
+    ensure_fmus()
     out.mkdir(parents=True, exist_ok=True)
     names = list(scenes(quick))
     ref_jobs = [(s, "reference", dict(REF), 1e-3, "cs", quick, 1) for s in names]

@@ -22,9 +22,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from .common import FMU_PATHS, ROOT, U_BIAS, ensure_fmus
 from .runner import CoSimFMU
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def _floor_fmu(dest):
@@ -42,7 +41,7 @@ def _floor_fmu(dest):
 def _per_step(path, params=None, n=2000, inputs=("u",), output="x1", repeats=3):
     """Median over repeats of the mean cost (us) of one set-input/doStep/get-output cycle."""
     costs = []
-    with CoSimFMU(path, params or {}, {"u": 2000.0} if output == "x1" else {}) as f:
+    with CoSimFMU(path, params or {}, {"u": U_BIAS} if output == "x1" else {}) as f:
         vr_in = f._vr(inputs[0])
         vr_out = f._vr(output)
         set_, get_ = (f.fmu.setReal, f.fmu.getReal) if not f.fmi3 else (f.fmu.setFloat64, f.fmu.getFloat64)
@@ -51,7 +50,7 @@ def _per_step(path, params=None, n=2000, inputs=("u",), output="x1", repeats=3):
             t = f.time
             t0 = time.perf_counter()
             for k in range(n):
-                set_([vr_in], [2000.0 + 10.0 * (k & 1)])
+                set_([vr_in], [U_BIAS + 10.0 * (k & 1)])
                 do(t, 1e-3)
                 t += 1e-3
                 get_([vr_out])
@@ -64,18 +63,16 @@ def _startup(path, params=None, repeats=3):
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
-        f = CoSimFMU(path, params or {}, {"u": 2000.0})
+        f = CoSimFMU(path, params or {}, {"u": U_BIAS})
         times.append(time.perf_counter() - t0)
         f.close()
     return statistics.median(times)
 
 
 def run(as_json=False, quick=False):
-    from .__main__ import _ensure_fmus
-
-    _ensure_fmus()
+    ensure_fmus()
     res = {}
-    fmi2, fmi3 = ROOT / "dist" / "TubularDEA.fmu", ROOT / "dist" / "TubularDEA_fmi3.fmu"
+    fmi2, fmi3 = FMU_PATHS["fmi2"], FMU_PATHS["fmi3"]
     n = 500 if quick else 2000
     # The floor and the default fidelity side by side in one separate process, which loads
     # no slycot: pythonfmu's heap corruption then cannot abort it at exit (see harness.__main__).
@@ -109,22 +106,7 @@ def run(as_json=False, quick=False):
     res["startup_s"] = max(_startup(fmi2), _startup(fmi3))
     res["startup_fmi2_s"], res["startup_fmi3_s"] = _startup(fmi2), _startup(fmi3)
     res["startup_exact_s"] = _startup(fmi2, {"shape_model": "exact"})
-    # the paper's longest experiment
-    from . import experiments as E
-    from .closed_loop import run as close_loop
-    from .scenes import SCENES_DIR, _experiment, load
-
-    scene = load(SCENES_DIR / "paper_sine_0.003Hz.toml")
-    if quick:
-        scene = scene.with_changes(duration=30.0)
-    make, info = E.design("cylinder")
-    with CoSimFMU(fmi2, {"shape_model": "cylinder"}, {"u": E.U_BIAS}) as fmu:
-        t0 = time.perf_counter()
-        r = close_loop(fmu, make("slow")["PI spec FMU"], _experiment(scene), info["x_op_m"], E.U_BIAS)
-        wall = time.perf_counter() - t0
-    res["paper_300s_wall_s"] = wall * (300.0 / scene["duration"])
-    res["rtf_paper_300s"] = 300.0 / res["paper_300s_wall_s"]
-    res["paper_300s_status"] = r.status
+    res.update(_paper_experiment(fmi2, quick))
     # model exchange
     res.update(_model_exchange(fmi3, quick))
     if as_json:
@@ -133,6 +115,24 @@ def run(as_json=False, quick=False):
         for k, v in res.items():
             print(f"  {k:28s} {v:12.4g}" if isinstance(v, float) else f"  {k:28s} {v}")
     return res
+
+
+def _paper_experiment(fmi2, quick):
+    """The paper's longest experiment (0.003 Hz, 300 s, closed loop): wall time and real-time factor."""
+    from .closed_loop import run as close_loop
+    from .design import design
+    from .scenes import SCENES_DIR, load
+
+    scene = load(SCENES_DIR / "paper_sine_0.003Hz.toml")
+    if quick:
+        scene = scene.with_changes(duration=30.0)
+    make, info = design("cylinder")
+    with CoSimFMU(fmi2, {"shape_model": "cylinder"}, {"u": U_BIAS}) as fmu:
+        t0 = time.perf_counter()
+        r = close_loop(fmu, make("slow")["PI spec FMU"], scene.experiment(), info["x_op_m"], U_BIAS)
+        wall = time.perf_counter() - t0
+    wall_300 = wall * (300.0 / scene["duration"])
+    return {"paper_300s_wall_s": wall_300, "rtf_paper_300s": 300.0 / wall_300, "paper_300s_status": r.status}
 
 
 def _model_exchange(fmi3, quick):
@@ -146,7 +146,7 @@ def _model_exchange(fmi3, quick):
                     instanceName="bench")
     fmu.instantiate()
     fmu.enterInitializationMode()
-    fmu.setFloat64([vr["u"]], [2000.0])
+    fmu.setFloat64([vr["u"]], [U_BIAS])
     fmu.exitInitializationMode()
     fmu.enterContinuousTimeMode()
     from ctypes import c_double
@@ -164,13 +164,13 @@ def _model_exchange(fmi3, quick):
     fmu.freeInstance()
     t0 = time.perf_counter()
     simulate_fmu(str(fmi3), fmi_type="ModelExchange", solver="CVode", stop_time=2.0, output_interval=1e-3,
-                 start_values={"u": 2000.0}, relative_tolerance=1e-8)
+                 start_values={"u": U_BIAS}, relative_tolerance=1e-8)
     return {"me_derivative_us": per_call, "me_cvode_step_scene_s": time.perf_counter() - t0}
 
 
 def floor_pair(n):
     """Floor and default fidelity, interleaved in this process: {'floor': us, 'default': us}."""
-    fmi2 = ROOT / "dist" / "TubularDEA.fmu"
+    fmi2 = FMU_PATHS["fmi2"]
     with tempfile.TemporaryDirectory() as tmp:
         floor = _floor_fmu(tmp)
         f, d = [], []

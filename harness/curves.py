@@ -18,7 +18,7 @@ from tqdm import tqdm
 
 from tubular_dea import CylinderSpring, ShapeSolver, UniaxialSpring, preset
 from tubular_dea.errors import DomainError
-from tubular_dea.shape import uniaxial_pull_in_e
+from tubular_dea.closed_form import uniaxial_pull_in_e
 
 from .common import GF, OUT, pyplot, write_csv
 

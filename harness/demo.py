@@ -6,15 +6,12 @@ import json
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
 from . import controllers as C
 from . import experiments as E
-from .common import OUT
-
-ROOT = Path(__file__).resolve().parents[1]
+from .common import FMU_PATHS, OUT, ROOT
 
 
 def hinf_on_paper_plant():
@@ -37,7 +34,7 @@ def hinf_on_paper_plant():
 def run(quick=False):
     t0 = time.perf_counter()
     subprocess.run([sys.executable, str(ROOT / "build_fmu.py")], check=True, cwd=ROOT)
-    fmi2, fmi3 = ROOT / "dist" / "TubularDEA.fmu", ROOT / "dist" / "TubularDEA_fmi3.fmu"
+    fmi2, fmi3 = FMU_PATHS["fmi2"], FMU_PATHS["fmi3"]
     hinf = hinf_on_paper_plant()
     records, results, info = E.run_all(fmi2, "cylinder", quick=quick)
     # The same runner through the FMI 3.0 FMU (co-simulation).

@@ -29,63 +29,22 @@ import control as ct
 import numpy as np
 from tqdm import tqdm
 
-from tubular_dea import TABLE3, DynamicModel, Linearization
+from tubular_dea import Linearization
 
 from . import controllers as C
 from .closed_loop import run
-from .common import OUT, pyplot, write_csv
+from .common import OUT, U_BIAS, pyplot, write_csv
+from .design import design
 from .runner import CoSimFMU
+from .scenes import paper_experiments
 
-U_BIAS = 2000.0
-U_MIN, U_MAX = 0.0, 10000.0
-AMPLITUDE = 1e-4
-
-
-def experiments(quick=False):
-    """The paper's experiments from the scene files harness/scenes/paper_*.toml: [(Experiment, speed)]."""
-    from .scenes import SCENES_DIR, _experiment, load
-
-    out = []
-    for path in sorted(SCENES_DIR.glob("paper_*.toml")):
-        scene = load(path)
-        if quick and scene["duration"] > 60.0:
-            scene = scene.with_changes(duration=60.0)
-        out.append((_experiment(scene), scene["control.speed"]))
-    return out
-
-
-def design(shape_model="cylinder", params=TABLE3):
-    """Controllers for the operating point; returns (controllers dict factory, info dict)."""
-    dm = DynamicModel(params, shape_model)
-    x_op = dm.equilibrium(U_BIAS)
-    lin = dm.jacobian(x_op, U_BIAS)
-    G_fmu = C.plant_from_linearization(lin)  # mm/V
-    G_paper = C.paper_plant()
-    K_full, K_red, g_opt, g_used = C.hinf_mixsyn(G_fmu)
-    pi_spec = C.pid_for_spec(G_fmu)
-    info = dict(x_op_m=x_op, linearization=lin.as_dict(), gamma_opt_fmu=g_opt, gamma_fmu=g_used,
-                pi_spec=pi_spec.__dict__, G_fmu_dc_mm_per_V=float(ct.dcgain(G_fmu)),
-                G_paper_dc_mm_per_V=float(ct.dcgain(G_paper)))
-
-    def make(speed):
-        kw = dict(bias=U_BIAS, u_min=U_MIN, u_max=U_MAX)
-        return {
-            "PID eq40": C.DiscreteController("PID eq40", pid=C.pid_eq40(), **kw),
-            "PID eq40 x perf": C.DiscreteController("PID eq40 x perf", pid=C.pid_eq40(), gain=C.PID_GAIN[speed], **kw),
-            "Hinf eq44": C.DiscreteController("Hinf eq44", K=C.paper_Kr_eq44(), **kw),
-            "Hinf eq44 x perf": C.DiscreteController("Hinf eq44 x perf", K=C.paper_Kr_eq44(), gain=C.HINF_GAIN[speed], **kw),
-            "Hinf FMU": C.DiscreteController("Hinf FMU", K=K_red, **kw),
-            "PI spec FMU": C.DiscreteController("PI spec FMU", pid=pi_spec, **kw),
-        }
-
-    return make, info
 
 
 def linear_checks(info_fmu):
     """Stability of each continuous loop on eq 38 and on the FMU's linearization, and step specs."""
     G_paper = C.paper_plant()
     G_fmu = C.plant_from_linearization(Linearization(**info_fmu["linearization"]))
-    K_full, K_red, _, _ = C.hinf_mixsyn(G_fmu)
+    _, K_red, _, _ = C.hinf_mixsyn(G_fmu)
     candidates = {
         "PID eq40": C.pid_eq40().tf(),
         "PID eq40 x perf (fast)": C.pid_eq40().scaled(C.PID_GAIN["fast"]).tf(),
@@ -113,7 +72,7 @@ def run_all(fmu_path, shape_model="cylinder", quick=False, out=OUT / "experiment
     make, info = design(shape_model)
     x_op = info["x_op_m"]
     records, results = [], []
-    exps = experiments(quick)
+    exps = paper_experiments(quick)
     if only:
         exps = [(e, s) for e, s in exps if only(e)]
     total = sum(int(round(e.t_end / 1e-3)) for e, _ in exps) * len(controllers or make("fast"))

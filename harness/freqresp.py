@@ -14,7 +14,6 @@ linearization stops holding.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import control as ct
 import numpy as np
@@ -22,7 +21,7 @@ from tqdm import tqdm
 
 from harness import controllers as C
 
-from .common import OUT, pyplot, write_csv
+from .common import FMU_PATHS, OUT, ensure_fmus, pyplot, write_csv
 from .linearize import U0, linearize_model_exchange
 from .runner import CoSimFMU
 
@@ -64,13 +63,8 @@ def linear_reference(lin, freqs, ts=TS):
 
 
 def run(quick=False, out=OUT / "freqresp", shape_model="cylinder"):
-    root = Path(__file__).resolve().parents[1]
-    fmu2, fmu3 = root / "dist" / "TubularDEA.fmu", root / "dist" / "TubularDEA_fmi3.fmu"
-    if not fmu2.exists():
-        import subprocess
-        import sys
-
-        subprocess.run([sys.executable, str(root / "build_fmu.py")], check=True, cwd=root)
+    ensure_fmus()
+    fmu2, fmu3 = FMU_PATHS["fmi2"], FMU_PATHS["fmi3"]
     freqs = np.logspace(math.log10(0.02), math.log10(8.0), 8 if quick else 16)
     lin, _, _ = linearize_model_exchange(fmu3, shape_model=shape_model)
     ref, G = linear_reference(lin, freqs)

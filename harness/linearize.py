@@ -27,9 +27,10 @@ import numpy as np
 from tubular_dea import TABLE3, DynamicModel, Linearization, analytic_linearization
 from tubular_dea.dynamics import PAPER, paper_eq37
 
+from .common import FMU_PATHS, U_BIAS, ensure_fmus
 from .runner import CoSimFMU
 
-U0 = 2000.0
+U0 = U_BIAS
 
 
 def _state_space(lin: Linearization):
@@ -205,14 +206,8 @@ def report(result):
 
 
 def run(as_json=False, shape_model="cylinder", out=Path("out") / "linearization"):
-    root = Path(__file__).resolve().parents[1]
-    fmu2, fmu3 = root / "dist" / "TubularDEA.fmu", root / "dist" / "TubularDEA_fmi3.fmu"
-    if not (fmu2.exists() and fmu3.exists()):
-        import subprocess
-        import sys
-
-        subprocess.run([sys.executable, str(root / "build_fmu.py")], check=True, cwd=root,
-                       stdout=subprocess.DEVNULL if as_json else None)
+    ensure_fmus(quiet=as_json)
+    fmu2, fmu3 = FMU_PATHS["fmi2"], FMU_PATHS["fmi3"]
     result = linearize(fmu2, fmu3, shape_model=shape_model)
     export(Linearization(**result["model_exchange"]), out / f"linear_model_{shape_model}.json",
            result["operating_point"])

@@ -32,12 +32,13 @@ from pathlib import Path
 
 import numpy as np
 
-from .common import OUT, write_csv
+from tubular_dea import ELECTRICAL_MODELS, SHAPE_MODELS
+
+from .closed_loop import Experiment
+from .common import FMU_PATHS, OUT, U_BIAS, write_csv
+from .design import CONTROLLER_NAMES, design
 
 SCENES_DIR = Path(__file__).resolve().parent / "scenes"
-ROOT = Path(__file__).resolve().parents[1]
-
-CONTROLLERS = ("PID eq40", "PID eq40 x perf", "Hinf eq44", "Hinf eq44 x perf", "Hinf FMU", "PI spec FMU")
 OUTPUTS = ("x1", "v", "phi", "F_el", "stretch", "r_min", "n_shape_solves")
 
 
@@ -64,12 +65,11 @@ SCHEMA = {
         "description": ("", lambda x: isinstance(x, str), "a string"),
         "duration": (2.0, _pos, "a duration > 0 in s"),
         "step": (1e-3, lambda x: _pos(x) and x <= 1.0, "a communication step in (0, 1] s"),
-        "fmu": ("fmi2", lambda x: x in ("fmi2", "fmi3"), "fmi2 or fmi3"),
+        "fmu": ("fmi2", lambda x: x in FMU_PATHS, "one of " + ", ".join(FMU_PATHS)),
     },
     "plant": {
-        "shape_model": ("cylinder", lambda x: x in ("cylinder", "uniaxial", "surrogate", "exact"),
-                        "cylinder, uniaxial, surrogate or exact"),
-        "electrical_model": ("rc", lambda x: x in ("rc", "ideal"), "rc or ideal"),
+        "shape_model": ("cylinder", lambda x: x in SHAPE_MODELS, "one of " + ", ".join(SHAPE_MODELS)),
+        "electrical_model": ("rc", lambda x: x in ELECTRICAL_MODELS, "one of " + ", ".join(ELECTRICAL_MODELS)),
         "damping": (None, _nonneg, "c >= 0 in N s/m"),
         "gravity": (None, _nonneg, "g >= 0 in m/s2"),
         "load": (None, _pos, "a mass > 0 in kg"),
@@ -79,7 +79,7 @@ SCHEMA = {
     },
     "input": {
         "kind": ("constant", lambda x: x in ("constant", "step", "sine", "ramp"), "constant, step, sine or ramp"),
-        "u0": (2000.0, _finite, "a finite voltage in V"),
+        "u0": (U_BIAS, _finite, "a finite voltage in V"),
         "u1": (0.0, _finite, "a finite voltage in V"),
         "t_step": (0.0, _nonneg, "a time >= 0 in s"),
         "amplitude": (0.0, _finite, "a finite voltage amplitude in V"),
@@ -87,8 +87,8 @@ SCHEMA = {
         "rate": (0.0, _finite, "a finite ramp rate in V/s"),
     },
     "control": {
-        "controllers": (None, lambda x: isinstance(x, list) and x and all(c in CONTROLLERS for c in x),
-                        "a non-empty list from " + ", ".join(CONTROLLERS)),
+        "controllers": (None, lambda x: isinstance(x, list) and x and all(c in CONTROLLER_NAMES for c in x),
+                        "a non-empty list from " + ", ".join(CONTROLLER_NAMES)),
         "speed": ("fast", lambda x: x in ("slow", "fast"), "slow or fast"),
         "reference": ("step", lambda x: x in ("sine", "step"), "sine or step"),
         "amplitude": (1e-4, _finite, "a finite amplitude in m"),
@@ -127,8 +127,14 @@ class Scene:
         return self.values["control"]["controllers"] is not None
 
     def fmu_path(self):
-        name = "TubularDEA.fmu" if self["fmu"] == "fmi2" else "TubularDEA_fmi3.fmu"
-        return ROOT / "dist" / name
+        return FMU_PATHS[self["fmu"]]
+
+    def experiment(self) -> Experiment:
+        """The closed-loop experiment this scene describes (reference, taps, sensor noise)."""
+        c, d, s = self.values["control"], self.values["disturbance"], self.values["sensor"]
+        return Experiment(self.name, c["reference"], self["duration"], c["amplitude"], c["frequency"],
+                          step_time=c["t_step"], taps=tuple(d["taps"]), tap_force=d["force"],
+                          tap_duration=d["duration"], noise_std=s["noise"], seed=s["seed"])
 
     def fmu_parameters(self):
         p = self.values["plant"]
@@ -212,13 +218,18 @@ def _drive(scene):
     return lambda t: u0 + rate * max(0.0, t - ts)
 
 
-def _experiment(scene):
-    from .closed_loop import Experiment
+def paper_experiments(quick=False):
+    """The paper's experiments, the scene files paper_*.toml: [(Experiment, speed)].
 
-    c, d, s = scene.values["control"], scene.values["disturbance"], scene.values["sensor"]
-    return Experiment(scene.name, c["reference"], scene["duration"], c["amplitude"], c["frequency"],
-                      step_time=c["t_step"], taps=tuple(d["taps"]), tap_force=d["force"],
-                      tap_duration=d["duration"], noise_std=s["noise"], seed=s["seed"])
+    ``quick`` shortens the 300 s runs to 60 s.
+    """
+    out = []
+    for path in sorted(SCENES_DIR.glob("paper_*.toml")):
+        scene = load(path)
+        if quick and scene["duration"] > 60.0:
+            scene = scene.with_changes(duration=60.0)
+        out.append((scene.experiment(), scene["control.speed"]))
+    return out
 
 
 def run_open_loop(scene: Scene, out=None, progress=None):
@@ -265,17 +276,16 @@ def run_open_loop(scene: Scene, out=None, progress=None):
 
 def run_closed_loop(scene: Scene, out=None):
     """Run a closed-loop scene for each of its controllers; returns a list of summaries."""
-    from . import experiments as E
     from .closed_loop import run
     from .runner import CoSimFMU
 
     shape = scene["plant.shape_model"]
-    make, info = E.design(shape)
+    make, info = design(shape)
     ctrls = make(scene["control.speed"])
-    exp = _experiment(scene)
+    exp = scene.experiment()
     u0 = scene["input.u0"]
-    if u0 != E.U_BIAS:
-        raise SceneError(f"input.u0 = {u0!r}: closed-loop scenes use the designs' bias {E.U_BIAS} V")
+    if u0 != U_BIAS:
+        raise SceneError(f"input.u0 = {u0!r}: closed-loop scenes use the designs' bias {U_BIAS} V")
     summaries = []
     for name in scene["control.controllers"]:
         t0 = time.perf_counter()

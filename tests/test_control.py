@@ -8,7 +8,8 @@ import pytest
 from tubular_dea import TABLE3, DynamicModel
 
 from harness import controllers as C
-from harness import experiments as E
+from harness.common import U_BIAS
+from harness.design import design
 from harness.closed_loop import Experiment, LinearPlant, rms, run
 from harness.runner import CoSimFMU
 
@@ -80,13 +81,13 @@ def test_pi_tuned_to_spec_on_the_fmu_linearization():
 
 @pytest.mark.parametrize("shape_model", ["cylinder", "exact"])
 def test_closed_loops_through_the_fmu_are_stable_and_track(fmu2, shape_model):
-    make, info = E.design(shape_model)
+    make, info = design(shape_model)
     ctrls = make("slow")
     exp = Experiment("sine 0.05 Hz", "sine", 6.0, amplitude=1e-4, frequency=0.05, noise_std=2e-6,
                      taps=(3.0,))
     for name in ("PI spec FMU", "Hinf FMU", "PID eq40"):
-        with CoSimFMU(fmu2, {"shape_model": shape_model}, {"u": E.U_BIAS}) as plant:
-            res = run(plant, ctrls[name], exp, info["x_op_m"], E.U_BIAS)
+        with CoSimFMU(fmu2, {"shape_model": shape_model}, {"u": U_BIAS}) as plant:
+            res = run(plant, ctrls[name], exp, info["x_op_m"], U_BIAS)
         assert res.status == "ok"
         late = res.t > 4.0  # after the tap has been rejected
         # Tracking: RMS error well below the amplitude (0.1 mm) -- under 10 um.

@@ -9,7 +9,9 @@ from conftest import GF
 from tubular_dea import TABLE1, TABLE3, CylinderSpring, ShapeSolver
 from tubular_dea.errors import NoPositiveRootError, PullInError, SlackMembraneError
 from tubular_dea.material import NEO_HOOKEAN, positive_quartic_root, potential, stresses
-from tubular_dea.shape import cheb_coefficients, track_lambda1_eq26, uniaxial_pull_in_e
+from tubular_dea.chebyshev import cheb_coefficients
+from tubular_dea.closed_form import uniaxial_pull_in_e
+from tubular_dea.shape import track_lambda1_eq26
 
 
 @pytest.fixture(scope="module")

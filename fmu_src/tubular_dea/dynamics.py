@@ -21,10 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .models import ELECTRICAL_MODELS, make_spring
 from .params import Parameters
-from .springs import make_spring
-
-ELECTRICAL_MODELS = ("rc", "ideal")
 
 
 class DynamicModel:
@@ -33,8 +31,8 @@ class DynamicModel:
     Parameters
     ----------
     params : Parameters
-    shape_model : {"cylinder", "uniaxial", "exact"}
-        The spring F_el(x1, phi), see :mod:`tubular_dea.springs`.
+    shape_model : {"cylinder", "uniaxial", "surrogate", "exact"}
+        The spring F_el(x1, phi), see :mod:`tubular_dea.models`.
     electrical_model : {"rc", "ideal"}
         ``rc``: tau dphi/dt = u - phi; ``ideal``: phi = u.
     """
@@ -53,16 +51,29 @@ class DynamicModel:
         self._c = params.c
         self._g = params.g
         self._inv_tau = 1.0 / params.tau
+        self._ideal = electrical_model == "ideal"
 
-    def rhs(self, x1: float, v: float, phi: float, u: float, F_ext: float = 0.0):
-        """(dx1/dt, dv/dt, dphi/dt) of eqs 29-31; with the ideal source phi is u and dphi/dt = 0."""
-        if self.electrical_model == "ideal":
-            phi = u
-            dphi = 0.0
-        else:
-            dphi = (u - phi) * self._inv_tau
-        F = self.spring.force(x1, phi)
-        return v, self._g + (F_ext - F - self._c * v) * self._inv_m, dphi
+    def membrane_voltage(self, phi: float, u: float) -> float:
+        """The voltage across the membrane: the state phi (rc), or u itself (ideal source)."""
+        return u if self._ideal else phi
+
+    def acceleration(self, F_el: float, v: float, F_ext: float = 0.0) -> float:
+        """dv/dt of eq 30 made consistent: g + (F_ext - F_el - c v)/m."""
+        return self._g + (F_ext - F_el - self._c * v) * self._inv_m
+
+    def voltage_rate(self, phi: float, u: float) -> float:
+        """dphi/dt of eq 31: (u - phi)/tau; 0 for the ideal source (phi = u, no state)."""
+        return 0.0 if self._ideal else (u - phi) * self._inv_tau
+
+    def rhs(self, x1: float, v: float, phi: float, u: float, F_ext: float = 0.0, F_el: float | None = None):
+        """(dx1/dt, dv/dt, dphi/dt) of eqs 29-31.
+
+        F_el is the spring's force at (x1, membrane voltage) unless given
+        (a caller outside the spring's domain may pass 0: no force).
+        """
+        if F_el is None:
+            F_el = self.spring.force(x1, self.membrane_voltage(phi, u))
+        return v, self.acceleration(F_el, v, F_ext), self.voltage_rate(phi, u)
 
     def equilibrium(self, phi: float, F_ext: float = 0.0) -> float:
         """Static x1 (m) with F_el(x1, phi) = m g + F_ext: the force-controlled problem."""

@@ -53,3 +53,7 @@ class ShapeFamilyEndError(DomainError):
 
 class ConvergenceError(RuntimeError):
     """The shape solver did not converge although no physical limit was detected."""
+
+
+class StepInputError(ValueError):
+    """A time step refused before it is taken: a non-finite input, or a step size not finite and > 0."""

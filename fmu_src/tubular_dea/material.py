@@ -21,6 +21,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .errors import NoPositiveRootError
+
 
 class NeoHookean:
     """Neo-Hookean elastic energy, eq 17: w = (l1^2 + l2^2 + l1^-2 l2^-2 - 3)/2."""
@@ -98,8 +100,6 @@ def positive_quartic_root(A, B, C):
     """
     A = np.asarray(A, dtype=float)
     if np.any(A <= 0.0):
-        from .errors import NoPositiveRootError
-
         raise NoPositiveRootError("A = 1 - (Phi* r/R)^2 <= 0: eq 24 has no positive root")
     lam = B / A + (C / A) ** 0.25
     for _ in range(60):

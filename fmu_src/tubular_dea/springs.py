@@ -1,8 +1,12 @@
 """The membrane as the nonlinear spring of the lumped model: F_el(x1, Phi).
 
-Four shape models (the fourth, ``surrogate``, is in :mod:`tubular_dea.surrogate`), from cheapest to exact, share one interface: ``force``
-returns the axial force in N (0 when the membrane is slack) and
-``force_and_gradient`` adds dF/dx1 (N/m) and dF/dPhi (N/V).
+Every shape model (the registry is :mod:`tubular_dea.models`; the
+``surrogate`` is in :mod:`tubular_dea.surrogate`) shares one interface:
+``force`` returns the axial force in N (0 when the membrane is slack),
+``force_and_gradient`` adds dF/dx1 (N/m) and dF/dPhi (N/V),
+``equilibrium`` solves the force-controlled problem, ``r_min`` gives the
+smallest radius, and ``warm_start``/``set_warm_start`` hand over what a
+later call depends on (None for the closed forms).
 
 * :class:`CylinderSpring` -- the uniform-cylinder approximation behind eq 34
   (theta = 90 deg, r = R, so lambda2 = 1 and lambda1 = x1/L everywhere).
@@ -15,6 +19,7 @@ from __future__ import annotations
 
 import math
 
+from .closed_form import cylinder_stretch_dimensionless, uniaxial_force_dimensionless, uniaxial_limit
 from .errors import NoPositiveRootError, PullInError, SlackMembraneError
 from .params import Parameters
 from .shape import ShapeSolver
@@ -38,15 +43,21 @@ def central_gradient(force, x1, phi, voltage_scale, h=1e-7):
 
 
 class _ClosedForm:
-    """Common constants of the closed-form springs."""
+    """Common constants of the closed-form springs (they keep no state between calls)."""
 
-    uses_shape_solver = False
+    n_solves = 0
 
     def __init__(self, params: Parameters):
         self.p = params
         self._fs = params.force_scale
         self._k_e = params.eps / (params.mu * params.H * params.H)
         self._inv_L = 1.0 / params.L
+
+    def warm_start(self):
+        return None
+
+    def set_warm_start(self, state) -> None:
+        pass
 
 
 class CylinderSpring(_ClosedForm):
@@ -83,8 +94,6 @@ class CylinderSpring(_ClosedForm):
 
     def equilibrium(self, F: float, phi: float) -> float:
         """x1 where F_el = F (eq 24 at r = R): the positive quartic root times L."""
-        from .shape import cylinder_stretch_dimensionless
-
         e = self._k_e * phi * phi
         _check_static(e, F, phi)
         return self.p.L * cylinder_stretch_dimensionless(F / self._fs, e)
@@ -129,8 +138,6 @@ class UniaxialSpring(_ClosedForm):
         """x1 on the rising branch where F_el = F; PullInError above the largest force."""
         from scipy.optimize import brentq
 
-        from .shape import uniaxial_limit
-
         e = self._k_e * phi * phi
         _check_static(e, F, phi)
         t_max, lam_max = uniaxial_limit(e)
@@ -141,8 +148,7 @@ class UniaxialSpring(_ClosedForm):
                 f"{t_max * self._fs:.6g} N at {phi:.6g} V (pull-in)"
             )
         # Slack end: where t = 0 (equibiaxial-free stretch) or lambda = 1e-3.
-        from .shape import uniaxial_force_dimensionless as tu
-
+        tu = uniaxial_force_dimensionless
         lo = 1e-3
         while tu(lo, e)[0] >= t and lo < lam_max:
             lo *= 2.0
@@ -158,7 +164,6 @@ class ExactSpring:
     """Full shape of eqs 21-24 at every call (displacement-controlled problem)."""
 
     name = "exact"
-    uses_shape_solver = True
 
     def __init__(self, params: Parameters, rtol: float = 1e-10):
         self.p = params
@@ -167,6 +172,12 @@ class ExactSpring:
     @property
     def n_solves(self) -> int:
         return self.solver.n_solves
+
+    def warm_start(self):
+        return self.solver.warm_start()
+
+    def set_warm_start(self, state) -> None:
+        self.solver.set_warm_start(state)
 
     def force(self, x1: float, phi: float) -> float:
         try:
@@ -190,21 +201,3 @@ class ExactSpring:
         except SlackMembraneError:
             return self.p.R  # slack: no taut shape; the disks' radius is what remains defined
 
-
-def _surrogate(params, **kwargs):
-    from .surrogate import SurrogateSpring
-
-    return SurrogateSpring(params, **kwargs)
-
-
-SPRINGS = {"cylinder": CylinderSpring, "uniaxial": UniaxialSpring, "surrogate": _surrogate, "exact": ExactSpring}
-
-
-def make_spring(shape_model: str, params: Parameters, **kwargs):
-    """Spring for *shape_model*: ``cylinder``, ``uniaxial``, ``surrogate`` (table of exact
-    solutions, :mod:`tubular_dea.surrogate`) or ``exact``."""
-    try:
-        cls = SPRINGS[shape_model]
-    except KeyError:
-        raise ValueError(f"unknown shape_model {shape_model!r}; choose one of {sorted(SPRINGS)}") from None
-    return cls(params, **kwargs)

@@ -27,9 +27,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .closed_form import uniaxial_pull_in_e
 from .errors import ConvergenceError, DomainError, NoPositiveRootError, SlackMembraneError
 from .params import Parameters
-from .shape import ShapeSolver, uniaxial_pull_in_e
+from .shape import ShapeSolver
+from .springs import central_gradient
 
 T_FLOOR = 0.01  # dimensionless tension at the lower end (0.01 * 2 pi R H mu = 2.1 gf for Table 3)
 
@@ -41,19 +43,17 @@ class SurrogateTable:
     s: np.ndarray  # (ns,)
     lam_lo: np.ndarray  # (ne,)
     lam_hi: np.ndarray  # (ne,)
-    hi_is_fold: np.ndarray  # (ne,) bool
     dt_lo: np.ndarray  # (ne,) dt/dlambda at lambda_lo
     t: np.ndarray  # (ne, ns)
 
     def save(self, path):
         np.savez(path, aspect_ratio=self.aspect_ratio, e=self.e, s=self.s, lam_lo=self.lam_lo,
-                 lam_hi=self.lam_hi, hi_is_fold=self.hi_is_fold, dt_lo=self.dt_lo, t=self.t)
+                 lam_hi=self.lam_hi, dt_lo=self.dt_lo, t=self.t)
 
     @classmethod
     def load(cls, path):
         d = np.load(path)
-        return cls(float(d["aspect_ratio"]), d["e"], d["s"], d["lam_lo"], d["lam_hi"], d["hi_is_fold"],
-                   d["dt_lo"], d["t"])
+        return cls(float(d["aspect_ratio"]), d["e"], d["s"], d["lam_lo"], d["lam_hi"], d["dt_lo"], d["t"])
 
 
 def build_table(params: Parameters, ne=40, ns=40, progress=None) -> SurrogateTable:
@@ -64,8 +64,7 @@ def build_table(params: Parameters, ne=40, ns=40, progress=None) -> SurrogateTab
     # Chebyshev-spaced in e: the domain narrows and the shapes sharpen towards e_max.
     es = e_max * 0.5 * (1.0 - np.cos(np.pi * np.arange(ne) / (ne - 1)))
     s_nodes = 0.5 * (1.0 - np.cos(np.pi * np.arange(ns) / (ns - 1)))
-    lam_lo, lam_hi, fold, dt_lo = (np.empty(ne) for _ in range(4))
-    fold = np.zeros(ne, dtype=bool)
+    lam_lo, lam_hi, dt_lo = (np.empty(ne) for _ in range(3))
     t = np.empty((ne, ns))
     vs = params.voltage_scale
     L = params.L
@@ -79,7 +78,7 @@ def build_table(params: Parameters, ne=40, ns=40, progress=None) -> SurrogateTab
             try:
                 _, x_fold = solver.limit_point(phi)
                 if x_fold / L < hi:
-                    hi, fold[j] = x_fold / L, True
+                    hi = x_fold / L
             except ConvergenceError:
                 pass  # no limit point below stretch 3
         lam_hi[j] = hi
@@ -88,14 +87,13 @@ def build_table(params: Parameters, ne=40, ns=40, progress=None) -> SurrogateTab
             t[j, i] = solver.force(lam * L, phi) / fs
         if progress is not None:
             progress(j + 1, ne)
-    return SurrogateTable(params.L / params.R, es, s_nodes, lam_lo, lam_hi, fold, dt_lo, t)
+    return SurrogateTable(params.L / params.R, es, s_nodes, lam_lo, lam_hi, dt_lo, t)
 
 
 class SurrogateSpring:
     """F_el(x1, phi) from a :class:`SurrogateTable`; the exact solver outside it."""
 
     name = "surrogate"
-    uses_shape_solver = True  # only outside the table
 
     def __init__(self, params: Parameters, table: SurrogateTable | None = None, path=None, rtol=1e-10):
         from scipy.interpolate import CubicSpline, RectBivariateSpline
@@ -128,6 +126,14 @@ class SurrogateSpring:
     def n_solves(self) -> int:
         return self._exact.n_solves if self._exact is not None else 0
 
+    def warm_start(self):
+        """The exact solver's warm start (None while it has not been needed)."""
+        return self._exact.warm_start() if self._exact is not None else None
+
+    def set_warm_start(self, state) -> None:
+        if self._exact is not None or state is not None:
+            self.solver.set_warm_start(state)
+
     def _exact_force(self, x1, phi):
         try:
             return self.solver.force(x1, phi)
@@ -153,8 +159,6 @@ class SurrogateSpring:
         return self._fs * self._bicubic(e, s)
 
     def force_and_gradient(self, x1: float, phi: float):
-        from .springs import central_gradient
-
         return central_gradient(self.force, x1, phi, self.p.voltage_scale)
 
     def equilibrium(self, F: float, phi: float) -> float:

@@ -1,0 +1,52 @@
+"""Closed-form states of the tube: the uniform cylinder and the free uniaxial state.
+
+Both are limits of the full shape (eqs 21-24), dimensionless (t = F/(2 pi R H mu),
+e = Phi*^2): the uniform cylinder (r = R, theta = 90 deg) is the
+approximation behind eq 34; the free uniaxial state (hoop stress s2 = 0) is
+what the middle of a long tube approaches, and it has the pull-in limit
+point that the cylinder lacks. They give the shape solver its starting
+values and the tests their limit cases.
+"""
+from __future__ import annotations
+
+import math
+
+from .errors import NoPositiveRootError
+from .material import positive_quartic_root
+
+
+def cylinder_stretch_dimensionless(t, e):
+    """Stretch of the uniform cylinder (r = R, theta = 90 deg) under t: eq 24 at rho = 1."""
+    return float(positive_quartic_root(1.0 - e, t, 1.0))
+
+
+def uniaxial_force_dimensionless(lam, e):
+    """t of the free uniaxial state (s2 = 0) at stretch lam, neo-Hookean.
+
+    s2 = 0 gives rho^4 = 1/(lam^2 (1 - e lam^2)); then t = s1(lam, rho).
+    Raises NoPositiveRootError where 1 - e lam^2 <= 0.
+    """
+    a = 1.0 - e * lam * lam
+    if a <= 0.0:
+        raise NoPositiveRootError("1 - Phi*^2 lambda1^2 <= 0: no free uniaxial state")
+    rho = (lam * lam * a) ** -0.25
+    return lam - 1.0 / (lam ** 3 * rho * rho) - e * lam * rho * rho, rho
+
+
+def uniaxial_limit(e):
+    """Largest force of the free uniaxial state at Phi*^2 = e: (t_max, stretch at it)."""
+    from scipy.optimize import minimize_scalar
+
+    lam_hi = 0.999999 / math.sqrt(e) if e > 1e-12 else 50.0
+    res = minimize_scalar(lambda l: -uniaxial_force_dimensionless(l, e)[0],
+                          bounds=(1.0, lam_hi), method="bounded", options={"xatol": 1e-10})
+    return -res.fun, res.x
+
+
+def uniaxial_pull_in_e(t):
+    """Phi*^2 at which the free uniaxial state's largest force equals t (starting estimate)."""
+    from scipy.optimize import brentq
+
+    if uniaxial_limit(1e-9)[0] <= t:
+        return 1e-9
+    return brentq(lambda e: uniaxial_limit(e)[0] - t, 1e-9, 0.999)

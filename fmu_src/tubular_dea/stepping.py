@@ -1,0 +1,189 @@
+"""Time stepping of the lumped model (eqs 29-31): the plant as a co-simulation step needs it.
+
+:class:`Plant` holds the states (x1, v, phi) of a :class:`~tubular_dea.dynamics.DynamicModel`
+and advances them over a step h with the inputs u and F_ext held (zero-order
+hold, as in co-simulation):
+
+* the RC circuit, tau dphi/dt = u - phi (eq 31), is linear and is integrated
+  exactly: phi(t + s) = u + (phi(t) - u) exp(-s/tau), so any tau is stable,
+  however small against the step; with the ideal source phi = u;
+* the mechanics (eqs 29-30), driven by that exact phi(t), by an adaptive
+  Dormand-Prince 5(4) method (:func:`integrate`) with step-size control on a
+  mixed absolute/relative error (tolerance ``tolerance``), as many sub-steps
+  as the step needs; the last accepted sub-step size is carried over to the
+  next step, and the last stage is reused as the next step's first while
+  the state and the force input are unchanged (FSAL).
+
+A step the physics cannot take raises (DomainError, ConvergenceError, or
+StepInputError for a bad input) and leaves the state as it was.
+:meth:`Plant.snapshot` and :meth:`Plant.restore` save and restore everything
+a step depends on, the spring's warm start included, so that a restored
+plant replays its trajectory bit for bit.
+"""
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+from .errors import ConvergenceError, StepInputError
+
+# Dormand-Prince 5(4) coefficients (Hairer, Norsett, Wanner, Table II.5.2).
+_C2, _C3, _C4, _C5 = 1 / 5, 3 / 10, 4 / 5, 8 / 9
+_A21 = 1 / 5
+_A31, _A32 = 3 / 40, 9 / 40
+_A41, _A42, _A43 = 44 / 45, -56 / 15, 32 / 9
+_A51, _A52, _A53, _A54 = 19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729
+_A61, _A62, _A63, _A64, _A65 = 9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656
+_B1, _B3, _B4, _B5, _B6 = 35 / 384, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84
+_E1, _E3, _E4, _E5, _E6, _E7 = (71 / 57600, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40)
+
+# Step-size control (Hairer, Norsett, Wanner II.4): h_new = h * SAFETY * err^exponent, bounded.
+SAFETY = 0.9
+ACCEPT_EXPONENT = -0.2  # -1/(q + 1), q = 4: the order of the embedded error estimate
+REJECT_EXPONENT = -0.25  # a more cautious shrink after a rejection
+MAX_GROWTH = 5.0  # after an accepted sub-step (also when the error is below ERROR_FLOOR)
+MAX_SHRINK = 0.2  # after an accepted sub-step: never below this factor
+REJECT_SHRINK = 0.1  # after a rejected sub-step: never below this factor
+ERROR_FLOOR = 1e-10  # below it the error says nothing about the step size
+MAX_REJECTIONS = 200  # in one communication step
+FIRST_SUBSTEP = 1e-3  # s, when no sub-step size has been carried over yet
+MIN_SUBSTEP = 1e-14  # relative to max(1 s, h): accepted whatever its error
+VELOCITY_SCALE = 100.0  # 1/s: absolute velocity tolerance = tolerance * L * VELOCITY_SCALE (L per 10 ms)
+
+
+class PlantState(NamedTuple):
+    """Everything a step depends on: restoring it replays the trajectory bit for bit."""
+
+    x1: float
+    v: float
+    phi: float
+    substep: float | None  # carried-over sub-step size
+    fsal: tuple | None  # (x1, v, phi, F_ext, dv/dt) at the end of the last step
+    warm_start: object  # the spring's (None for the closed forms)
+
+
+class Plant:
+    """States of a :class:`~tubular_dea.dynamics.DynamicModel` and their time stepping.
+
+    Parameters
+    ----------
+    model : DynamicModel
+    x1, v, phi : float
+        Initial states: position (m), velocity (m/s), membrane voltage (V).
+    tolerance : float
+        Relative tolerance of the Dormand-Prince 5(4) integration of the mechanics.
+    """
+
+    def __init__(self, model, x1: float, v: float = 0.0, phi: float = 0.0, tolerance: float = 1e-8):
+        self.model = model
+        self.x1, self.v, self.phi = x1, v, phi
+        self.tolerance = tolerance
+        self._substep = None
+        self._fsal = None
+
+    def derivatives(self, u: float, F_ext: float = 0.0, F_el: float | None = None):
+        """(dx1/dt, dv/dt, dphi/dt) at the current states (eqs 29-31); see DynamicModel.rhs."""
+        return self.model.rhs(self.x1, self.v, self.phi, u, F_ext, F_el)
+
+    def step(self, h: float, u: float, F_ext: float = 0.0) -> None:
+        """Advance the states by h (s) with u (V) and F_ext (N) held.
+
+        Raises StepInputError (non-finite input, h not finite and > 0),
+        DomainError or ConvergenceError; the state is then unchanged.
+        """
+        if not (math.isfinite(u) and math.isfinite(F_ext)):
+            raise StepInputError(f"non-finite input: u = {u!r}, F_ext = {F_ext!r}")
+        if not (math.isfinite(h) and h > 0.0):
+            raise StepInputError(f"communication step must be finite and > 0, got {h!r}")
+        x, v, phi, substep, fsal = integrate(self.model, self.x1, self.v, self.phi, h, u, F_ext,
+                                             self.tolerance, self._substep, self._fsal)
+        if not (math.isfinite(x) and math.isfinite(v)):
+            raise ConvergenceError(f"the step by {h:.3g} s gave a non-finite state")
+        self.x1, self.v, self.phi, self._substep, self._fsal = x, v, phi, substep, fsal
+
+    def snapshot(self) -> PlantState:
+        return PlantState(self.x1, self.v, self.phi, self._substep, self._fsal, self.model.spring.warm_start())
+
+    def restore(self, state: PlantState) -> None:
+        self.x1, self.v, self.phi, self._substep, self._fsal, warm = state
+        self.model.spring.set_warm_start(warm)
+
+
+def integrate(model, x, v, phi0, h, u, F_ext, rtol, substep=None, fsal=None):
+    """One step of h: exact RC circuit, adaptive Dormand-Prince 5(4) for the mechanics.
+
+    Returns (x1, v, phi, substep, fsal) at the end; raises what the spring
+    raises, or ConvergenceError after MAX_REJECTIONS rejected sub-steps.
+
+    Hot path: plain floats, unrolled stages, no per-stage function call for
+    phi (d0 = 0 for the ideal source makes phi = u), and the first stage
+    reused (FSAL) when the state and the force input are those the last
+    step ended with.
+    """
+    p = model.p
+    force = model.spring.force
+    acc = model.acceleration
+    exp = math.exp
+    d0 = model.membrane_voltage(phi0, u) - u
+    inv_tau = 1.0 / p.tau
+    atol_x = rtol * p.L
+    atol_v = rtol * p.L * VELOCITY_SCALE
+
+    s = 0.0
+    hs = substep if substep is not None else min(h, FIRST_SUBSTEP)
+    hs = min(hs, h)
+    if fsal is not None and fsal[0] == x and fsal[1] == v and fsal[2] == phi0 and fsal[3] == F_ext:
+        k1v = fsal[4]
+    else:
+        k1v = acc(force(x, u + d0), v, F_ext)
+    k1x = v
+    n_reject = 0
+    while s < h:
+        last = s + hs >= h * (1.0 - 1e-12)
+        if last:
+            hs = h - s
+        x2 = x + hs * _A21 * k1x
+        v2 = v + hs * _A21 * k1v
+        k2x = v2
+        k2v = acc(force(x2, u + d0 * exp(-(s + _C2 * hs) * inv_tau)), v2, F_ext)
+        x3 = x + hs * (_A31 * k1x + _A32 * k2x)
+        v3 = v + hs * (_A31 * k1v + _A32 * k2v)
+        k3x = v3
+        k3v = acc(force(x3, u + d0 * exp(-(s + _C3 * hs) * inv_tau)), v3, F_ext)
+        x4 = x + hs * (_A41 * k1x + _A42 * k2x + _A43 * k3x)
+        v4 = v + hs * (_A41 * k1v + _A42 * k2v + _A43 * k3v)
+        k4x = v4
+        k4v = acc(force(x4, u + d0 * exp(-(s + _C4 * hs) * inv_tau)), v4, F_ext)
+        x5 = x + hs * (_A51 * k1x + _A52 * k2x + _A53 * k3x + _A54 * k4x)
+        v5 = v + hs * (_A51 * k1v + _A52 * k2v + _A53 * k3v + _A54 * k4v)
+        k5x = v5
+        k5v = acc(force(x5, u + d0 * exp(-(s + _C5 * hs) * inv_tau)), v5, F_ext)
+        ph_end = u + d0 * exp(-(s + hs) * inv_tau)
+        x6 = x + hs * (_A61 * k1x + _A62 * k2x + _A63 * k3x + _A64 * k4x + _A65 * k5x)
+        v6 = v + hs * (_A61 * k1v + _A62 * k2v + _A63 * k3v + _A64 * k4v + _A65 * k5v)
+        k6x = v6
+        k6v = acc(force(x6, ph_end), v6, F_ext)
+        xn = x + hs * (_B1 * k1x + _B3 * k3x + _B4 * k4x + _B5 * k5x + _B6 * k6x)
+        vn = v + hs * (_B1 * k1v + _B3 * k3v + _B4 * k4v + _B5 * k5v + _B6 * k6v)
+        k7x = vn
+        k7v = acc(force(xn, ph_end), vn, F_ext)
+        ex = hs * (_E1 * k1x + _E3 * k3x + _E4 * k4x + _E5 * k5x + _E6 * k6x + _E7 * k7x)
+        ev = hs * (_E1 * k1v + _E3 * k3v + _E4 * k4v + _E5 * k5v + _E6 * k6v + _E7 * k7v)
+        sx = atol_x + rtol * max(abs(x), abs(xn))
+        sv = atol_v + rtol * max(abs(v), abs(vn))
+        err = math.sqrt(0.5 * ((ex / sx) ** 2 + (ev / sv) ** 2))
+        if err <= 1.0 or hs <= MIN_SUBSTEP * max(1.0, h):
+            s = h if last else s + hs
+            x, v = xn, vn
+            k1x, k1v = k7x, k7v  # FSAL
+            fac = SAFETY * err ** ACCEPT_EXPONENT if err > ERROR_FLOOR else MAX_GROWTH
+            hs = hs * min(MAX_GROWTH, max(MAX_SHRINK, fac))
+            substep = hs
+        else:
+            n_reject += 1
+            if n_reject > MAX_REJECTIONS:
+                raise ConvergenceError("internal integration: too many rejected sub-steps")
+            hs *= max(REJECT_SHRINK, SAFETY * err ** REJECT_EXPONENT)
+    phi = u + d0 * exp(-h * inv_tau)
+    # k7 is the derivative at the new state for this F_ext: reusable while nothing changes.
+    return x, v, phi, substep, (x, v, phi, F_ext, k1v)

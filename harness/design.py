@@ -1,0 +1,46 @@
+"""The demo's controllers for one operating point: the paper's printed ones and those designed on the model.
+
+:func:`design` linearizes the physics core at the operating point (the
+paper's bias u0 = 2 kV, :data:`harness.common.U_BIAS`) and returns a factory
+of the discrete controllers, by name (:data:`CONTROLLER_NAMES`), for a
+reference speed ("slow" or "fast": the paper's performance gains differ).
+"""
+from __future__ import annotations
+
+import control as ct
+
+from tubular_dea import TABLE3, DynamicModel
+
+from . import controllers as C
+from .common import U_BIAS, U_MAX, U_MIN
+
+#: The demo's controllers (see harness.experiments for what each is).
+CONTROLLER_NAMES = ("PID eq40", "PID eq40 x perf", "Hinf eq44", "Hinf eq44 x perf", "Hinf FMU", "PI spec FMU")
+
+
+def design(shape_model="cylinder", params=TABLE3):
+    """Controllers for the operating point; returns (controllers dict factory, info dict)."""
+    dm = DynamicModel(params, shape_model)
+    x_op = dm.equilibrium(U_BIAS)
+    lin = dm.jacobian(x_op, U_BIAS)
+    G_fmu = C.plant_from_linearization(lin)  # mm/V
+    G_paper = C.paper_plant()
+    _, K_red, g_opt, g_used = C.hinf_mixsyn(G_fmu)
+    pi_spec = C.pid_for_spec(G_fmu)
+    info = dict(x_op_m=x_op, linearization=lin.as_dict(), gamma_opt_fmu=g_opt, gamma_fmu=g_used,
+                pi_spec=pi_spec.__dict__, G_fmu_dc_mm_per_V=float(ct.dcgain(G_fmu)),
+                G_paper_dc_mm_per_V=float(ct.dcgain(G_paper)))
+
+    def make(speed):
+        kw = dict(bias=U_BIAS, u_min=U_MIN, u_max=U_MAX)
+        specs = {
+            "PID eq40": dict(pid=C.pid_eq40()),
+            "PID eq40 x perf": dict(pid=C.pid_eq40(), gain=C.PID_GAIN[speed]),
+            "Hinf eq44": dict(K=C.paper_Kr_eq44()),
+            "Hinf eq44 x perf": dict(K=C.paper_Kr_eq44(), gain=C.HINF_GAIN[speed]),
+            "Hinf FMU": dict(K=K_red),
+            "PI spec FMU": dict(pid=pi_spec),
+        }
+        return {name: C.DiscreteController(name, **specs[name], **kw) for name in CONTROLLER_NAMES}
+
+    return make, info

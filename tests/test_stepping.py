@@ -1,0 +1,118 @@
+"""The core's time stepper (tubular_dea.stepping) against scipy's DOP853, without an FMU."""
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from tubular_dea import TABLE3, DynamicModel, Plant, StepInputError
+from tubular_dea.errors import DomainError
+
+
+def _reference(dm, x0, v0, phi0, drive, t_end, h):
+    """DOP853 at rtol 1e-12 over each held-input interval (the stepper's zero-order hold)."""
+    y = [x0, v0, phi0]
+    out = [list(y)]
+    for k in range(int(round(t_end / h))):
+        u, F = drive(k * h)
+        sol = solve_ivp(lambda t, s: dm.rhs(*s, u, F), (0.0, h), y, method="DOP853", rtol=1e-12, atol=1e-15)
+        y = list(sol.y[:, -1])
+        if dm.electrical_model == "ideal":
+            y[2] = u
+        out.append(list(y))
+    return np.array(out)
+
+
+def _run(plant, drive, t_end, h):
+    out = [[plant.x1, plant.v, plant.phi]]
+    for k in range(int(round(t_end / h))):
+        u, F = drive(k * h)
+        plant.step(h, u, F)
+        out.append([plant.x1, plant.v, plant.phi])
+    return np.array(out)
+
+
+def _sine(t):
+    return 6000.0 + 5000.0 * math.sin(2 * math.pi * 0.5 * t), (0.02 if 0.2 <= t < 0.21 else 0.0)
+
+
+@pytest.mark.parametrize("shape_model, electrical_model, h", [
+    ("cylinder", "rc", 1e-3), ("cylinder", "rc", 2e-2), ("uniaxial", "rc", 1e-3),
+])
+def test_stepper_agrees_with_dop853(shape_model, electrical_model, h):
+    dm = DynamicModel(TABLE3, shape_model, electrical_model)
+    x0 = dm.equilibrium(1000.0)
+    ref = _reference(dm, x0, 0.0, 1000.0, _sine, 0.6, h)
+    got = _run(Plant(dm, x0, 0.0, 1000.0, tolerance=1e-10), _sine, 0.6, h)
+    swing = np.ptp(ref[:, 0])
+    assert swing > 1e-4  # the drive moves the disk (0.1 mm and more)
+    # tolerance 1e-10 with the absolute scale L: x1 within 10 tolerances of L (8e-11 m)
+    assert np.max(np.abs(got[:, 0] - ref[:, 0])) < 10 * 1e-10 * TABLE3.L
+    assert np.max(np.abs(got[:, 2] - ref[:, 2])) < 1e-9 * 11000.0
+
+
+def test_stiff_rc_circuit_is_exact_for_any_tau():
+    # phi(h) = u + (phi0 - u) exp(-h/tau), the closed-form solution of eq 31
+    dm = DynamicModel(TABLE3.with_(tau=1e-6))
+    plant = Plant(dm, dm.equilibrium(0.0), 0.0, 0.0)
+    plant.step(1e-3, 2000.0)
+    assert plant.phi == 2000.0 + (0.0 - 2000.0) * math.exp(-1e-3 / 1e-6)
+    plant.step(1e-3, 500.0)
+    assert plant.phi == pytest.approx(500.0, rel=1e-15)
+
+
+def test_free_fall_without_membrane_force_matches_the_closed_form():
+    # Slack membrane (x1 well above L, F_el = 0), no damping: x1(t) = x0 + v0 t + g t^2 / 2.
+    dm = DynamicModel(TABLE3.with_(c=0.0))
+    x0, v0 = 0.5 * TABLE3.L, -0.3
+    plant = Plant(dm, x0, v0, 0.0, tolerance=1e-12)
+    for _ in range(20):
+        plant.step(1e-3, 0.0)
+    t = 0.02
+    assert dm.spring.force(plant.x1, 0.0) == 0.0
+    assert plant.x1 == pytest.approx(x0 + v0 * t + 0.5 * TABLE3.g * t * t, rel=1e-13)
+    assert plant.v == pytest.approx(v0 + TABLE3.g * t, rel=1e-13)
+
+
+def test_a_refused_step_leaves_the_state_and_the_next_step_unchanged():
+    dm = DynamicModel(TABLE3)
+    a = Plant(dm, dm.equilibrium(0.0), 0.0, 0.0)
+    b = Plant(DynamicModel(TABLE3), a.x1, 0.0, 0.0)
+    for plant in (a, b):
+        plant.step(1e-3, 2000.0)
+    before = a.snapshot()
+    for bad in (dict(h=0.0, u=1.0), dict(h=-1e-3, u=1.0), dict(h=math.nan, u=1.0), dict(h=1e-3, u=math.inf)):
+        with pytest.raises(StepInputError):
+            a.step(bad["h"], bad["u"])
+        assert a.snapshot() == before
+    ideal = Plant(DynamicModel(TABLE3, electrical_model="ideal"), a.x1, 0.0, 0.0)
+    kept = ideal.snapshot()
+    with pytest.raises(DomainError):  # A = 1 - Phi*^2 <= 0: eq 24 has no positive root
+        ideal.step(1e-3, 1.01 * TABLE3.voltage_scale)
+    assert ideal.snapshot() == kept
+    for plant in (a, b):
+        plant.step(1e-3, 2500.0)
+    assert a.snapshot() == b.snapshot()
+
+
+def test_snapshot_restore_replays_bit_for_bit_with_the_exact_shape():
+    dm = DynamicModel(TABLE3, "exact")
+    plant = Plant(dm, dm.equilibrium(0.0), 0.0, 0.0)
+    plant.step(1e-3, 2000.0)
+    saved = plant.snapshot()
+    first = [(plant.step(1e-3, 2000.0), plant.x1)[1] for _ in range(5)]
+    plant.restore(saved)
+    again = [(plant.step(1e-3, 2000.0), plant.x1)[1] for _ in range(5)]
+    assert first == again
+
+
+def test_derivatives_are_eqs_29_to_31():
+    dm = DynamicModel(TABLE3)
+    p = TABLE3
+    x1, v, phi, u, F_ext = 0.0826, 0.01, 1500.0, 2000.0, 0.003
+    dx, dv, dphi = Plant(dm, x1, v, phi).derivatives(u, F_ext)
+    lam = x1 / p.L
+    F_el = p.force_scale * ((1 - p.e(phi)) * lam - lam ** -3)  # eq 34
+    assert dx == v
+    assert dv == pytest.approx(p.g + (F_ext - F_el - p.c * v) / p.m, rel=1e-14)
+    assert dphi == pytest.approx((u - phi) / p.tau, rel=1e-15)
