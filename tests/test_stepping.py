@@ -7,6 +7,7 @@ from scipy.integrate import solve_ivp
 
 from tubular_dea import TABLE3, DynamicModel, Plant, StepInputError
 from tubular_dea.errors import DomainError
+from tubular_dea.stepping import VELOCITY_SCALE
 
 
 def _reference(dm, x0, v0, phi0, drive, t_end, h):
@@ -37,7 +38,7 @@ def _sine(t):
 
 
 @pytest.mark.parametrize("shape_model, electrical_model, h", [
-    ("cylinder", "rc", 1e-3), ("cylinder", "rc", 2e-2), ("uniaxial", "rc", 1e-3),
+    ("cylinder", "rc", 1e-3), ("cylinder", "rc", 2e-2), ("uniaxial", "rc", 1e-3), ("cylinder", "ideal", 1e-3),
 ])
 def test_stepper_agrees_with_dop853(shape_model, electrical_model, h):
     dm = DynamicModel(TABLE3, shape_model, electrical_model)
@@ -46,8 +47,11 @@ def test_stepper_agrees_with_dop853(shape_model, electrical_model, h):
     got = _run(Plant(dm, x0, 0.0, 1000.0, tolerance=1e-10), _sine, 0.6, h)
     swing = np.ptp(ref[:, 0])
     assert swing > 1e-4  # the drive moves the disk (0.1 mm and more)
-    # tolerance 1e-10 with the absolute scale L: x1 within 10 tolerances of L (8e-11 m)
-    assert np.max(np.abs(got[:, 0] - ref[:, 0])) < 10 * 1e-10 * TABLE3.L
+    # Tolerance 1e-10 on the scales L (x1) and L * VELOCITY_SCALE (v): x1 within 10 tolerances
+    # of L plus the velocity's tolerance over the run (5e-9 m; the voltage jumps of the ideal
+    # source make that term count).
+    tol, t_end = 1e-10, 0.6
+    assert np.max(np.abs(got[:, 0] - ref[:, 0])) < 10 * tol * TABLE3.L * (1.0 + VELOCITY_SCALE * t_end)
     assert np.max(np.abs(got[:, 2] - ref[:, 2])) < 1e-9 * 11000.0
 
 

@@ -58,7 +58,7 @@ class PlantState(NamedTuple):
     v: float
     phi: float
     substep: float | None  # carried-over sub-step size
-    fsal: tuple | None  # (x1, v, phi, F_ext, dv/dt) at the end of the last step
+    fsal: tuple | None  # (x1, v, membrane voltage, F_ext, dv/dt) at the end of the last step
     warm_start: object  # the spring's (None for the closed forms)
 
 
@@ -124,7 +124,9 @@ def integrate(model, x, v, phi0, h, u, F_ext, rtol, substep=None, fsal=None):
     force = model.spring.force
     acc = model.acceleration
     exp = math.exp
-    d0 = model.membrane_voltage(phi0, u) - u
+    phi_m = model.membrane_voltage
+    phi_start = phi_m(phi0, u)
+    d0 = phi_start - u
     inv_tau = 1.0 / p.tau
     atol_x = rtol * p.L
     atol_v = rtol * p.L * VELOCITY_SCALE
@@ -132,7 +134,7 @@ def integrate(model, x, v, phi0, h, u, F_ext, rtol, substep=None, fsal=None):
     s = 0.0
     hs = substep if substep is not None else min(h, FIRST_SUBSTEP)
     hs = min(hs, h)
-    if fsal is not None and fsal[0] == x and fsal[1] == v and fsal[2] == phi0 and fsal[3] == F_ext:
+    if fsal is not None and fsal[0] == x and fsal[1] == v and fsal[2] == phi_start and fsal[3] == F_ext:
         k1v = fsal[4]
     else:
         k1v = acc(force(x, u + d0), v, F_ext)
@@ -185,5 +187,6 @@ def integrate(model, x, v, phi0, h, u, F_ext, rtol, substep=None, fsal=None):
                 raise ConvergenceError("internal integration: too many rejected sub-steps")
             hs *= max(REJECT_SHRINK, SAFETY * err ** REJECT_EXPONENT)
     phi = u + d0 * exp(-h * inv_tau)
-    # k7 is the derivative at the new state for this F_ext: reusable while nothing changes.
-    return x, v, phi, substep, (x, v, phi, F_ext, k1v)
+    # k7 is the derivative at the new state for this membrane voltage and F_ext: reusable while
+    # none of them changes (with the ideal source the membrane voltage is the next step's u).
+    return x, v, phi, substep, (x, v, phi_m(phi, u), F_ext, k1v)
