@@ -215,8 +215,8 @@ def newton(half, material, zeta, e, start, max_iter=30):
     res, aux = residual(*x)
     norm = np.max(np.abs(res))
     for it in range(1, max_iter + 1):
-        aux_j = aux
-        _update_jacobian(J, Dxi, wxi, x[2], aux_j)
+        x_j, aux_j = x, aux  # the point the Jacobian is built at
+        _update_jacobian(J, Dxi, wxi, x_j[2], aux_j)
         try:
             lu = lu_factor(J, check_finite=False)
         except (np.linalg.LinAlgError, ValueError) as exc:
@@ -239,8 +239,9 @@ def newton(half, material, zeta, e, start, max_iter=30):
         )
     if np.max(e * rho * rho) >= 1.0:
         raise NoPositiveRootError("A = 1 - (Phi* r/R)^2 <= 0 inside the tube: eq 24 has no positive root")
-    # The Jacobian (lu) and q, sn are those of the last iteration's start.
-    sens = _sensitivities(lu, rho, lam, e, aux_j[8], aux_j[6], aux[0])
+    # Sensitivities where the last Jacobian was factorized (x_j, within NEWTON_TOL of x):
+    # the factorization and every field from the same iterate.
+    sens = _sensitivities(lu, x_j[0], x_j[2], e, aux_j[8], aux_j[6], aux_j[0])
     error = max(
         np.max(np.abs(cheb_coefficients(rho)[-3:])),
         np.max(np.abs(cheb_coefficients(theta)[-3:])),
