@@ -2,7 +2,10 @@
 
 ``tests/data/trajectories.json`` was written by ``tests/trajectory_cases.py``
 from the FMUs as they were before the refactoring of issue 15; every case
-is replayed through today's FMUs and must agree to the bit.
+is replayed through today's FMUs and must agree to the bit. Deliberate
+changes of the numerics since then rewrote the cases they change, each in
+its own commit that gives the size of the change and an independent check
+(git log tests/data/trajectories.json).
 """
 import json
 
