@@ -40,32 +40,62 @@ def _builder(package):
 CACHE = ROOT / "build"
 
 
-def surrogate_table() -> Path:
-    """The surrogate table for the default parameters, cached under build/ by a hash of its sources.
+def table_sources(start="surrogate_table"):
+    """The core's files that produce the surrogate's table: its module and all it imports, found by parsing."""
+    import ast
 
-    Prints its worst error against the exact solver when it is (re)built.
+    pkg = SRC / "tubular_dea"
+    seen, todo = set(), [start]
+    while todo:
+        name = todo.pop()
+        if name in seen or not (pkg / f"{name}.py").exists():
+            continue
+        seen.add(name)
+        for node in ast.walk(ast.parse((pkg / f"{name}.py").read_text())):
+            if isinstance(node, ast.ImportFrom) and node.level == 1:
+                todo += [node.module] if node.module else [a.name for a in node.names]
+    return sorted(pkg / f"{name}.py" for name in seen)
+
+
+def surrogate_table() -> Path:
+    """The surrogate's table (every L/R in [2, 20]), cached under build/ by a hash of the core's sources.
+
+    When it is (re)built: a progress bar, then its accuracy against the exact
+    solver over 2000 random points and 200 near the domain's edges, printed
+    and written beside it (``*.json``: build seconds, node counts, errors).
     """
     import hashlib
+    import json
 
     if str(SRC) not in sys.path:
         sys.path.insert(0, str(SRC))
-    from tubular_dea.params import TABLE3
-    from tubular_dea.surrogate import SurrogateSpring, build_table
+    from tqdm import tqdm
+
+    from tubular_dea.surrogate import accuracy
+    from tubular_dea.surrogate_table import build_table
 
     h = hashlib.sha256()
-    for source in sorted((SRC / "tubular_dea").glob("*.py")):  # every file of the core that may produce it
+    for source in table_sources():
         h.update(source.name.encode())
         h.update(source.read_bytes())
     path = CACHE / f"surrogate_{h.hexdigest()[:16]}.npz"
     if not path.exists():
         CACHE.mkdir(exist_ok=True)
         t0 = time.perf_counter()
-        table = build_table(TABLE3, ne=40, ns=40)
+        with tqdm(total=1, desc="surrogate table (aspect ratios)", unit="L/R") as bar:
+            def progress(done, total):
+                bar.total = total
+                bar.update(done - bar.n)
+
+            table = build_table(progress=progress)
+        seconds = time.perf_counter() - t0
+        acc = accuracy(table, n=2000, n_edge=200)
         table.save(path)
-        worst_abs, worst_rel = SurrogateSpring(TABLE3, table).worst_error(n=200)
-        print(f"surrogate table: {table.t.size} exact solutions in {time.perf_counter() - t0:.1f} s; "
-              f"worst error against the exact solver over 200 random points: {worst_abs * 1e3:.3f} mN "
-              f"({100 * worst_rel:.3f} % of max(F, 2 gf))")
+        info = dict(build_s=seconds, nodes=list(table.t.shape), accuracy=acc)
+        path.with_suffix(".json").write_text(json.dumps(info, indent=1, default=float))
+        print(f"surrogate table: {table.t.size} exact solutions in {seconds:.0f} s; largest error against the "
+              f"exact solver over {acc['points']} random points: force {acc['force']:.2e} of max(|F|, T_FLOOR), "
+              f"dF/dx1 {acc['stiffness']:.2e}, dF/dphi {acc['voltage_gain']:.2e}")
     return path
 
 

@@ -55,6 +55,8 @@ class TubularDEA(Fmi2Slave):
     # -- FMI calls ---------------------------------------------------------------
     def exit_initialization_mode(self):
         error = self.model.try_initialize()
+        for note in self.model.notes:
+            self.log(note, Fmi2Status.ok)
         if error:
             self.log(error, Fmi2Status.error)
 

@@ -88,6 +88,8 @@ class TubularDEA(Fmi3Slave, ModelExchange):
     # -- FMI calls ---------------------------------------------------------------------
     def exit_initialization_mode(self):
         error = self.model.try_initialize()
+        for note in self.model.notes:
+            self.log(note, Fmi3Status.ok)
         if error:
             self.log(error, Fmi3Status.error)
 

@@ -20,6 +20,7 @@ from pathlib import Path
 from tubular_dea import SHAPE_MODELS, DynamicModel, Parameters, Plant, __version__
 from tubular_dea.errors import ConvergenceError, DomainError, StepInputError
 from tubular_dea.params import TABLE3
+from tubular_dea.surrogate_table import A_RANGE
 
 UNITS = {
     # name: SI base-unit exponents (kg, m, s, A)
@@ -83,9 +84,10 @@ VARIABLES = (
     Var("tau", "real", "parameter", "fixed", P.tau, "s", "RC time constant of the circuit (eq 31)"),
     Var("g", "real", "parameter", "fixed", P.g, "m/s2", "Gravitational acceleration"),
     # structural parameters
-    Var("shape_model", "string", "parameter", "fixed", "cylinder", None,
-        "Membrane spring: " + ", ".join(SHAPE_MODELS) + " (cylinder: eq 34; uniaxial: free uniaxial state; "
-        "surrogate: table of exact solutions; exact: full shape, eqs 21-24)"),
+    Var("shape_model", "string", "parameter", "fixed", "surrogate", None,
+        "Membrane spring: " + ", ".join(SHAPE_MODELS) + " (cylinder: eq 34, the paper's linearization; uniaxial: "
+        "free uniaxial state; surrogate: table of exact solutions for L/R in [2, 20], the default; exact: full "
+        "shape, eqs 21-24, solved at every call)"),
     Var("electrical_model", "string", "parameter", "fixed", "rc", None,
         "rc: tau dphi/dt = u - phi; ideal: phi = u"),
     # initialization and numerics
@@ -98,8 +100,6 @@ VARIABLES = (
         "Co-simulation: relative tolerance of the internal Dormand-Prince 5(4) integration"),
     Var("shape_rtol", "real", "parameter", "fixed", 1e-10, "1",
         "Exact shape model: tolerance of the shape solver (Chebyshev coefficient tail)"),
-    Var("surrogate_points", "integer", "parameter", "fixed", 40, None,
-        "Surrogate: table points per axis; other than the shipped 40 builds a table at initialization"),
     # model exchange derivatives
     Var("der_x1", "real", "local", "continuous", None, "m/s", "Derivative of x1", derivative_of="x1", me_only=True),
     Var("der_v", "real", "local", "continuous", None, "m/s2", "Derivative of v", derivative_of="v", me_only=True),
@@ -110,7 +110,6 @@ PHYSICAL = ("R", "H", "L", "mu", "eps", "m", "c", "tau", "g")
 STATES = ("x1", "v", "phi")
 COMPUTED = ("phi_out", "F_el", "stretch", "r_min", "n_shape_solves")  # outputs computed when read
 SURROGATE_TABLE = "surrogate_table.npz"  # in the FMU's resources, built by build_fmu.py
-SURROGATE_POINTS = 40  # per axis, the shipped table
 VERSION = __version__
 
 DEFAULT_EXPERIMENT = dict(start_time=0.0, stop_time=2.0, step_size=1e-3, tolerance=1e-8)
@@ -159,6 +158,7 @@ class TubularDEAModel:
         self.resources = None  # the FMU's resources folder (the surrogate table lives there)
         self.error = None  # set when initialization failed: every later step reports it
         self.report = lambda message: None
+        self.notes = []  # what initialization says beside errors (the adapters log it as info)
 
     # -- states (read on every step: no generic getattr here) ------------------
     @property
@@ -226,8 +226,6 @@ class TubularDEAModel:
                 raise ValueError(f"input {name} must be finite, got {getattr(self, name)!r}")
         if not (isinstance(self.shape_rtol, float) and 1e-14 <= self.shape_rtol <= 1e-4):
             raise ValueError(f"parameter shape_rtol must be in [1e-14, 1e-4], got {self.shape_rtol!r}")
-        if not (isinstance(self.surrogate_points, int) and 6 <= self.surrogate_points <= 80):
-            raise ValueError(f"parameter surrogate_points must be an integer in [6, 80], got {self.surrogate_points!r}")
 
     def _spring_options(self, params):
         if self.shape_model == "exact":
@@ -235,11 +233,9 @@ class TubularDEAModel:
         if self.shape_model != "surrogate":
             return {}
         table = Path(self.resources) / SURROGATE_TABLE if self.resources else None
-        if self.surrogate_points == SURROGATE_POINTS and table is not None and table.exists():
-            return {"path": table}
-        from tubular_dea.surrogate import build_table  # another resolution: built now, a few seconds
-
-        return {"table": build_table(params, ne=self.surrogate_points, ns=self.surrogate_points)}
+        if table is None or not table.exists():
+            raise ValueError(f"the surrogate's table {SURROGATE_TABLE} is missing from the FMU's resources")
+        return {"path": table, "rtol": self.shape_rtol}
 
     def _initial_state(self, dyn):
         """(x1, v, phi): the static equilibrium for the initial inputs, or x1_0, v_0, phi_0."""
@@ -260,9 +256,13 @@ class TubularDEAModel:
         """Validate the parameters and set the initial state. Raises ValueError with a message."""
         params = Parameters(**{k: getattr(self, k) for k in PHYSICAL})
         self._check_numerics()
-        if self.shape_model == "exact":
+        self.notes = []
+        if self.shape_model in ("exact", "surrogate"):
             params.check_aspect_ratio()
         dyn = DynamicModel(params, self.shape_model, self.electrical_model, **self._spring_options(params))
+        if self.shape_model == "surrogate" and not dyn.spring.covered:
+            self.notes.append(f"L/R = {params.L / params.R:.4g} is outside the surrogate's table "
+                              f"[{A_RANGE[0]:g}, {A_RANGE[1]:g}]: the exact shape solver is used at every call")
         x1, v, phi = self._initial_state(dyn)
         dyn.spring.force(x1, dyn.membrane_voltage(phi, self.u))  # raises if outside the domain
         self.plant = Plant(dyn, x1, v, phi, tolerance=self.cs_tolerance)

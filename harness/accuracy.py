@@ -53,8 +53,7 @@ def settings(quick):
     out = [("reference check", dict(REF_CHECK), 1e-3, "cs")]
     for sm in ("cylinder", "uniaxial"):
         out.append((sm, dict(shape_model=sm), 1e-3, "cs"))
-    for n in ((12, 40) if quick else (12, 24, 40)):
-        out.append((f"surrogate {n}", dict(shape_model="surrogate", surrogate_points=n), 1e-3, "cs"))
+    out.append(("surrogate", dict(shape_model="surrogate"), 1e-3, "cs"))
     for r in ((1e-6,) if quick else (1e-6, 1e-8, 1e-10)):
         out.append((f"exact rtol {r:g}", dict(shape_model="exact", shape_rtol=r), 1e-3, "cs"))
     for tol in ((1e-4, 1e-8) if quick else (1e-4, 1e-6, 1e-8, 1e-10)):

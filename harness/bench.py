@@ -23,6 +23,9 @@ import time
 from pathlib import Path
 
 from .common import FMU_PATHS, ROOT, U_BIAS, ensure_fmus
+
+#: The Table 1 tube (L/R = 3.78) through the FMU's parameters: the surrogate serves it from the shipped table.
+TABLE1_PARAMS = dict(shape_model="surrogate", R=20.66e-3, H=1.0e-3, L=78e-3, mu=13209.0)
 from .runner import CoSimFMU
 
 
@@ -85,27 +88,26 @@ def run(as_json=False, quick=False):
     res["floor_us_per_step"] = pair["floor"]
     res["default_us_per_step"] = pair["default"]
     res["ratio_to_floor"] = pair["default"] / pair["floor"]
-    res["fmi3_cs_us_per_step"] = _per_step(fmi3, {"shape_model": "cylinder"}, n=n)
-    for shape, nn in (("uniaxial", n), ("surrogate", n), ("exact", 50 if quick else 200)):
+    res["cylinder_us_per_step"] = pair["cylinder"]
+    res["cylinder_ratio_to_floor"] = pair["cylinder"] / pair["floor"]
+    res["fmi3_cs_us_per_step"] = _per_step(fmi3, {}, n=n)
+    for shape, nn in (("uniaxial", n), ("exact", 50 if quick else 200)):
         res[f"{shape}_us_per_step"] = _per_step(fmi2, {"shape_model": shape}, n=nn, repeats=1 if shape == "exact" else 3)
     res["ideal_source_us_per_step"] = _per_step(fmi2, {"electrical_model": "ideal"}, n=n)
+    res["surrogate_us_per_step"] = res["default_us_per_step"]
     # shape solver
     from . import bench_shape
 
     shape = bench_shape.run(repeat=20 if quick else 50, as_json=None)
     res["shape_solve_warm_ms"] = shape["displacement_warm_ms"]
     res["shape_solve_cold_ms"] = shape["displacement_cold_ms"]
-    from tubular_dea import TABLE3
-    from tubular_dea.surrogate import build_table
-
-    t0 = time.perf_counter()
-    build_table(TABLE3, ne=12 if quick else 40, ns=12 if quick else 40)
-    res["surrogate_build_s"] = time.perf_counter() - t0
-    res["surrogate_build_table_size"] = "12x12" if quick else "40x40"
+    res.update(_surrogate_table())
     # start-up
     res["startup_s"] = max(_startup(fmi2), _startup(fmi3))
     res["startup_fmi2_s"], res["startup_fmi3_s"] = _startup(fmi2), _startup(fmi3)
     res["startup_exact_s"] = _startup(fmi2, {"shape_model": "exact"})
+    res["startup_cylinder_s"] = _startup(fmi2, {"shape_model": "cylinder"})
+    res["startup_table1_surrogate_s"] = _startup(fmi2, TABLE1_PARAMS)
     res.update(_paper_experiment(fmi2, quick))
     # model exchange
     res.update(_model_exchange(fmi3, quick))
@@ -115,6 +117,17 @@ def run(as_json=False, quick=False):
         for k, v in res.items():
             print(f"  {k:28s} {v:12.4g}" if isinstance(v, float) else f"  {k:28s} {v}")
     return res
+
+
+def _surrogate_table():
+    """The shipped table's build time and accuracy, as build_fmu.py measured and wrote them."""
+    from build_fmu import surrogate_table
+
+    info = json.loads(surrogate_table().with_suffix(".json").read_text())
+    return {"surrogate_build_s": info["build_s"], "surrogate_build_nodes": " x ".join(map(str, info["nodes"])),
+            "surrogate_force_error": info["accuracy"]["force"],
+            "surrogate_stiffness_error": info["accuracy"]["stiffness"],
+            "surrogate_voltage_gain_error": info["accuracy"]["voltage_gain"]}
 
 
 def _paper_experiment(fmi2, quick):
@@ -169,15 +182,16 @@ def _model_exchange(fmi3, quick):
 
 
 def floor_pair(n):
-    """Floor and default fidelity, interleaved in this process: {'floor': us, 'default': us}."""
+    """Floor, the default (surrogate) and the cylinder, interleaved in this process: us per step each."""
     fmi2 = FMU_PATHS["fmi2"]
     with tempfile.TemporaryDirectory() as tmp:
         floor = _floor_fmu(tmp)
-        f, d = [], []
+        f, d, c = [], [], []
         for _ in range(3):
             f.append(_per_step(floor, n=n, output="y", repeats=1))
-            d.append(_per_step(fmi2, {"shape_model": "cylinder"}, n=n, repeats=1))
-    return {"floor": statistics.median(f), "default": statistics.median(d)}
+            d.append(_per_step(fmi2, {}, n=n, repeats=1))
+            c.append(_per_step(fmi2, {"shape_model": "cylinder"}, n=n, repeats=1))
+    return {"floor": statistics.median(f), "default": statistics.median(d), "cylinder": statistics.median(c)}
 
 
 if __name__ == "__main__":

@@ -27,6 +27,20 @@ def ensure_fmus(quiet=False):
     return FMU_PATHS
 
 
+def core_model(shape_model="cylinder", params=None, electrical_model="rc"):
+    """The physics core's DynamicModel for a shape model; the surrogate reads the table build_fmu.py made."""
+    from tubular_dea import TABLE3, DynamicModel
+
+    kwargs = {}
+    if shape_model == "surrogate":
+        if str(ROOT) not in sys.path:
+            sys.path.insert(0, str(ROOT))
+        from build_fmu import surrogate_table
+
+        kwargs["path"] = surrogate_table()
+    return DynamicModel(params or TABLE3, shape_model, electrical_model, **kwargs)
+
+
 def write_csv(path: Path, header, rows) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, "w", newline="") as fh:

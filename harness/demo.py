@@ -41,6 +41,11 @@ def run(quick=False):
     r3, res3, _ = E.run_all(fmi3, "cylinder", quick=True, controllers=["PI spec FMU"],
                             only=lambda e: e.name == "step")
     records += r3
+    # The full shape from the surrogate (the FMUs' default) beside the cylinder, with the
+    # controllers designed on its own linearization, and the paper's eq 40 for comparison.
+    rs, ress, _ = E.run_all(fmi2, "surrogate", quick=quick, controllers=["PID eq40", "Hinf FMU", "PI spec FMU"])
+    records += rs
+    results += ress
     # The full shape on the step (the exact solver at every call: slow, so one short experiment).
     rx, resx, info_x = E.run_all(fmi2, "exact", quick=True, controllers=["PI spec FMU", "Hinf FMU"],
                                  only=lambda e: e.name == "step")

@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import control as ct
 
-from tubular_dea import TABLE3, DynamicModel
+from tubular_dea import TABLE3
 
 from . import controllers as C
-from .common import U_BIAS, U_MAX, U_MIN
+from .common import U_BIAS, U_MAX, U_MIN, core_model
 
 #: The demo's controllers (see harness.experiments for what each is).
 CONTROLLER_NAMES = ("PID eq40", "PID eq40 x perf", "Hinf eq44", "Hinf eq44 x perf", "Hinf FMU", "PI spec FMU")
@@ -20,7 +20,7 @@ CONTROLLER_NAMES = ("PID eq40", "PID eq40 x perf", "Hinf eq44", "Hinf eq44 x per
 
 def design(shape_model="cylinder", params=TABLE3):
     """Controllers for the operating point; returns (controllers dict factory, info dict)."""
-    dm = DynamicModel(params, shape_model)
+    dm = core_model(shape_model, params)
     x_op = dm.equilibrium(U_BIAS)
     lin = dm.jacobian(x_op, U_BIAS)
     G_fmu = C.plant_from_linearization(lin)  # mm/V

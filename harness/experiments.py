@@ -125,10 +125,10 @@ def plot(results, records, out=OUT / "experiments"):
         for ax, dist in zip(axes, (False, True)):
             recs = [r for r in records if r["disturbance"] == dist]
             exps = sorted({r["experiment"] for r in recs})
-            ctrls = list(dict.fromkeys(r["controller"] for r in recs))
+            ctrls = list(dict.fromkeys(_label(r) for r in recs))
             w = 0.8 / max(1, len(ctrls))
             for i, c in enumerate(ctrls):
-                vals = [next((r[metric] for r in recs if r["experiment"] == e and r["controller"] == c), np.nan)
+                vals = [next((r[metric] for r in recs if r["experiment"] == e and _label(r) == c), np.nan)
                         for e in exps]
                 scale = 1e6 if metric == "rms_error_m" else 1.0
                 ax.bar(np.arange(len(exps)) + i * w, np.array(vals) * scale, w, label=c)
@@ -140,6 +140,12 @@ def plot(results, records, out=OUT / "experiments"):
         fig.tight_layout()
         fig.savefig(out / f"{fname}.png", dpi=110)
         plt.close(fig)
+
+
+def _label(record):
+    """The controller's name, with the shape model where it is not the paper's cylinder."""
+    shape = record["shape_model"]
+    return record["controller"] if shape == "cylinder" else f"{record['controller']} [{shape}]"
 
 
 def summary_table(records):

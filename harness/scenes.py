@@ -68,7 +68,7 @@ SCHEMA = {
         "fmu": ("fmi2", lambda x: x in FMU_PATHS, "one of " + ", ".join(FMU_PATHS)),
     },
     "plant": {
-        "shape_model": ("cylinder", lambda x: x in SHAPE_MODELS, "one of " + ", ".join(SHAPE_MODELS)),
+        "shape_model": ("surrogate", lambda x: x in SHAPE_MODELS, "one of " + ", ".join(SHAPE_MODELS)),
         "electrical_model": ("rc", lambda x: x in ELECTRICAL_MODELS, "one of " + ", ".join(ELECTRICAL_MODELS)),
         "damping": (None, _nonneg, "c >= 0 in N s/m"),
         "gravity": (None, _nonneg, "g >= 0 in m/s2"),

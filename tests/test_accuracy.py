@@ -38,4 +38,4 @@ def test_quick_sweep_writes_every_point(built_fmus):
     for scene in ("step", "closed 1 Hz", "large"):
         assert float(by[(scene, "reference check")]["error_max_m"]) < 1e-12
     # the surrogate sits between the cylinder and the exact solver in accuracy
-    assert float(by[("large", "surrogate 40")]["error_max_m"]) < 1e-2 * float(by[("large", "cylinder")]["error_max_m"])
+    assert float(by[("large", "surrogate")]["error_max_m"]) < 1e-2 * float(by[("large", "cylinder")]["error_max_m"])

@@ -29,7 +29,7 @@ def reference():
     return x0, sol.sol
 
 
-STEP_START = lambda x0: dict(init_equilibrium=False, x1_0=x0, v_0=0.0, phi_0=0.0)  # noqa: E731
+STEP_START = lambda x0: dict(shape_model="cylinder", init_equilibrium=False, x1_0=x0, v_0=0.0, phi_0=0.0)  # noqa: E731
 
 
 def _run_cs(path, params, inputs, t_end, h):
@@ -98,7 +98,7 @@ def test_fmi2_fmi3_cs_and_me_agree_with_the_physics_core(fmus, reference):
 
 def test_initializes_at_equilibrium_and_stays_put(fmus):
     for path in fmus.values():
-        _, xs = _run_cs(path, {}, {"u": 3000.0, "F_ext": 0.01}, 0.2, 1e-3)
+        _, xs = _run_cs(path, {"shape_model": "cylinder"}, {"u": 3000.0, "F_ext": 0.01}, 0.2, 1e-3)
         x_eq = DynamicModel(TABLE3, "cylinder").equilibrium(3000.0, 0.01)
         assert np.max(np.abs(xs - x_eq)) < 1e-12
 
@@ -141,6 +141,8 @@ def test_runs_in_libcosim(fmus, reference):
     for name, value in {**STEP_START(x0), "u": 2000.0}.items():
         if name == "init_equilibrium":
             ex.boolean_initial_value(idx, vr[name], value)
+        elif name == "shape_model":
+            ex.string_initial_value(idx, vr[name], value)
         else:
             ex.real_initial_value(idx, vr[name], value)
     assert ex.simulate_until(ns // 2)
@@ -148,8 +150,8 @@ def test_runs_in_libcosim(fmus, reference):
 
 
 def test_two_instances_stay_independent(fmus):
-    a = CoSimFMU(fmus["fmi2"], {"m": 0.02}, {"u": 2000.0}, instance_name="a")
-    b = CoSimFMU(fmus["fmi2"], {"m": 0.05}, {"u": 0.0}, instance_name="b")
+    a = CoSimFMU(fmus["fmi2"], {"m": 0.02, "shape_model": "cylinder"}, {"u": 2000.0}, instance_name="a")
+    b = CoSimFMU(fmus["fmi2"], {"m": 0.05, "shape_model": "cylinder"}, {"u": 0.0}, instance_name="b")
     try:
         xa, xb = [], []
         for _ in range(200):
@@ -160,7 +162,7 @@ def test_two_instances_stay_independent(fmus):
     finally:
         a.close()
         b.close()
-    _, alone = _run_cs(fmus["fmi2"], {"m": 0.02}, {"u": 2000.0}, 0.2, 1e-3)
+    _, alone = _run_cs(fmus["fmi2"], {"m": 0.02, "shape_model": "cylinder"}, {"u": 2000.0}, 0.2, 1e-3)
     np.testing.assert_array_equal(np.array(xa), alone[1:])
     assert xb[-1] == pytest.approx(DynamicModel(TABLE3.with_(m=0.05), "cylinder").equilibrium(0.0), abs=1e-12)
 
@@ -225,7 +227,7 @@ def test_invalid_parameter_is_reported_and_refused(fmus, kind, status):
 
 @pytest.mark.parametrize("kind", ["fmi2", "fmi3"])
 def test_step_beyond_the_physics_is_discarded_and_the_state_kept(fmus, kind):
-    with CoSimFMU(fmus[kind], {}, {"u": 0.0}) as f:
+    with CoSimFMU(fmus[kind], {"shape_model": "cylinder"}, {"u": 0.0}) as f:
         f.step(1e-3)
         before = f.get("x1", "v", "phi")
         f.set(u=float("nan"))

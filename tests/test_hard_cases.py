@@ -48,7 +48,7 @@ def test_near_pull_in_the_full_shape_initializes_and_stays_put(fmu2, frac):
 @pytest.mark.parametrize("frac", [0.9, 0.99, 0.999])
 def test_near_the_cylinders_limit_A_to_0_it_initializes_and_stays_put(fmu2, frac):
     u = frac * TABLE3.voltage_scale
-    x0, x1 = _stays_put(fmu2, {"electrical_model": "ideal"}, u)
+    x0, x1 = _stays_put(fmu2, {"shape_model": "cylinder", "electrical_model": "ideal"}, u)
     assert abs(x1 - x0) < 1e-9 * x0
     # the stretch grows without bound as A -> 0: (1 - e) lambda^4 > 1 at the root of eq 24
     assert x0 / TABLE3.L > (1.0 - frac ** 2) ** -0.25
@@ -119,7 +119,7 @@ def reference():
 
 def test_communication_steps_from_1e7_to_1s_and_variable_steps(fmu2, reference):
     x0, ref = reference
-    start = dict(init_equilibrium=False, x1_0=x0, v_0=0.0, phi_0=0.0)
+    start = dict(shape_model="cylinder", init_equilibrium=False, x1_0=x0, v_0=0.0, phi_0=0.0)
     with CoSimFMU(fmu2, start, {"u": 2000.0}) as f:
         for _ in range(1000):
             f.step(1e-7)
@@ -159,7 +159,7 @@ def test_no_damping_conserves_energy(fmu2):
         return 0.5 * p.m * v * v + quad(lambda s: spring.force(s, 0.0), x_eq, x, epsabs=1e-15)[0] \
             - p.m * p.g * (x - x_eq)
 
-    start = dict(c=0.0, init_equilibrium=False, x1_0=1.005 * x_eq, v_0=0.0, phi_0=0.0, cs_tolerance=1e-11)
+    start = dict(shape_model="cylinder", c=0.0, init_equilibrium=False, x1_0=1.005 * x_eq, v_0=0.0, phi_0=0.0, cs_tolerance=1e-11)
     with CoSimFMU(fmu2, start, {"u": 0.0}) as f:
         E0 = energy(*f.get("x1", "v"))
         for _ in range(1000):

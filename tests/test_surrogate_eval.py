@@ -1,12 +1,14 @@
-"""The surrogate's plain-float evaluation against scipy's splines it was made from (no FMU)."""
+"""The surrogate's evaluation against the interpolants it is made from (no FMU, no exact solver)."""
 import math
+import sys
 
 import numpy as np
 import pytest
 from scipy.interpolate import CubicSpline, RectBivariateSpline
 
 from tubular_dea import TABLE3
-from tubular_dea.surrogate import SurrogateSpring, _PlainBicubic, _PlainCubic, build_table
+from tubular_dea.surrogate import SurrogateSpring, _PlainBicubic, _PlainCubic
+from tubular_dea.surrogate_table import T_FLOOR, SurrogateTable, interpolation_matrix, lobatto, s_of_sigma
 
 
 def test_plain_bicubic_and_cubic_reproduce_scipy_to_rounding():
@@ -25,21 +27,42 @@ def test_plain_bicubic_and_cubic_reproduce_scipy_to_rounding():
     assert np.max(np.abs(np.array([plain1(a) for a in xs]) - cubic(xs))) < 1e-12 * np.max(np.abs(z))
 
 
+def test_barycentric_interpolation_is_exact_for_polynomials():
+    rng = np.random.default_rng(3)
+    coef = rng.normal(size=9)
+    x = rng.uniform(0, 1, 50)
+    M = interpolation_matrix(9, np.concatenate((x, lobatto(9))))
+    values = np.polynomial.polynomial.polyval(lobatto(9), coef)
+    np.testing.assert_allclose(M @ values, np.polynomial.polynomial.polyval(np.concatenate((x, lobatto(9))), coef),
+                               rtol=0, atol=1e-12)
+
+
 @pytest.fixture(scope="module")
-def small_surrogate():
-    return SurrogateSpring(TABLE3, build_table(TABLE3, ne=8, ns=8))
+def table(built_fmus):
+    sys.path.insert(0, str(built_fmus[0].parents[1]))
+    from build_fmu import surrogate_table
+
+    return SurrogateTable.load(surrogate_table())
 
 
-def test_force_inside_the_table_is_the_spline_of_the_stretch_mapped_between_its_ends(small_surrogate):
-    sur = small_surrogate
-    tab = sur.table
-    lo, hi = CubicSpline(tab.e, tab.lam_lo), CubicSpline(tab.e, tab.lam_hi)
+@pytest.mark.parametrize("aspect_ratio", [2.0, 3.78, 9.76, 20.0])
+def test_force_is_the_tables_chebyshev_interpolant_at_the_springs_aspect_ratio(table, aspect_ratio):
+    p = TABLE3.with_(L=aspect_ratio * TABLE3.R)
+    sur = SurrogateSpring(p, table)
+    e_star, patches = table.at_aspect_ratio(aspect_ratio)
     rng = np.random.default_rng(2)
-    for _ in range(200):
-        e = rng.uniform(0.0, tab.e[-1])
-        s = rng.uniform(0.0, 1.0)
-        lam = lo(e) + s * (hi(e) - lo(e))
-        phi = TABLE3.voltage_scale * math.sqrt(e)
-        expected = TABLE3.force_scale * sur._spline.ev(e, (lam - lo(e)) / (hi(e) - lo(e)))
-        assert sur.force(lam * TABLE3.L, phi) == pytest.approx(float(expected), rel=1e-11, abs=1e-14)
+    n_e, n_s = table.t.shape[2:]
+    for _ in range(300):
+        k = int(rng.integers(2))
+        e0, e1 = table.e_range(k, e_star)
+        eta, sigma = rng.uniform(), rng.uniform()
+        lam_lo, lam_hi, _, t = patches[k]
+        We, Ws = interpolation_matrix(n_e, eta)[0], interpolation_matrix(n_s, sigma)[0]
+        lo, hi = We @ lam_lo, We @ lam_hi
+        lam = lo + s_of_sigma(sigma) * (hi - lo)
+        phi = p.voltage_scale * math.sqrt(e0 + eta * (e1 - e0))
+        # the hot path's piecewise bicubic on the 64 x 64 Lobatto grid: within 2e-5 of the spectral
+        # interpolant, relative to max(|t|, T_FLOOR) (measured: 8e-6 at L/R = 3.78, 1.5e-6 at 16)
+        ref = We @ t @ Ws
+        assert sur.force(lam * p.L, phi) / p.force_scale == pytest.approx(ref, abs=2e-5 * max(abs(ref), T_FLOOR))
     assert sur.n_solves == 0  # nothing inside the table calls the exact solver

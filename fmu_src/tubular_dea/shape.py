@@ -145,9 +145,11 @@ class ShapeSolver:
         Tolerance of the Chebyshev coefficient tail (relative to O(1) fields).
     material : object
         Elastic energy (see :mod:`tubular_dea.material`); neo-Hookean by default.
+    n_max : int
+        Largest Chebyshev degree; a shape that needs more is taken as singular (ConvergenceError).
     """
 
-    def __init__(self, params: Parameters, rtol: float = DEFAULT_RTOL, material=NEO_HOOKEAN):
+    def __init__(self, params: Parameters, rtol: float = DEFAULT_RTOL, material=NEO_HOOKEAN, n_max: int = N_MAX):
         params.check_aspect_ratio()
         if not (0.0 < rtol < 1e-2):
             raise ValueError(f"rtol must be in (0, 1e-2), got {rtol!r}")
@@ -155,6 +157,7 @@ class ShapeSolver:
         self.rtol = float(rtol)
         self.material = material
         self.half = 0.5 * params.L / params.R
+        self.n_max = int(n_max)
         self._last: CollocationState | None = None
         self.n_solves = 0
 
@@ -288,9 +291,9 @@ class ShapeSolver:
         st = self._newton(zeta, e, first)
         while st.error > self.rtol:
             n_new = int(math.ceil(st.n * N_GROWTH))
-            if n_new > N_MAX:
+            if n_new > self.n_max:
                 raise ConvergenceError(
-                    f"shape needs more than {N_MAX} Chebyshev points (tail {st.error:.2e}) at "
+                    f"shape needs more than {self.n_max} Chebyshev points (tail {st.error:.2e}) at "
                     f"x1/L = {2 * zeta * self.p.R / self.p.L:.6g}, e = {e:.6g}"
                 )
             st = self._newton(zeta, e, col.resample(st, n_new))

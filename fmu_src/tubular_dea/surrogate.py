@@ -1,118 +1,125 @@
-"""Surrogate of the exact spring: a table of displacement-controlled solutions with a smooth interpolant.
+"""The surrogate spring: the exact shape's force F_el(x1, Phi) from a table, for any tube with L/R in [2, 20].
 
-Dimensionless, the membrane force t = F_el/(2 pi R H mu) of the full shape
-(eqs 21-24, neo-Hookean) depends only on the stretch lambda = x1/L, on
-e = Phi*^2 = eps Phi^2/(mu H^2) and on the aspect ratio L/R: one table serves
-every R, H, mu and eps with the same L/R.
+The table (:mod:`tubular_dea.surrogate_table`) holds the dimensionless force
+t = F_el/(2 pi R H mu) of the full shape (eqs 21-24) on Chebyshev nodes in
+(log L/R, e = Phi*^2, sigma: the stretch mapped between the domain's ends,
+stretched quadratically at both), in two patches split where the domain's upper end switches from
+stretch 2 to the limit point. A :class:`SurrogateSpring` interpolates it once,
+at construction, to its own aspect ratio (spectrally, in log L/R) and samples
+each patch's Chebyshev interpolant on a fine uniform grid, from which the hot
+path evaluates piecewise bicubic polynomials in plain floats (two bisections
+and a Horner scheme, about 2 us).
 
-Domain of the table, for each e on a grid in [0, e_max]:
-
-* lower end lambda_lo(e): where the tension is ``t_floor`` (a load of about
-  1 gf for Table 3), solved as a force-controlled problem; below it the shape
-  approaches the slack state, where it turns singular (it folds flat at the
-  disks), and the force is continued linearly to zero (the membrane would
-  wrinkle there; the model does not describe it) and is 0 below;
-* upper end lambda_hi(e): stretch 2, or the limit point (pull-in) where it
-  comes first; beyond it the surrogate defers to the exact solver.
-
-In between, t is tabulated at Chebyshev points of s = (lambda - lambda_lo)/(lambda_hi - lambda_lo)
-and interpolated by a bicubic spline in (s, e); lambda_lo and lambda_hi by
-cubic splines in e. Outside [0, e_max] the exact solver is called too.
+Outside the table: below the lower end (a tension of T_FLOOR, near slack)
+the force is continued linearly to zero (the membrane would wrinkle there;
+the model does not describe it) and is 0 below; above the upper end, past
+e_max, or for an aspect ratio outside the table, the exact solver is called
+(``n_solves`` counts it). The table never extrapolates.
 """
 from __future__ import annotations
 
 import math
 from bisect import bisect_right
-from dataclasses import dataclass
+from math import acos
 
 import numpy as np
 
-from .closed_form import uniaxial_pull_in_e
-from .errors import ConvergenceError, DomainError, NoPositiveRootError, SlackMembraneError
+from .errors import DomainError, NoPositiveRootError, SlackMembraneError
 from .params import Parameters
 from .shape import ShapeSolver
-from .springs import central_gradient
+from .surrogate_table import T_FLOOR, SurrogateTable, interpolation_matrix, lobatto
 
-T_FLOOR = 0.01  # dimensionless tension at the lower end (0.01 * 2 pi R H mu = 2.1 gf for Table 3)
-
-
-@dataclass
-class SurrogateTable:
-    aspect_ratio: float
-    e: np.ndarray  # (ne,)
-    s: np.ndarray  # (ns,)
-    lam_lo: np.ndarray  # (ne,)
-    lam_hi: np.ndarray  # (ne,)
-    dt_lo: np.ndarray  # (ne,) dt/dlambda at lambda_lo
-    t: np.ndarray  # (ne, ns)
-
-    def save(self, path):
-        np.savez(path, aspect_ratio=self.aspect_ratio, e=self.e, s=self.s, lam_lo=self.lam_lo,
-                 lam_hi=self.lam_hi, dt_lo=self.dt_lo, t=self.t)
-
-    @classmethod
-    def load(cls, path):
-        d = np.load(path)
-        return cls(float(d["aspect_ratio"]), d["e"], d["s"], d["lam_lo"], d["lam_hi"], d["dt_lo"], d["t"])
+# Lobatto points per patch axis on which the hot path's piecewise polynomials are fitted to the
+# Chebyshev interpolant (clustered at the ends, where the force is steepest: near the lower end
+# and near e_max; uniform points would need four times as many for the same 2e-6). The domain's
+# ends are 1-D and cheap: finely, because an error in lambda_lo shows in the steep force there.
+RESAMPLE_ENDS = 512
+INV_PI = 1.0 / math.pi
+UPPER_SLACK = 1.0 + 1e-12  # x1/L rounds: the upper end's last ulps still belong to the table
+RESAMPLE_FORCE = 64
 
 
-def build_table(params: Parameters, ne=40, ns=40, progress=None) -> SurrogateTable:
-    """Tabulate the exact solver (rtol 1e-10) over the domain described in the module docstring."""
-    solver = ShapeSolver(params)
-    fs = params.force_scale
-    e_max = 0.98 * uniaxial_pull_in_e(T_FLOOR)
-    # Chebyshev-spaced in e: the domain narrows and the shapes sharpen towards e_max.
-    es = e_max * 0.5 * (1.0 - np.cos(np.pi * np.arange(ne) / (ne - 1)))
-    s_nodes = 0.5 * (1.0 - np.cos(np.pi * np.arange(ns) / (ns - 1)))
-    lam_lo, lam_hi, dt_lo = (np.empty(ne) for _ in range(3))
-    t = np.empty((ne, ns))
-    vs = params.voltage_scale
-    L = params.L
-    for j, e in enumerate(es):
-        phi = vs * math.sqrt(e)
-        lo = solver.solve_force(T_FLOOR * fs, phi)
-        lam_lo[j] = lo.x1 / L
-        dt_lo[j] = lo.dF_dx1 * L / fs
-        hi = 2.0
-        if e > 0.0:
-            try:
-                _, x_fold = solver.limit_point(phi)
-                if x_fold / L < hi:
-                    hi = x_fold / L
-            except ConvergenceError:
-                pass  # no limit point below stretch 3
-        lam_hi[j] = hi
-        for i, s in enumerate(s_nodes):
-            lam = lam_lo[j] + s * (hi - lam_lo[j])
-            t[j, i] = solver.force(lam * L, phi) / fs
-        if progress is not None:
-            progress(j + 1, ne)
-    return SurrogateTable(params.L / params.R, es, s_nodes, lam_lo, lam_hi, dt_lo, t)
+class _Patch:
+    """One patch at one aspect ratio: ends and force in plain-float piecewise polynomials."""
+
+    def __init__(self, e0, e1, lam_lo, lam_hi, dt_lo, t, n_ends=RESAMPLE_ENDS, n_force=RESAMPLE_FORCE):
+        from scipy.interpolate import CubicSpline, RectBivariateSpline
+
+        self.e0, self.e1 = e0, e1
+        self.inv_de = 1.0 / (e1 - e0)
+        u = lobatto(n_ends)
+        Me = interpolation_matrix(t.shape[0], u)
+        self.lo = _PlainCubic(CubicSpline(u, Me @ lam_lo))
+        self.hi = _PlainCubic(CubicSpline(u, Me @ lam_hi))
+        self.dt_lo = _PlainCubic(CubicSpline(u, Me @ dt_lo))
+        u = lobatto(n_force)
+        Me, Ms = interpolation_matrix(t.shape[0], u), interpolation_matrix(t.shape[1], u)
+        self.t = _PlainBicubic(RectBivariateSpline(u, u, Me @ t @ Ms.T, kx=3, ky=3))
+
+
+_TABLES = {}  # sha1 of a table file -> the table: instances share it (each FMU instance has its own copy)
+_MAX_SLICES = 8  # per table, the aspect ratios whose patches are kept for the next instance
+
+
+def _load(path):
+    import hashlib
+    import io
+
+    data = open(path, "rb").read()
+    key = hashlib.sha1(data).hexdigest()
+    if key not in _TABLES:
+        if len(_TABLES) >= 4:
+            _TABLES.clear()
+        _TABLES[key] = SurrogateTable.load(io.BytesIO(data))
+    return _TABLES[key]
+
+
+def _slice(table, aspect_ratio):
+    """(e_star, patches) of the table at one aspect ratio, kept on the table for later instances.
+
+    The patches are read-only, so instances of the same geometry share them: a
+    second instance starts at once and takes no memory of its own for them.
+    """
+    cache = table.__dict__.setdefault("_slices", {})
+    if aspect_ratio not in cache:
+        if len(cache) >= _MAX_SLICES:
+            cache.clear()
+        e_star, data = table.at_aspect_ratio(aspect_ratio)
+        cache[aspect_ratio] = (e_star, tuple(_Patch(*table.e_range(k, e_star), *data[k]) for k in range(2)))
+    return cache[aspect_ratio]
 
 
 class SurrogateSpring:
-    """F_el(x1, phi) from a :class:`SurrogateTable`; the exact solver outside it."""
+    """F_el(x1, phi) from a :class:`~tubular_dea.surrogate_table.SurrogateTable`; the exact solver outside it.
+
+    Parameters
+    ----------
+    params : Parameters
+    table : SurrogateTable, optional
+        The table; or ``path`` to one saved with ``SurrogateTable.save``.
+    rtol : float
+        Tolerance of the exact solver used outside the table.
+    """
 
     name = "surrogate"
 
     def __init__(self, params: Parameters, table: SurrogateTable | None = None, path=None, rtol=1e-10):
-        from scipy.interpolate import CubicSpline, RectBivariateSpline
-
+        if table is None:
+            if path is None:
+                raise ValueError("the surrogate needs its table (table= or path=); build_fmu.py builds it")
+            table = _load(path)
         self.p = params
-        if table is None and path is not None:
-            table = SurrogateTable.load(path)
-        if table is None or abs(table.aspect_ratio / (params.L / params.R) - 1.0) > 1e-9:
-            table = build_table(params)
         self.table = table
+        self.aspect_ratio = params.L / params.R
+        self.covered = table.covers(self.aspect_ratio)
         self._fs = params.force_scale
         self._k_e = params.eps / (params.mu * params.H * params.H)
         self._inv_L = 1.0 / params.L
-        self._e_max = float(table.e[-1])
-        self._spline = RectBivariateSpline(table.e, table.s, table.t, kx=3, ky=3)
-        self._lo = _PlainCubic(CubicSpline(table.e, table.lam_lo))
-        self._hi = _PlainCubic(CubicSpline(table.e, table.lam_hi))
-        self._dlo = _PlainCubic(CubicSpline(table.e, table.dt_lo))
-        self._bicubic = _PlainBicubic(self._spline)
+        self._e_max = table.e_max if self.covered else -1.0  # uncovered: every call goes to the exact solver
+        self._e_star = 0.0
+        self._patches = ()
+        if self.covered:
+            self._e_star, self._patches = _slice(table, self.aspect_ratio)
         self._exact = None
         self._rtol = rtol
 
@@ -140,39 +147,76 @@ class SurrogateSpring:
         except SlackMembraneError:
             return 0.0
 
+    def _patch(self, e):
+        return self._patches[0] if e <= self._e_star else self._patches[1]
+
     def force(self, x1: float, phi: float) -> float:
         e = self._k_e * phi * phi
         if e >= 1.0:
             raise NoPositiveRootError(f"phi = {phi:.6g} V: A = 1 - Phi*^2 <= 0, eq 24 has no positive root")
-        lam = x1 * self._inv_L
         if e > self._e_max:
             return self._exact_force(x1, phi)
-        lo = self._lo(e)
+        lam = x1 * self._inv_L
+        P = self._patches[0] if e <= self._e_star else self._patches[1]
+        eta = (e - P.e0) * P.inv_de
+        lo = P.lo(eta)
         if lam < lo:
             # Near-slack band: continue linearly from the table's lower end to zero.
-            t = T_FLOOR + self._dlo(e) * (lam - lo)
+            t = T_FLOOR + P.dt_lo(eta) * (lam - lo)
             return self._fs * t if t > 0.0 else 0.0
-        hi = self._hi(e)
-        if lam > hi:
+        hi = P.hi(eta)
+        if lam > hi * UPPER_SLACK:
             return self._exact_force(x1, phi)
         s = (lam - lo) / (hi - lo)
-        return self._fs * self._bicubic(e, s)
+        return self._fs * P.t(eta, acos(1.0 - 2.0 * s) * INV_PI if s < 1.0 else 1.0)
+
+    def _region(self, x1, phi):
+        """Which approximation serves (x1, phi): (patch, 'inside' | 'below'), or 'exact'."""
+        e = self._k_e * phi * phi
+        if e > self._e_max or e >= 1.0:
+            return "exact"
+        k = 0 if e <= self._e_star else 1
+        P = self._patches[k]
+        eta = (e - P.e0) * P.inv_de
+        lam = x1 * self._inv_L
+        if lam > P.hi(eta) * UPPER_SLACK:
+            return "exact"
+        return (k, "below" if lam < P.lo(eta) else "inside")
 
     def force_and_gradient(self, x1: float, phi: float):
-        return central_gradient(self.force, x1, phi, self.p.voltage_scale)
+        """(F, dF/dx1, dF/dphi); differences stay on one side of the table's edges and patches."""
+        region = self._region(x1, phi)
+        if region == "exact":
+            try:
+                return self.solver.force_and_gradient(x1, phi)
+            except SlackMembraneError:
+                return 0.0, 0.0, 0.0
+        F = self.force(x1, phi)
+        dx = 1e-7 * x1
+        dp = 1e-7 * max(abs(phi), 1e-3 * self.p.voltage_scale)
+        return (F, _one_sided(lambda h: self.force(x1 + h, phi), lambda h: self._region(x1 + h, phi), F, dx, region),
+                _one_sided(lambda h: self.force(x1, phi + h), lambda h: self._region(x1, phi + h), F, dp, region))
+
+    def bounds(self, phi: float):
+        """(lambda_lo, lambda_hi) of the table at voltage phi, or None where it has none."""
+        e = self._k_e * phi * phi
+        if not (self.covered and e <= self._e_max):
+            return None
+        P = self._patch(e)
+        eta = (e - P.e0) * P.inv_de
+        return P.lo(eta), P.hi(eta)
 
     def equilibrium(self, F: float, phi: float) -> float:
         from scipy.optimize import brentq
 
-        e = self._k_e * phi * phi
-        if e > self._e_max or F <= 0.0:
+        ends = self.bounds(phi)
+        if ends is None or F <= 0.0:
             return self.solver.solve_force(F, phi).x1
-        lo, hi = float(self._lo(e)), float(self._hi(e))
+        lo, hi = ends
         g = lambda lam: self.force(lam * self.p.L, phi) - F  # noqa: E731
-        a = 1e-3
         if g(hi) < 0.0:
             return self.solver.solve_force(F, phi).x1  # above the table: pull-in or stretch > 2
-        return self.p.L * brentq(g, max(a, lo - 1.0), hi, xtol=1e-14, rtol=1e-14)
+        return self.p.L * brentq(g, max(1e-3, lo - 1.0), hi, xtol=1e-14, rtol=1e-14)
 
     def r_min(self, x1: float, phi: float) -> float:
         try:
@@ -180,32 +224,23 @@ class SurrogateSpring:
         except DomainError:
             return self.p.R
 
-    def worst_error(self, n=200, seed=0):
-        """Largest |F_surrogate - F_exact| over random points inside the table (N, and relative)."""
-        rng = np.random.default_rng(seed)
-        solver = ShapeSolver(self.p)
-        worst_abs = worst_rel = 0.0
-        for _ in range(n):
-            e = rng.uniform(0.0, self._e_max)
-            lo, hi = float(self._lo(e)), float(self._hi(e))
-            lam = rng.uniform(lo, hi)
-            phi = self.p.voltage_scale * math.sqrt(e)
-            try:
-                F_ex = solver.force(lam * self.p.L, phi, warm=False)
-            except DomainError:
-                continue
-            err = abs(self.force(lam * self.p.L, phi) - F_ex)
-            worst_abs = max(worst_abs, err)
-            worst_rel = max(worst_rel, err / max(F_ex, T_FLOOR * self._fs))
-        return worst_abs, worst_rel
+
+def _one_sided(f, region_of, f0, h, region):
+    """df/dh at 0: central where both neighbours lie in ``region``, else second-order one-sided inside it."""
+    if region_of(h) == region and region_of(-h) == region:
+        return (f(h) - f(-h)) / (2.0 * h)
+    for s in (-1.0, 1.0):
+        if region_of(s * h) == region and region_of(2 * s * h) == region:
+            return s * (3.0 * f0 - 4.0 * f(s * h) + f(2 * s * h)) / (-2.0 * h)
+    return (f(h) - f(-h)) / (2.0 * h)
 
 
 class _PlainCubic:
     """A scipy CubicSpline evaluated in plain floats (the hot path: ~1 us, not ~5 us)."""
 
     def __init__(self, spline):
-        self.x = [float(v) for v in spline.x]
-        self.c = [[float(v) for v in col] for col in spline.c.T]
+        self.x = np.asarray(spline.x, dtype=float).tolist()
+        self.c = np.asarray(spline.c.T, dtype=float).tolist()
         self.n = len(self.x) - 2
 
     def __call__(self, x):
@@ -235,9 +270,9 @@ class _PlainBicubic:
         Ax = np.linalg.inv(np.vander(frac, 4, increasing=True)[None] * (hx[:, None, None] ** np.arange(4)))
         Ay = np.linalg.inv(np.vander(frac, 4, increasing=True)[None] * (hy[:, None, None] ** np.arange(4)))
         C = np.einsum("iab,ibjc,jdc->ijad", Ax, V, Ay)  # C[i, j, a, d]: coefficient of dx^a dy^d
-        self.ux = [float(v) for v in ux]
-        self.uy = [float(v) for v in uy]
-        self.C = [[[float(v) for v in C[i, j].ravel()] for j in range(len(hy))] for i in range(len(hx))]
+        self.ux = ux.tolist()
+        self.uy = uy.tolist()
+        self.C = C.reshape(len(hx), len(hy), 16).tolist()
         self.nx, self.ny = len(hx) - 1, len(hy) - 1
 
     def __call__(self, x, y):
@@ -253,3 +288,74 @@ class _PlainBicubic:
         p2 = ((c[11] * dy + c[10]) * dy + c[9]) * dy + c[8]
         p3 = ((c[15] * dy + c[14]) * dy + c[13]) * dy + c[12]
         return ((p3 * dx + p2) * dx + p1) * dx + p0
+
+
+# -- accuracy against the exact solver ---------------------------------------------------------
+EDGE_FRACTION = 0.01  # the edge points lie within this fraction of an edge of the domain
+
+
+def _draw(rng, n, n_edge, aspect_ratios, e_max):
+    """Points (a, e, s): uniform in the domain, then n_edge near its six edges (two per coordinate)."""
+    from .surrogate_table import A_RANGE
+
+    a_lo, a_hi = A_RANGE
+    pts = []
+    for k in range(n + n_edge):
+        u = rng.uniform(size=3)
+        if k >= n:  # one coordinate within EDGE_FRACTION of one of its ends
+            c = (k - n) % 6
+            f = EDGE_FRACTION * rng.uniform()
+            u[c // 2] = f if c % 2 == 0 else 1.0 - f
+        a = aspect_ratios[k % len(aspect_ratios)] if aspect_ratios else a_lo + u[0] * (a_hi - a_lo)
+        pts.append((a, u[1] * e_max, u[2]))
+    return pts
+
+
+def _point_errors(args):
+    """Errors at one point: (F, dF/dx1, dF/dphi), dimensionless, relative to the bound's scales."""
+    table, a, e, s = args
+    from .params import TABLE3
+
+    p = TABLE3.with_(L=a * TABLE3.R)
+    sur = SurrogateSpring(p, table)
+    phi = p.voltage_scale * math.sqrt(e)
+    lo, hi = sur.bounds(phi)
+    x1 = (lo + s * (hi - lo)) * p.L
+    try:
+        ex = ShapeSolver(p).solve_displacement(x1, phi, warm=False)
+    except DomainError:
+        return None
+    F, dx, dp = sur.force_and_gradient(x1, phi)
+    fs, L, vs = p.force_scale, p.L, p.voltage_scale
+    t_ex, dl_ex, dp_ex = ex.F / fs, ex.dF_dx1 * L / fs, ex.dF_dphi * vs / fs
+    return (a, e, s, abs(F / fs - t_ex) / max(abs(t_ex), T_FLOOR),
+            abs(dx * L / fs - dl_ex) / max(abs(dl_ex), 1.0), abs(dp * vs / fs - dp_ex) / max(abs(dp_ex), 1.0))
+
+
+def accuracy(table, n=2000, n_edge=200, seed=0, aspect_ratios=None, processes=2):
+    """Largest errors of the surrogate against the exact solver (cold, rtol 1e-10) at random points.
+
+    Points are uniform in (L/R, e, s) over the table's domain, plus ``n_edge``
+    within 1 % of one of its six edges; with ``aspect_ratios`` the points
+    cycle through those L/R instead. Errors are dimensionless: the force
+    relative to max(|t|, T_FLOOR) (T_FLOOR: 2.1 gf for Table 3), the stiffness
+    dt/dlambda and the voltage gain dt/dPhi* relative to max(|exact|, 1).
+    Returns a dict of the largest of each and where it occurred.
+    """
+    rng = np.random.default_rng(seed)
+    jobs = [(table, *pt) for pt in _draw(rng, n, n_edge, aspect_ratios, table.e_max)]
+    if processes > 1:
+        from concurrent.futures import ProcessPoolExecutor
+
+        from .surrogate_table import one_blas_thread
+
+        with ProcessPoolExecutor(processes, initializer=one_blas_thread) as pool:
+            rows = [r for r in pool.map(_point_errors, jobs, chunksize=16) if r is not None]
+    else:
+        rows = [r for r in map(_point_errors, jobs) if r is not None]
+    out = {"points": len(rows)}
+    for k, name in ((3, "force"), (4, "stiffness"), (5, "voltage_gain")):
+        worst = max(rows, key=lambda r: r[k])
+        out[name] = worst[k]
+        out[name + "_at"] = dict(aspect_ratio=worst[0], e=worst[1], s=worst[2])
+    return out

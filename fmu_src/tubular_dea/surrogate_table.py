@@ -1,0 +1,323 @@
+"""The surrogate's table: exact shape solutions over aspect ratio, voltage and stretch.
+
+Dimensionless, the membrane force t = F_el/(2 pi R H mu) of the full shape
+(eqs 21-24, neo-Hookean) depends only on the stretch lambda = x1/L, on
+e = Phi*^2 = eps Phi^2/(mu H^2) and on the aspect ratio a = L/R: one table
+serves every tube with a in :data:`A_RANGE` (Table 1: 3.78, Table 3: 9.76).
+
+Domain, for each (a, e) with e in [0, e_max]:
+
+* lower end lambda_lo(e, a): where the tension is ``T_FLOOR`` (a load of about
+  2 gf for Table 3), solved as a force-controlled problem; below it the
+  shape approaches the slack state, where it turns singular (it folds flat
+  at the disks), and the spring continues the force linearly to zero;
+* upper end lambda_hi(e, a): stretch 2 (:data:`STRETCH_CAP`), or the limit
+  point (pull-in) where it comes first. The two meet at e*(a), where the
+  limit point reaches stretch 2: the upper end has a kink there, so the
+  table has two patches, ``low`` (e in [0, e*], lambda_hi = 2) and ``high``
+  (e in [e*, e_max], lambda_hi = the limit point), and no interpolant
+  crosses e*.
+
+In each patch the coordinates are eta = (e - e0)/(e1 - e0), sigma with
+s = (1 - cos(pi sigma))/2, s = (lambda - lambda_lo)/(lambda_hi - lambda_lo),
+all in [0, 1], and log(a); t is analytic in all three inside a patch, so the
+nodes are Chebyshev-Gauss-Lobatto points and the interpolant is the tensor
+Chebyshev (barycentric) one, spectrally accurate. sigma rather than s: just
+below lambda_lo lies the slack end, where the shape turns singular, and just
+above the limit point the symmetric family ends (dF/dx1 -> -inf); in s
+these nearby singularities slow the convergence (1e-3 with 25 points in s
+near the lower end), in sigma each end is stretched quadratically. The table is built by continuation
+along its grid, one aspect ratio per task (:func:`build_table`).
+"""
+from __future__ import annotations
+
+import math
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+
+from .closed_form import uniaxial_pull_in_e
+from .errors import ConvergenceError, ShapeFamilyEndError, SlackMembraneError
+from .params import TABLE3
+from .pull_in import limit_point
+from .shape import ShapeSolver
+
+A_RANGE = (2.0, 20.0)  # aspect ratios L/R the table covers
+T_FLOOR = 0.01  # dimensionless tension at the lower end (0.01 * 2 pi R H mu = 2.1 gf for Table 3)
+STRETCH_CAP = 2.0  # upper end where the limit point lies beyond it
+E_MARGIN = 0.98  # e_max = E_MARGIN * (e at which the free uniaxial limit point carries T_FLOOR)
+PATCHES = ("low", "high")
+NODES = dict(n_a=13, n_e=25, n_s=33)  # the shipped table
+
+
+def lobatto(n):
+    """n Chebyshev-Gauss-Lobatto points on [0, 1], from 0 to 1."""
+    return 0.5 * (1.0 - np.cos(np.pi * np.arange(n) / (n - 1)))
+
+
+def interpolation_matrix(n, x):
+    """Rows of barycentric weights: values at the n Lobatto points of [0, 1] -> values at x."""
+    nodes = lobatto(n)
+    w = (-1.0) ** np.arange(n)
+    w[0] *= 0.5
+    w[-1] *= 0.5
+    x = np.atleast_1d(np.asarray(x, dtype=float))
+    d = x[:, None] - nodes[None, :]
+    exact = d == 0.0
+    d[exact] = 1.0
+    M = w / d
+    M /= M.sum(axis=1, keepdims=True)
+    rows = exact.any(axis=1)
+    M[rows] = exact[rows].astype(float)
+    return M
+
+
+def s_of_sigma(sigma):
+    """The stretch coordinate s in [0, 1] at sigma in [0, 1]: quadratic at both ends."""
+    return 0.5 * (1.0 - np.cos(np.pi * sigma))
+
+
+def a_coordinate(a):
+    """Position of aspect ratio a in [0, 1] (log-spaced between the ends of A_RANGE)."""
+    lo, hi = A_RANGE
+    return (math.log(a) - math.log(lo)) / (math.log(hi) - math.log(lo))
+
+
+def e_max():
+    """Top of the voltage range: beyond it the limit point carries less than about T_FLOOR."""
+    return E_MARGIN * uniaxial_pull_in_e(T_FLOOR)
+
+
+@dataclass
+class SurrogateTable:
+    """t, lambda_lo, lambda_hi, dt/dlambda at lambda_lo on the nodes, per patch (index 0 low, 1 high)."""
+
+    a: np.ndarray  # (K,) aspect ratios at the Lobatto points of log a
+    e_star: np.ndarray  # (K,) the kink: the limit point at stretch 2
+    e_max: float
+    lam_lo: np.ndarray  # (2, K, J)
+    lam_hi: np.ndarray  # (2, K, J)
+    dt_lo: np.ndarray  # (2, K, J)
+    t: np.ndarray  # (2, K, J, I)
+
+    @property
+    def shape(self):
+        return self.t.shape[1:]
+
+    def e_range(self, patch: int, e_star: float):
+        return (0.0, e_star) if patch == 0 else (e_star, self.e_max)
+
+    def save(self, path):
+        np.savez(path, a=self.a, e_star=self.e_star, e_max=self.e_max, lam_lo=self.lam_lo, lam_hi=self.lam_hi,
+                 dt_lo=self.dt_lo, t=self.t)
+
+    @classmethod
+    def load(cls, path):
+        d = np.load(path)
+        return cls(d["a"], d["e_star"], float(d["e_max"]), d["lam_lo"], d["lam_hi"], d["dt_lo"], d["t"])
+
+    def covers(self, aspect_ratio: float) -> bool:
+        return A_RANGE[0] <= aspect_ratio <= A_RANGE[1]
+
+    def at_aspect_ratio(self, aspect_ratio: float):
+        """The table interpolated to one aspect ratio: (e_star, [per patch: (lam_lo, lam_hi, dt_lo, t)])."""
+        w = interpolation_matrix(len(self.a), a_coordinate(aspect_ratio))[0]
+        e_star = float(w @ self.e_star)
+        patches = [tuple(np.tensordot(w, arr[p], axes=1) for arr in (self.lam_lo, self.lam_hi, self.dt_lo, self.t))
+                   for p in range(2)]
+        return e_star, patches
+
+
+BUILD_RTOL = 1e-8  # the nodes: four orders below the accuracy claim; long tubes near slack at high e need it
+BUILD_N_MAX = 480  # long tubes near the slack end at high voltage have very thin boundary layers
+
+
+def _solver(a):
+    return ShapeSolver(TABLE3.with_(L=a * TABLE3.R), rtol=BUILD_RTOL, n_max=BUILD_N_MAX)
+
+
+def _phi(solver, e):
+    return solver.p.voltage_scale * math.sqrt(e)
+
+
+def _slope(solver, z, e):
+    """dt/dzeta at (z, e), or None past the end of the symmetric family."""
+    try:
+        return solver.solve_zeta(z, e).dt_dzeta
+    except (ShapeFamilyEndError, ConvergenceError):
+        return None
+
+
+def _fold(solver, e, zeta_guess):
+    """zeta of the limit point (dt/dzeta = 0) at Phi*^2 = e: secant steps from a nearby guess.
+
+    The displacement-controlled problem is well posed at the limit point,
+    but the symmetric family ends just beyond it, so the iteration starts on
+    the rising side and a step that overshoots the family's end is halved.
+    The general search of :mod:`tubular_dea.pull_in` brackets it from scratch.
+    """
+    z0 = zeta_guess * (1.0 - 5e-3)
+    g0 = _slope(solver, z0, e)
+    while g0 is None or g0 < 0.0:
+        z0 *= 1.0 - 5e-3
+        g0 = _slope(solver, z0, e)
+    z1 = z0 * (1.0 + 1e-3)
+    for _ in range(60):
+        g1 = _slope(solver, z1, e)
+        if g1 is None:  # beyond the family's end: back towards the last good point
+            z1 = 0.5 * (z0 + z1)
+            continue
+        if abs(z1 - z0) <= 1e-13 * z1 or g1 == g0:
+            return z1
+        z_new = z1 - g1 * (z1 - z0) / (g1 - g0)
+        z0, g0 = z1, g1
+        z1 = min(max(z_new, 0.95 * z0), 1.05 * z0)
+    # Not tracked from this guess (a coarse table's steps in e are long): the general search.
+    _, x = limit_point(solver, _phi(solver, e), 2 * zeta_guess * solver.p.R)
+    return x / (2 * solver.p.R)
+
+
+def _kink(solver):
+    """(e*, zeta*) where the limit point lies at stretch 2: secant on lambda_fold(e) - 2."""
+    half = solver.half
+    e_a, e_b = 0.22, 0.24
+    _, x = limit_point(solver, _phi(solver, e_a))
+    z_a = x / (2 * solver.p.R)
+    z_b = _fold(solver, e_b, z_a)
+    g_a, g_b = z_a / half - STRETCH_CAP, z_b / half - STRETCH_CAP
+    for _ in range(40):
+        e_new = e_b - g_b * (e_b - e_a) / (g_b - g_a)
+        z_new = _fold(solver, e_new, z_b + (z_b - z_a) * (e_new - e_b) / (e_b - e_a))
+        e_a, g_a, z_a = e_b, g_b, z_b
+        e_b, g_b, z_b = e_new, z_new / half - STRETCH_CAP, z_new
+        if abs(g_b) < 1e-12:
+            return e_b, z_b
+    raise ConvergenceError(f"kink of the surrogate's domain not found at L/R = {solver.p.L / solver.p.R:.4g}")
+
+
+def _solve(solver, z, e):
+    """solve_zeta, warm; cold once more if the warm start led Newton astray (near the lower end)."""
+    try:
+        return solver.solve_zeta(z, e)
+    except ConvergenceError:
+        return solver.solve_zeta(z, e, warm=False)
+
+
+def _lower_end(solver, e, zeta_guess):
+    """The state where t = T_FLOOR at Phi*^2 = e: Newton on zeta from a nearby guess (warm solves)."""
+    z = zeta_guess
+    for _ in range(60):
+        try:
+            st = _solve(solver, z, e)
+        except SlackMembraneError:  # below the slack end: move up
+            z *= 1.0 + 2e-3
+            continue
+        dz = -(st.t - T_FLOOR) / st.dt_dzeta
+        z += max(min(dz, 0.02 * z), -0.02 * z)
+        if abs(dz) <= 1e-14 * z:
+            return st
+    raise ConvergenceError(f"lower end of the table not tracked at Phi*^2 = {e:.6g} (L/R = {solver.p.L / solver.p.R:.4g})")
+
+
+def _extrapolate(history, e):
+    """Linear extrapolation in e of the last two (e, zeta) pairs (or the last one)."""
+    if len(history) == 1:
+        return history[-1][1]
+    (e_a, z_a), (e_b, z_b) = history[-2:]
+    return z_b + (z_b - z_a) * (e - e_b) / (e_b - e_a)
+
+
+class _Continuation:
+    """Three solvers, each continuing its own path: the limit point, the lower end, the rows."""
+
+    def __init__(self, a):
+        self.fold, self.lower, self.rows = (_solver(a) for _ in range(3))
+        self.p = self.rows.p
+        self.top = None  # warm start at the top of the last row
+        self.lows = []  # (e, zeta) of the lower end so far, for the predictor
+
+    def row(self, e, lam_hi, s_nodes):
+        """(lam_lo, dt_lo, t at the s nodes) for one voltage."""
+        p = self.p
+        fs, phi, half = p.force_scale, _phi(self.rows, e), self.rows.half
+        try:
+            lo = _lower_end(self.lower, e, _extrapolate(self.lows, e)) if self.lows else None
+        except ConvergenceError:  # not tracked from the guess: the general force-controlled solver
+            lo = None
+        if lo is None:
+            lo = self.lower.solve_zeta(self.lower.solve_force(T_FLOOR * fs, phi, warm=False).x1 / (2 * p.R), e)
+        self.lows.append((e, lo.zeta))
+        lam_lo = lo.zeta / half
+        # Each row from its top (well conditioned) down to the near-singular lower end,
+        # the top warm-started from the last row's.
+        t = np.empty(len(s_nodes))
+        self.rows.set_warm_start(self.top)
+        for i in range(len(s_nodes) - 1, -1, -1):
+            t[i] = _solve(self.rows, (lam_lo + s_nodes[i] * (lam_hi - lam_lo)) * half, e).t
+            if i == len(s_nodes) - 1:
+                self.top = self.rows.warm_start()
+        return lam_lo, lo.dt_dzeta * half, t
+
+
+def _column(args):
+    """Every node of one aspect ratio: (e_star, lam_lo, lam_hi, dt_lo, t) as arrays over both patches."""
+    a, n_e, n_s, top = args
+    c = _Continuation(a)
+    eta, s_nodes = lobatto(n_e), s_of_sigma(lobatto(n_s))
+    e_star, z_fold = _kink(c.fold)
+    lam_lo, lam_hi, dt_lo = (np.empty((2, n_e)) for _ in range(3))
+    t = np.empty((2, n_e, n_s))
+    lam_hi[:, :] = STRETCH_CAP
+    for j in range(n_e - 1, -1, -1):  # low patch, from the kink down (stretch 2 is its upper end)
+        lam_lo[0, j], dt_lo[0, j], t[0, j] = c.row(eta[j] * e_star, STRETCH_CAP, s_nodes)
+        if j == n_e - 1:
+            c.kink_top = c.top
+    lam_lo[1, 0], dt_lo[1, 0], t[1, 0] = lam_lo[0, -1], dt_lo[0, -1], t[0, -1]  # the kink row is shared
+    c.lows, c.top = c.lows[:1], c.kink_top
+    folds = [(e_star, z_fold)]
+    for j in range(1, n_e):  # high patch, from the kink up: the limit point continued
+        e = e_star + eta[j] * (top - e_star)
+        folds.append((e, _fold(c.fold, e, _extrapolate(folds, e))))
+        lam_hi[1, j] = folds[-1][1] / c.fold.half
+        lam_lo[1, j], dt_lo[1, j], t[1, j] = c.row(e, lam_hi[1, j], s_nodes)
+    return e_star, lam_lo, lam_hi, dt_lo, t
+
+
+def one_blas_thread():
+    """Limit every loaded BLAS (numpy's and scipy's own) to one thread: worker processes share the cores.
+
+    OpenBLAS threads spin while they wait; two processes with two threads each
+    on two cores made a column of the table 10 to 15 times slower.
+    """
+    import scipy.linalg  # noqa: F401 -- loads scipy's BLAS, so that the limit reaches it too
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(1)
+
+
+def build_table(n_a=NODES["n_a"], n_e=NODES["n_e"], n_s=NODES["n_s"], processes=2, progress=None):
+    """Tabulate the exact solver (rtol 1e-10) on the nodes; one aspect ratio per task.
+
+    ``progress(done, total)`` is called after each aspect ratio.
+    """
+    lo, hi = A_RANGE
+    a_nodes = np.exp(math.log(lo) + (math.log(hi) - math.log(lo)) * lobatto(n_a))
+    top = e_max()
+    jobs = [(float(a), n_e, n_s, top) for a in a_nodes]
+    if processes > 1:
+        with ProcessPoolExecutor(processes, initializer=one_blas_thread) as pool:
+            results = []
+            for r in pool.map(_column, jobs):
+                results.append(r)
+                if progress is not None:
+                    progress(len(results), n_a)
+    else:
+        results = []
+        for job in jobs:
+            results.append(_column(job))
+            if progress is not None:
+                progress(len(results), n_a)
+    e_star = np.array([r[0] for r in results])
+    stack = [np.stack([r[i] for r in results], axis=1) for i in range(1, 5)]  # (2, K, ...)
+    return SurrogateTable(a_nodes, e_star, top, *stack)
