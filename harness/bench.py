@@ -62,14 +62,16 @@ def _per_step(path, params=None, n=2000, inputs=("u",), output="x1", repeats=3):
     return statistics.median(costs)
 
 
-def _startup(path, params=None, repeats=3):
+def _startup(path, params=None, repeats=3, first=False):
+    """Median instantiate + initialize time; with first=True the first one's (the surrogate's slice for a
+    new L/R is computed once per process, later instances of that geometry share it)."""
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
         f = CoSimFMU(path, params or {}, {"u": U_BIAS})
         times.append(time.perf_counter() - t0)
         f.close()
-    return statistics.median(times)
+    return times[0] if first else statistics.median(times)
 
 
 def run(as_json=False, quick=False):
@@ -107,7 +109,7 @@ def run(as_json=False, quick=False):
     res["startup_fmi2_s"], res["startup_fmi3_s"] = _startup(fmi2), _startup(fmi3)
     res["startup_exact_s"] = _startup(fmi2, {"shape_model": "exact"})
     res["startup_cylinder_s"] = _startup(fmi2, {"shape_model": "cylinder"})
-    res["startup_table1_surrogate_s"] = _startup(fmi2, TABLE1_PARAMS)
+    res["startup_table1_surrogate_s"] = _startup(fmi2, TABLE1_PARAMS, first=True)
     res.update(_paper_experiment(fmi2, quick))
     # model exchange
     res.update(_model_exchange(fmi3, quick))
