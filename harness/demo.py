@@ -43,7 +43,8 @@ def run(quick=False):
     records += r3
     # The full shape from the surrogate (the FMUs' default) beside the cylinder, with the
     # controllers designed on its own linearization, and the paper's eq 40 for comparison.
-    rs, ress, _ = E.run_all(fmi2, "surrogate", quick=quick, controllers=["PID eq40", "Hinf FMU", "PI spec FMU"])
+    # (the 300 s sine shortened to 60 s, as --quick does: the surrogate costs twice the cylinder)
+    rs, ress, _ = E.run_all(fmi2, "surrogate", quick=True, controllers=["PID eq40", "Hinf FMU", "PI spec FMU"])
     records += rs
     results += ress
     # The full shape on the step (the exact solver at every call: slow, so one short experiment).

@@ -120,3 +120,42 @@ def test_derivatives_are_eqs_29_to_31():
     assert dx == v
     assert dv == pytest.approx(p.g + (F_ext - F_el - p.c * v) / p.m, rel=1e-14)
     assert dphi == pytest.approx((u - phi) / p.tau, rel=1e-15)
+
+
+def test_a_step_that_would_need_too_many_sub_steps_is_refused_not_a_hang():
+    # The fuzzer's doStep(1e308) never returned: the sub-step count is bounded.
+    from tubular_dea.errors import ConvergenceError
+    from tubular_dea.stepping import MAX_SUBSTEPS
+
+    dm = DynamicModel(TABLE3)
+    plant = Plant(dm, dm.equilibrium(0.0), 0.0, 0.0)
+    plant.step(1e-3, 2000.0)
+    before = plant.snapshot()
+    with pytest.raises(ConvergenceError, match=str(MAX_SUBSTEPS)):
+        plant.step(1e308, 2000.0)
+    assert plant.snapshot() == before
+
+
+def test_a_denormal_step_does_not_shrink_the_next_steps_sub_steps():
+    # The fuzzer's h = 5e-324 was carried over as the sub-step size; the next 1 ms step then
+    # climbed back by x5 per sub-step. The carried size is error control's proposal.
+    dm = DynamicModel(TABLE3)
+    a = Plant(dm, dm.equilibrium(0.0), 0.0, 0.0)
+    a.step(1e-3, 2000.0)
+    carried = a.snapshot().substep
+    a.step(5e-324, 2000.0)
+    assert a.snapshot().substep == carried
+
+
+def test_the_bottom_disk_never_passes_through_the_top_disk():
+    # A large upward force: the cylinder's closed form would push further up past x1 = 0 and run
+    # away (the fuzzer saw x1 = -1e20 m with every step OK). The step that would cross is refused.
+    from tubular_dea import ContactError
+
+    dm = DynamicModel(TABLE3)
+    plant = Plant(dm, dm.equilibrium(0.0), 0.0, 0.0)
+    with pytest.raises(ContactError):
+        for _ in range(10000):
+            kept = plant.snapshot()
+            plant.step(1e-3, 0.0, -50.0)
+    assert plant.snapshot() == kept and plant.x1 > 0.0

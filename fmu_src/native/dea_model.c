@@ -26,6 +26,7 @@ static const double SAFETY = 0.9, ACCEPT_EXPONENT = -0.2, REJECT_EXPONENT = -0.2
                     MAX_SHRINK = 0.2, REJECT_SHRINK = 0.1, ERROR_FLOOR = 1e-10, FIRST_SUBSTEP = 1e-3,
                     MIN_SUBSTEP = 1e-14, VELOCITY_SCALE = 100.0;
 static const int MAX_REJECTIONS = 200;
+static const long MAX_SUBSTEPS = 20000;
 
 static DeaResult fail(const DeaModel *cm, DeaResult r, const char *fmt, ...) {
     DeaModel *m = (DeaModel *)cm;  /* the message buffer is the only thing a const call writes */
@@ -263,8 +264,7 @@ DeaResult dea_step(DeaModel *m, double h) {
     const double atol_x = rtol * m->L, atol_v = rtol * m->L * VELOCITY_SCALE;
     double x = m->x1, v = m->v, s = 0.0, F;
     double hs = m->has_substep ? m->substep : fmin(h, FIRST_SUBSTEP), substep = m->substep;
-    int has_substep = m->has_substep;
-    hs = fmin(hs, h);
+    int has_substep = m->has_substep;  /* hs is cut to h by the loop */
     double k1x, k1v;
     if (m->has_fsal && m->fsal[0] == x && m->fsal[1] == v && m->fsal[2] == phi_start && m->fsal[3] == F_ext) {
         k1v = m->fsal[4];
@@ -274,8 +274,10 @@ DeaResult dea_step(DeaModel *m, double h) {
     }
     k1x = v;
     int n_reject = 0;
+    long n_sub = 0;
     while (s < h) {
         int last = s + hs >= h * (1.0 - 1e-12);
+        double proposed = hs;
         if (last) hs = h - s;
         double x2 = x + hs * A21 * k1x, v2 = v + hs * A21 * k1v, k2x = v2, k2v;
         FORCE(x2, u + d0 * exp(-(s + C2 * hs) * inv_tau), F);
@@ -310,8 +312,11 @@ DeaResult dea_step(DeaModel *m, double h) {
             k1x = k7x; k1v = k7v;
             double fac = err > ERROR_FLOOR ? SAFETY * pow(err, ACCEPT_EXPONENT) : MAX_GROWTH;
             hs = hs * fmin(MAX_GROWTH, fmax(MAX_SHRINK, fac));
-            substep = hs;
+            substep = (hs >= proposed || !last) ? hs : proposed;  /* never carry a cut-short sub-step */
             has_substep = 1;
+            if (++n_sub >= MAX_SUBSTEPS && s < h)
+                return fail(m, DEA_CONVERGENCE, "a communication step of %.6g s needs more than %ld internal "
+                            "sub-steps: take shorter steps", h, MAX_SUBSTEPS);
         } else {
             if (++n_reject > MAX_REJECTIONS)
                 return fail(m, DEA_CONVERGENCE, "internal integration: too many rejected sub-steps");
@@ -321,6 +326,9 @@ DeaResult dea_step(DeaModel *m, double h) {
     double phi = u + d0 * exp(-h * inv_tau);
     if (!isfinite(x) || !isfinite(v))
         return fail(m, DEA_CONVERGENCE, "the step by %.3g s gave a non-finite state", h);
+    if (x <= 0.0)
+        return fail(m, DEA_DOMAIN, "the step by %.3g s would take the bottom disk to x1 = %.6g m, through the "
+                    "top disk (x1 <= 0): the model has no contact", h, x);
     m->x1 = x; m->v = v; m->phi = phi;
     m->substep = substep; m->has_substep = has_substep;
     m->fsal[0] = x; m->fsal[1] = v; m->fsal[2] = dea_membrane_voltage(m, phi, u); m->fsal[3] = F_ext;

@@ -17,6 +17,7 @@ Pure numpy/scipy; no FMI import. Modules, one concept each:
 """
 from .dynamics import DynamicModel, Linearization, analytic_linearization
 from .errors import (
+    ContactError,
     ConvergenceError,
     DomainError,
     NoPositiveRootError,
@@ -35,7 +36,7 @@ from .surrogate import SurrogateSpring
 __version__ = "0.1.0"
 
 __all__ = [
-    "ConvergenceError", "CylinderSpring", "DomainError", "DynamicModel", "ELECTRICAL_MODELS", "ExactSpring",
+    "ContactError", "ConvergenceError", "CylinderSpring", "DomainError", "DynamicModel", "ELECTRICAL_MODELS", "ExactSpring",
     "Linearization", "NoPositiveRootError", "Parameters", "Plant", "PlantState", "PullInError", "SHAPE_MODELS",
     "ShapeFamilyEndError", "ShapeSolution", "ShapeSolver", "SlackMembraneError", "StepInputError",
     "SurrogateSpring", "TABLE1", "TABLE3", "UniaxialSpring", "analytic_linearization", "make_spring", "preset",

@@ -51,6 +51,12 @@ class ShapeFamilyEndError(DomainError):
     limit = "end of the symmetric shape family beyond pull-in"
 
 
+class ContactError(DomainError):
+    """The bottom disk would pass through the top disk (x1 <= 0): the model has no contact."""
+
+    limit = "contact of the disks (x1 <= 0)"
+
+
 class ConvergenceError(RuntimeError):
     """The shape solver did not converge although no physical limit was detected."""
 

@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from .errors import ConvergenceError, StepInputError
+from .errors import ContactError, ConvergenceError, StepInputError
 
 # Dormand-Prince 5(4) coefficients (Hairer, Norsett, Wanner, Table II.5.2).
 _C2, _C3, _C4, _C5 = 1 / 5, 3 / 10, 4 / 5, 8 / 9
@@ -46,6 +46,7 @@ MAX_SHRINK = 0.2  # after an accepted sub-step: never below this factor
 REJECT_SHRINK = 0.1  # after a rejected sub-step: never below this factor
 ERROR_FLOOR = 1e-10  # below it the error says nothing about the step size
 MAX_REJECTIONS = 200  # in one communication step
+MAX_SUBSTEPS = 20_000  # in one communication step (about 1000 s of simulated time): more is refused, never a hang
 FIRST_SUBSTEP = 1e-3  # s, when no sub-step size has been carried over yet
 MIN_SUBSTEP = 1e-14  # relative to max(1 s, h): accepted whatever its error
 VELOCITY_SCALE = 100.0  # 1/s: absolute velocity tolerance = tolerance * L * VELOCITY_SCALE (L per 10 ms)
@@ -89,7 +90,8 @@ class Plant:
         """Advance the states by h (s) with u (V) and F_ext (N) held.
 
         Raises StepInputError (non-finite input, h not finite and > 0),
-        DomainError or ConvergenceError; the state is then unchanged.
+        DomainError (ContactError when the bottom disk would reach the top
+        disk, x1 <= 0) or ConvergenceError; the state is then unchanged.
         """
         if not (math.isfinite(u) and math.isfinite(F_ext)):
             raise StepInputError(f"non-finite input: u = {u!r}, F_ext = {F_ext!r}")
@@ -99,6 +101,9 @@ class Plant:
                                              self.tolerance, self._substep, self._fsal)
         if not (math.isfinite(x) and math.isfinite(v)):
             raise ConvergenceError(f"the step by {h:.3g} s gave a non-finite state")
+        if x <= 0.0:
+            raise ContactError(f"the step by {h:.3g} s would take the bottom disk to x1 = {x:.6g} m, through "
+                               "the top disk (x1 <= 0): the model has no contact")
         self.x1, self.v, self.phi, self._substep, self._fsal = x, v, phi, substep, fsal
 
     def snapshot(self) -> PlantState:
@@ -113,7 +118,10 @@ def integrate(model, x, v, phi0, h, u, F_ext, rtol, substep=None, fsal=None):
     """One step of h: exact RC circuit, adaptive Dormand-Prince 5(4) for the mechanics.
 
     Returns (x1, v, phi, substep, fsal) at the end; raises what the spring
-    raises, or ConvergenceError after MAX_REJECTIONS rejected sub-steps.
+    raises, or ConvergenceError after MAX_REJECTIONS rejected sub-steps or
+    when the step would need more than MAX_SUBSTEPS. The sub-step size carried
+    to the next step is the one error control proposed, not a last sub-step
+    the communication point cut short (a 5e-324 s step carries nothing of itself).
 
     Hot path: plain floats, unrolled stages, no per-stage function call for
     phi (d0 = 0 for the ideal source makes phi = u), and the first stage
@@ -132,16 +140,16 @@ def integrate(model, x, v, phi0, h, u, F_ext, rtol, substep=None, fsal=None):
     atol_v = rtol * p.L * VELOCITY_SCALE
 
     s = 0.0
-    hs = substep if substep is not None else min(h, FIRST_SUBSTEP)
-    hs = min(hs, h)
+    hs = substep if substep is not None else min(h, FIRST_SUBSTEP)  # the loop cuts it to h
     if fsal is not None and fsal[0] == x and fsal[1] == v and fsal[2] == phi_start and fsal[3] == F_ext:
         k1v = fsal[4]
     else:
         k1v = acc(force(x, u + d0), v, F_ext)
     k1x = v
-    n_reject = 0
+    n_reject = n_sub = 0
     while s < h:
         last = s + hs >= h * (1.0 - 1e-12)
+        proposed = hs
         if last:
             hs = h - s
         x2 = x + hs * _A21 * k1x
@@ -180,7 +188,11 @@ def integrate(model, x, v, phi0, h, u, F_ext, rtol, substep=None, fsal=None):
             k1x, k1v = k7x, k7v  # FSAL
             fac = SAFETY * err ** ACCEPT_EXPONENT if err > ERROR_FLOOR else MAX_GROWTH
             hs = hs * min(MAX_GROWTH, max(MAX_SHRINK, fac))
-            substep = hs
+            substep = hs if hs >= proposed or not last else proposed
+            n_sub += 1
+            if n_sub >= MAX_SUBSTEPS and s < h:
+                raise ConvergenceError(f"a communication step of {h:.6g} s needs more than {MAX_SUBSTEPS} internal "
+                                       "sub-steps: take shorter steps")
         else:
             n_reject += 1
             if n_reject > MAX_REJECTIONS:
