@@ -1,7 +1,7 @@
 """The native FMUs' model in C (fmu_src/native/dea_model.c) against the Python core, its oracle.
 
 Compiled here with the system C compiler and called through ctypes: the
-cylinder (eq 34) and the free uniaxial springs, the RC circuit and the
+cylinder (eq 34), free uniaxial and surrogate springs, the RC circuit and the
 Dormand-Prince 5(4) step must give the Python core's numbers.
 """
 import ctypes
@@ -13,7 +13,9 @@ import sys
 import numpy as np
 import pytest
 
-from tubular_dea import TABLE3, DynamicModel, Plant
+from tubular_dea import TABLE3, Plant
+
+from harness.common import core_model
 
 ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
 NATIVE = ROOT / "fmu_src" / "native"
@@ -26,7 +28,7 @@ class DeaModel(ctypes.Structure):  # dea_model.h
                                        "x1", "v", "phi", "substep")] + [
         ("has_substep", ctypes.c_int), ("fsal", ctypes.c_double * 5), ("has_fsal", ctypes.c_int)] + [
         (n, ctypes.c_double) for n in ("fs", "k_e", "inv_L", "inv_m", "inv_tau", "voltage_scale")] + [
-        ("message", ctypes.c_char * 512)]
+        ("sur", ctypes.c_void_p), ("message", ctypes.c_char * 512)]
 
 
 @pytest.fixture(scope="module")
@@ -39,9 +41,10 @@ def lib(tmp_path_factory):
 
     d = tmp_path_factory.mktemp("native")
     (d / "dea_variables.h").write_text(build_fmu.native_variables_header())
+    (d / "dea_table.h").write_text(build_fmu.native_table_header(build_fmu.surrogate_table()))
     so = d / "libdea.so"
-    subprocess.run([cc, "-std=c99", "-O2", "-ffp-contract=off", "-shared", "-fPIC", f"-I{d}", f"-I{NATIVE}",
-                    str(NATIVE / "dea_model.c"), "-o", str(so), "-lm"], check=True)
+    subprocess.run([cc, "-std=c99", "-Wall", "-Wextra", "-pedantic", "-O2", "-ffp-contract=off", "-shared", "-fPIC", f"-I{d}", f"-I{NATIVE}",
+                    str(NATIVE / "dea_model.c"), str(NATIVE / "dea_surrogate.c"), "-o", str(so), "-lm"], check=True)
     lib = ctypes.CDLL(str(so))
     for name in ("dea_initialize", "dea_step"):
         getattr(lib, name).restype = ctypes.c_int
@@ -52,7 +55,7 @@ def lib(tmp_path_factory):
 def _native(lib, shape, electrical, u0):
     m = DeaModel()
     lib.dea_defaults(ctypes.byref(m))
-    m.shape_model = {"cylinder": 1, "uniaxial": 2}[shape]
+    m.shape_model = {"cylinder": 1, "uniaxial": 2, "surrogate": 3}[shape]
     m.electrical_model = {"rc": 1, "ideal": 2}[electrical]
     m.u = u0
     assert lib.dea_initialize(ctypes.byref(m)) == 0, m.message
@@ -64,12 +67,13 @@ def _drive(k):
     return 6000.0 + 5000.0 * math.sin(math.pi * t), (0.02 if 100 <= k < 110 else 0.0)
 
 
-@pytest.mark.parametrize("shape, electrical", [("cylinder", "rc"), ("cylinder", "ideal"), ("uniaxial", "rc")])
+@pytest.mark.parametrize("shape, electrical", [("cylinder", "rc"), ("cylinder", "ideal"), ("uniaxial", "rc"),
+                                               ("surrogate", "rc"), ("surrogate", "ideal")])
 def test_native_step_agrees_with_the_python_core(lib, shape, electrical):
     m = _native(lib, shape, electrical, 1000.0)
-    dm = DynamicModel(TABLE3, shape, electrical)
+    dm = core_model(shape, TABLE3, electrical)
     x0 = dm.equilibrium(1000.0)
-    assert m.x1 == pytest.approx(x0, abs=1e-15)  # the same equilibrium (the uniaxial's by another root finder)
+    assert m.x1 == pytest.approx(x0, abs=1e-15)  # the same equilibrium (by other root finders)
     plant = Plant(dm, m.x1, 0.0, m.phi, tolerance=1e-8)  # from the native start, so that steps compare exactly
     xs_c, xs_p = [], []
     for k in range(1000):
@@ -95,3 +99,19 @@ def test_native_refuses_what_it_cannot_do(lib):
     assert m.x1 == x1 and b"no positive root" in m.message
     m.u = float("nan")
     assert lib.dea_step(ctypes.byref(m), 1e-3) == 2  # DEA_INPUT
+
+
+def test_native_surrogate_serves_other_geometries_and_refuses_outside_its_table(lib):
+    from tubular_dea import TABLE1
+
+    m = DeaModel()
+    lib.dea_defaults(ctypes.byref(m))  # the FMUs' default: the surrogate
+    assert m.shape_model == 3
+    m.R, m.H, m.L, m.mu = TABLE1.R, TABLE1.H, TABLE1.L, TABLE1.mu
+    assert lib.dea_initialize(ctypes.byref(m)) == 0, m.message
+    # the paper's Table 1 strain at 20.04 gf, 0 V (section 2.3), from the native surrogate
+    assert m.x1 / TABLE1.L - 1.0 == pytest.approx(0.03846, abs=5e-6)
+    assert m.x1 == pytest.approx(core_model("surrogate", TABLE1).equilibrium(0.0), abs=1e-15)
+    m.L = 25.0 * m.R
+    assert lib.dea_initialize(ctypes.byref(m)) == 4 and b"outside the surrogate's table" in m.message
+    lib.dea_free(ctypes.byref(m))

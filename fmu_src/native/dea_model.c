@@ -6,6 +6,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "dea_table.h"
 #include "dea_variables.h"
 
 #define PI 3.14159265358979323846
@@ -50,6 +51,11 @@ void dea_defaults(DeaModel *m) {
     m->x1 = m->L;
 }
 
+void dea_free(DeaModel *m) {
+    dea_surrogate_free(m->sur);
+    m->sur = NULL;
+}
+
 double dea_membrane_voltage(const DeaModel *m, double phi, double u) {
     return m->electrical_model == DEA_IDEAL ? u : phi;
 }
@@ -84,8 +90,23 @@ static DeaResult uniaxial_force(const DeaModel *m, double x1, double phi, double
     return DEA_OK;
 }
 
+static DeaResult surrogate_force(const DeaModel *m, double x1, double phi, double *F) {
+    double e = m->k_e * phi * phi, t;
+    if (e >= 1.0) return fail(m, DEA_DOMAIN, "phi = %.6g V: A = 1 - Phi*^2 <= 0, eq 24 has no positive root", phi);
+    if (dea_surrogate_t(m->sur, x1 * m->inv_L, e, &t))
+        return fail(m, DEA_DOMAIN, "x1/L = %.6g, Phi*^2 = %.6g lies outside the surrogate's table (above its upper "
+                    "end, the limit point or stretch 2, or its top voltage): the native FMU has no exact shape "
+                    "solver; the Python FMUs continue there", x1 * m->inv_L, e);
+    *F = m->fs * t;
+    return DEA_OK;
+}
+
 DeaResult dea_force(const DeaModel *m, double x1, double phi, double *F) {
-    return m->shape_model == DEA_CYLINDER ? cylinder_force(m, x1, phi, F) : uniaxial_force(m, x1, phi, F);
+    switch (m->shape_model) {
+    case DEA_CYLINDER: return cylinder_force(m, x1, phi, F);
+    case DEA_UNIAXIAL: return uniaxial_force(m, x1, phi, F);
+    default: return surrogate_force(m, x1, phi, F);
+    }
 }
 
 DeaResult dea_force_gradient(const DeaModel *m, double x1, double phi, double *F, double *dF_dx1,
@@ -149,6 +170,22 @@ static DeaResult uniaxial_stretch(DeaModel *m, double t_target, double e, double
     return DEA_OK;
 }
 
+/* The surrogate's rising branch at t_target: bisection inside the table (surrogate.equilibrium). */
+static DeaResult surrogate_stretch(DeaModel *m, double t_target, double e, double *x1) {
+    double lo, hi, t;
+    if (dea_surrogate_bounds(m->sur, e, &lo, &hi) || dea_surrogate_t(m->sur, hi, e, &t) || t < t_target)
+        return fail(m, DEA_DOMAIN, "the load (t = %.6g of 2 pi R H mu) at Phi*^2 = %.6g has no equilibrium "
+                    "inside the surrogate's table (pull-in, or stretch above 2)", t_target, e);
+    double a = fmax(1e-3, lo - 1.0), b = hi;
+    for (int i = 0; i < 200 && b - a > 1e-15 * b; i++) {
+        double mid = 0.5 * (a + b);
+        dea_surrogate_t(m->sur, mid, e, &t);
+        if (t < t_target) a = mid; else b = mid;
+    }
+    *x1 = m->L * 0.5 * (a + b);
+    return DEA_OK;
+}
+
 static DeaResult equilibrium(DeaModel *m, double phi, double *x1) {
     double F = m->m * m->g + m->F_ext, e = m->k_e * phi * phi;
     if (e >= 1.0) return fail(m, DEA_DOMAIN, "phi = %.6g V: A = 1 - Phi*^2 <= 0, eq 24 has no positive root", phi);
@@ -157,7 +194,8 @@ static DeaResult equilibrium(DeaModel *m, double phi, double *x1) {
         *x1 = m->L * quartic_root(1.0 - e, F / m->fs, 1.0);
         return DEA_OK;
     }
-    double lam;
+    if (m->shape_model == DEA_SURROGATE) return surrogate_stretch(m, F / m->fs, e, x1);
+    double lam = 0.0;
     DeaResult r = uniaxial_stretch(m, F / m->fs, e, &lam);
     *x1 = lam * m->L;
     return r;
@@ -184,13 +222,13 @@ static DeaResult check_parameters(DeaModel *m) {
     if (!isfinite(m->u) || !isfinite(m->F_ext))
         return fail(m, DEA_INVALID, "initialization failed: inputs must be finite, got u = %.17g, F_ext = %.17g",
                     m->u, m->F_ext);
-    if (m->shape_model == DEA_SURROGATE || m->shape_model == DEA_EXACT) {
-        snprintf(m->message, DEA_MESSAGE, "initialization failed: shape_model %s is not in the native FMU; "
-                 "use the Python FMUs (dist/TubularDEA.fmu, dist/TubularDEA_fmi3.fmu) for it",
-                 m->shape_model == DEA_EXACT ? "exact" : "surrogate");
+    if (m->shape_model == DEA_EXACT) {
+        snprintf(m->message, DEA_MESSAGE, "initialization failed: shape_model exact is not in the native FMU "
+                 "(it solves the shape's boundary value problem at every call); use the Python FMUs "
+                 "(dist/TubularDEA.fmu, dist/TubularDEA_fmi3.fmu) for it");
         return DEA_INVALID;
     }
-    if (m->shape_model != DEA_CYLINDER && m->shape_model != DEA_UNIAXIAL)
+    if (m->shape_model < DEA_CYLINDER || m->shape_model > DEA_SURROGATE)
         return fail(m, DEA_INVALID, "initialization failed: unknown shape_model %d", m->shape_model);
     if (m->electrical_model != DEA_RC && m->electrical_model != DEA_IDEAL)
         return fail(m, DEA_INVALID, "initialization failed: unknown electrical_model %d",
@@ -208,13 +246,18 @@ DeaResult dea_initialize(DeaModel *m) {
     m->inv_tau = 1.0 / m->tau;
     m->voltage_scale = m->H * sqrt(m->mu / m->eps);
     m->has_substep = m->has_fsal = 0;
+    dea_free(m);
+    if (m->shape_model == DEA_SURROGATE && !(m->sur = dea_surrogate_new(m->L / m->R)))
+        return fail(m, DEA_INVALID, "initialization failed: L/R = %.6g lies outside the surrogate's table "
+                    "[%g, %g]; the native FMU has no exact shape solver (the Python FMUs use it there)",
+                    m->L / m->R, DEA_TABLE_A_MIN, DEA_TABLE_A_MAX);
     if (m->init_equilibrium) {
-        double x1;
+        double x1 = 0.0;
         if ((r = equilibrium(m, m->u, &x1)) != DEA_OK) {
             char why[DEA_MESSAGE];
             memcpy(why, m->message, DEA_MESSAGE);
             snprintf(m->message, DEA_MESSAGE, "initialization failed: no static equilibrium for the initial "
-                     "inputs u = %.17g V, F_ext = %.17g N: %.400s", m->u, m->F_ext, why);
+                     "inputs u = %.9g V, F_ext = %.9g N: %.300s", m->u, m->F_ext, why);
             return DEA_INVALID;
         }
         m->x1 = x1; m->v = 0.0; m->phi = m->u;
@@ -228,7 +271,7 @@ DeaResult dea_initialize(DeaModel *m) {
     if (dea_force(m, m->x1, dea_membrane_voltage(m, m->phi, m->u), &F) != DEA_OK) {
         char why[DEA_MESSAGE];
         memcpy(why, m->message, DEA_MESSAGE);
-        snprintf(m->message, DEA_MESSAGE, "initialization failed: %.480s", why);
+        snprintf(m->message, DEA_MESSAGE, "initialization failed: %.480s", why);  /* NOLINT */
         return DEA_INVALID;
     }
     return DEA_OK;

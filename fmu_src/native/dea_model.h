@@ -13,6 +13,8 @@
 
 #include <stddef.h>
 
+#include "dea_surrogate.h"
+
 enum { DEA_CYLINDER = 1, DEA_UNIAXIAL = 2, DEA_SURROGATE = 3, DEA_EXACT = 4 };  /* shape_model */
 enum { DEA_RC = 1, DEA_IDEAL = 2 };                                                /* electrical_model */
 
@@ -43,10 +45,12 @@ typedef struct {
     int has_fsal;
     /* derived at initialization */
     double fs, k_e, inv_L, inv_m, inv_tau, voltage_scale;
+    DeaSurrogate *sur;  /* the surrogate's patches at this L/R (shape_model surrogate), read-only once made */
     char message[DEA_MESSAGE];
 } DeaModel;
 
 void dea_defaults(DeaModel *m);
+void dea_free(DeaModel *m);  /* releases the surrogate's patches */
 DeaResult dea_initialize(DeaModel *m);
 double dea_membrane_voltage(const DeaModel *m, double phi, double u);
 DeaResult dea_force(const DeaModel *m, double x1, double phi, double *F);

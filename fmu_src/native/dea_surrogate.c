@@ -1,0 +1,249 @@
+/* The surrogate spring in C99 (see dea_surrogate.h). */
+#include "dea_surrogate.h"
+
+#include <math.h>
+#include <stdlib.h>
+
+#include "dea_table.h"
+
+#define PI 3.14159265358979323846
+
+typedef struct {  /* a not-a-knot cubic spline: c[4 i + k] multiplies (x - x_i)^(3 - k) */
+    int n;
+    double *x, *c;
+} Cubic;
+
+typedef struct {  /* bicubic pieces: C[((i * ny) + j) * 16 + 4 a + d] multiplies dx^a dy^d */
+    int nx, ny;
+    double *ux, *uy, *C;
+} Bicubic;
+
+typedef struct {
+    double e0, inv_de;
+    Cubic lo, hi, dt_lo;
+    Bicubic t;
+} Patch;
+
+struct DeaSurrogate {
+    double e_star, e_max;
+    Patch patch[2];
+};
+
+static void lobatto(int n, double *x) {
+    for (int i = 0; i < n; i++) x[i] = 0.5 * (1.0 - cos(PI * i / (n - 1)));
+}
+
+/* Barycentric weights of the Lobatto points of [0, 1] at x (surrogate_table.interpolation_matrix). */
+static void weights(int n, double x, double *row) {
+    double sum = 0.0;
+    for (int j = 0; j < n; j++) {
+        double node = 0.5 * (1.0 - cos(PI * j / (n - 1)));
+        if (x == node) {
+            for (int k = 0; k < n; k++) row[k] = k == j;
+            return;
+        }
+        double w = (j % 2 ? -1.0 : 1.0) * ((j == 0 || j == n - 1) ? 0.5 : 1.0);
+        row[j] = w / (x - node);
+        sum += row[j];
+    }
+    for (int j = 0; j < n; j++) row[j] /= sum;
+}
+
+/* Slopes of the not-a-knot interpolating cubic (scipy's CubicSpline formulation, tridiagonal). */
+static int notaknot(int n, const double *x, const double *y, double *out_c) {
+    double *dx = malloc(n * sizeof *dx), *m = malloc(n * sizeof *m), *a = malloc(n * sizeof *a),
+           *b = malloc(n * sizeof *b), *cc = malloc(n * sizeof *cc), *r = malloc(n * sizeof *r);
+    if (!dx || !m || !a || !b || !cc || !r) { free(dx); free(m); free(a); free(b); free(cc); free(r); return 1; }
+    for (int i = 0; i < n - 1; i++) { dx[i] = x[i + 1] - x[i]; m[i] = (y[i + 1] - y[i]) / dx[i]; }
+    /* rows: a[i] s[i-1] + b[i] s[i] + cc[i] s[i+1] = r[i] */
+    b[0] = dx[1]; cc[0] = x[2] - x[0]; a[0] = 0.0;
+    r[0] = ((dx[0] + 2.0 * cc[0]) * dx[1] * m[0] + dx[0] * dx[0] * m[1]) / cc[0];
+    for (int i = 1; i < n - 1; i++) {
+        a[i] = dx[i]; b[i] = 2.0 * (dx[i - 1] + dx[i]); cc[i] = dx[i - 1];
+        r[i] = 3.0 * (dx[i] * m[i - 1] + dx[i - 1] * m[i]);
+    }
+    double d = x[n - 1] - x[n - 3];
+    a[n - 1] = d; b[n - 1] = dx[n - 3]; cc[n - 1] = 0.0;
+    r[n - 1] = (dx[n - 2] * dx[n - 2] * m[n - 3] + (2.0 * d + dx[n - 2]) * dx[n - 3] * m[n - 2]) / d;
+    /* Thomas algorithm */
+    for (int i = 1; i < n; i++) {
+        double f = a[i] / b[i - 1];
+        b[i] -= f * cc[i - 1];
+        r[i] -= f * r[i - 1];
+    }
+    double *s = a;  /* reuse */
+    s[n - 1] = r[n - 1] / b[n - 1];
+    for (int i = n - 2; i >= 0; i--) s[i] = (r[i] - cc[i] * s[i + 1]) / b[i];
+    for (int i = 0; i < n - 1; i++) {
+        double h = dx[i], t = (s[i] + s[i + 1] - 2.0 * m[i]) / h;
+        out_c[4 * i] = t / h;
+        out_c[4 * i + 1] = (m[i] - s[i]) / h - t;
+        out_c[4 * i + 2] = s[i];
+        out_c[4 * i + 3] = y[i];
+    }
+    free(dx); free(m); free(b); free(cc); free(r); free(s);
+    return 0;
+}
+
+static int cubic_new(Cubic *q, int n, const double *x, const double *y) {
+    q->n = n;
+    q->x = malloc(n * sizeof *q->x);
+    q->c = malloc(4 * (n - 1) * sizeof *q->c);
+    if (!q->x || !q->c) return 1;
+    for (int i = 0; i < n; i++) q->x[i] = x[i];
+    return notaknot(n, x, y, q->c);
+}
+
+static int interval(const double *x, int n, double v) {  /* bisect_right - 1, clamped to [0, n - 2] */
+    int lo = 0, hi = n;
+    while (lo < hi) { int mid = (lo + hi) / 2; if (v < x[mid]) hi = mid; else lo = mid + 1; }
+    int i = lo - 1;
+    return i < 0 ? 0 : (i > n - 2 ? n - 2 : i);
+}
+
+static double cubic_eval(const Cubic *q, double v) {
+    int i = interval(q->x, q->n, v);
+    double d = v - q->x[i];
+    const double *c = q->c + 4 * i;
+    return ((c[0] * d + c[1]) * d + c[2]) * d + c[3];
+}
+
+/* The tensor-product not-a-knot spline of z (nx x ny on the grid u x u) as bicubic pieces:
+ * splines along y for each row, then along x for each of their coefficients. */
+static int bicubic_new(Bicubic *b, int n, const double *u, const double *z) {
+    int m = n - 1;
+    b->nx = b->ny = m;
+    b->ux = malloc(n * sizeof *b->ux);
+    b->uy = malloc(n * sizeof *b->uy);
+    b->C = malloc((size_t)m * m * 16 * sizeof *b->C);
+    double *rowc = malloc((size_t)n * m * 4 * sizeof *rowc), *col = malloc(n * sizeof *col),
+           *colc = malloc(m * 4 * sizeof *colc);
+    int bad = !b->ux || !b->uy || !b->C || !rowc || !col || !colc;
+    for (int i = 0; i < n && !bad; i++) { b->ux[i] = b->uy[i] = u[i]; bad = notaknot(n, u, z + i * n, rowc + i * m * 4); }
+    for (int j = 0; j < m && !bad; j++)
+        for (int k = 0; k < 4 && !bad; k++) {  /* k: the row spline's coefficient of dy^(3 - k) */
+            for (int i = 0; i < n; i++) col[i] = rowc[(i * m + j) * 4 + k];
+            bad = notaknot(n, u, col, colc);
+            for (int i = 0; i < m && !bad; i++)
+                for (int a = 0; a < 4; a++)
+                    b->C[((size_t)i * m + j) * 16 + 4 * (3 - a) + (3 - k)] = colc[4 * i + a];
+        }
+    free(rowc); free(col); free(colc);
+    return bad;
+}
+
+static double bicubic_eval(const Bicubic *b, double x, double y) {
+    int i = interval(b->ux, b->nx + 1, x), j = interval(b->uy, b->ny + 1, y);
+    double dx = x - b->ux[i], dy = y - b->uy[j];
+    const double *c = b->C + ((size_t)i * b->ny + j) * 16;
+    double p0 = ((c[3] * dy + c[2]) * dy + c[1]) * dy + c[0];
+    double p1 = ((c[7] * dy + c[6]) * dy + c[5]) * dy + c[4];
+    double p2 = ((c[11] * dy + c[10]) * dy + c[9]) * dy + c[8];
+    double p3 = ((c[15] * dy + c[14]) * dy + c[13]) * dy + c[12];
+    return ((p3 * dx + p2) * dx + p1) * dx + p0;
+}
+
+static void patch_free(Patch *p) {
+    free(p->lo.x); free(p->lo.c); free(p->hi.x); free(p->hi.c); free(p->dt_lo.x); free(p->dt_lo.c);
+    free(p->t.ux); free(p->t.uy); free(p->t.C);
+}
+
+void dea_surrogate_free(DeaSurrogate *s) {
+    if (!s) return;
+    patch_free(&s->patch[0]);
+    patch_free(&s->patch[1]);
+    free(s);
+}
+
+/* One patch at the weights wa over the table's aspect ratios (surrogate._Patch). */
+static int patch_new(Patch *p, int k, const double *wa, double e0, double e1) {
+    enum { J = DEA_TABLE_NE, I = DEA_TABLE_NS, K = DEA_TABLE_NA, NE = DEA_RESAMPLE_ENDS, NF = DEA_RESAMPLE_FORCE };
+    double ue[NE], uf[NF];
+    double lo[J] = {0}, hi[J] = {0}, dt[J] = {0}, t[J * I] = {0}, w[J > I ? J : I];
+    double *fine_lo = malloc(NE * sizeof(double)), *fine_hi = malloc(NE * sizeof(double)),
+           *fine_dt = malloc(NE * sizeof(double)), *tmp = malloc(J * NF * sizeof(double)),
+           *fine_t = malloc(NF * NF * sizeof(double));
+    int bad = !fine_lo || !fine_hi || !fine_dt || !tmp || !fine_t;
+    p->e0 = e0;
+    p->inv_de = 1.0 / (e1 - e0);
+    lobatto(NE, ue);
+    lobatto(NF, uf);
+    for (int a = 0; a < K; a++)
+        for (int j = 0; j < J; j++) {
+            size_t o = ((size_t)k * K + a) * J + j;
+            lo[j] += wa[a] * DEA_TABLE_LAM_LO[o];
+            hi[j] += wa[a] * DEA_TABLE_LAM_HI[o];
+            dt[j] += wa[a] * DEA_TABLE_DT_LO[o];
+            for (int i = 0; i < I; i++) t[j * I + i] += wa[a] * DEA_TABLE_T[o * I + i];
+        }
+    for (int q = 0; q < NE && !bad; q++) {
+        weights(J, ue[q], w);
+        double sl = 0.0, sh = 0.0, sd = 0.0;
+        for (int j = 0; j < J; j++) { sl += w[j] * lo[j]; sh += w[j] * hi[j]; sd += w[j] * dt[j]; }
+        fine_lo[q] = sl; fine_hi[q] = sh; fine_dt[q] = sd;
+    }
+    for (int q = 0; q < NF && !bad; q++) {  /* along sigma */
+        weights(I, uf[q], w);
+        for (int j = 0; j < J; j++) {
+            double sum = 0.0;
+            for (int i = 0; i < I; i++) sum += t[j * I + i] * w[i];
+            tmp[j * NF + q] = sum;
+        }
+    }
+    for (int pidx = 0; pidx < NF && !bad; pidx++) {  /* along eta */
+        weights(J, uf[pidx], w);
+        for (int q = 0; q < NF; q++) {
+            double sum = 0.0;
+            for (int j = 0; j < J; j++) sum += w[j] * tmp[j * NF + q];
+            fine_t[pidx * NF + q] = sum;
+        }
+    }
+    bad = bad || cubic_new(&p->lo, NE, ue, fine_lo) || cubic_new(&p->hi, NE, ue, fine_hi) ||
+          cubic_new(&p->dt_lo, NE, ue, fine_dt) || bicubic_new(&p->t, NF, uf, fine_t);
+    free(fine_lo); free(fine_hi); free(fine_dt); free(tmp); free(fine_t);
+    return bad;
+}
+
+DeaSurrogate *dea_surrogate_new(double aspect_ratio) {
+    if (!(aspect_ratio >= DEA_TABLE_A_MIN && aspect_ratio <= DEA_TABLE_A_MAX)) return NULL;
+    double wa[DEA_TABLE_NA];
+    double ac = (log(aspect_ratio) - log(DEA_TABLE_A_MIN)) / (log(DEA_TABLE_A_MAX) - log(DEA_TABLE_A_MIN));
+    weights(DEA_TABLE_NA, ac, wa);
+    DeaSurrogate *s = calloc(1, sizeof *s);
+    if (!s) return NULL;
+    for (int a = 0; a < DEA_TABLE_NA; a++) s->e_star += wa[a] * DEA_TABLE_E_STAR[a];
+    s->e_max = DEA_TABLE_E_MAX;
+    if (patch_new(&s->patch[0], 0, wa, 0.0, s->e_star) || patch_new(&s->patch[1], 1, wa, s->e_star, s->e_max)) {
+        dea_surrogate_free(s);
+        return NULL;
+    }
+    return s;
+}
+
+double dea_surrogate_e_max(const DeaSurrogate *s) { return s->e_max; }
+
+int dea_surrogate_bounds(const DeaSurrogate *s, double e, double *lo, double *hi) {
+    if (e > s->e_max) return 1;
+    const Patch *P = &s->patch[e <= s->e_star ? 0 : 1];
+    double eta = (e - P->e0) * P->inv_de;
+    *lo = cubic_eval(&P->lo, eta);
+    *hi = cubic_eval(&P->hi, eta);
+    return 0;
+}
+
+int dea_surrogate_t(const DeaSurrogate *s, double lam, double e, double *t) {
+    if (e > s->e_max) return 1;
+    const Patch *P = &s->patch[e <= s->e_star ? 0 : 1];
+    double eta = (e - P->e0) * P->inv_de;
+    double lo = cubic_eval(&P->lo, eta);
+    if (lam < lo) {  /* near-slack band: continued linearly from the lower end to zero */
+        double v = DEA_T_FLOOR + cubic_eval(&P->dt_lo, eta) * (lam - lo);
+        *t = v > 0.0 ? v : 0.0;
+        return 0;
+    }
+    double hi = cubic_eval(&P->hi, eta);
+    if (lam > hi * DEA_UPPER_SLACK) return 1;
+    double sv = (lam - lo) / (hi - lo);
+    *t = bicubic_eval(&P->t, eta, sv < 1.0 ? acos(1.0 - 2.0 * sv) / PI : 1.0);
+    return 0;
+}
