@@ -160,39 +160,22 @@ class TubularDEAModel:
         self.report = lambda message: None
         self.notes = []  # what initialization says beside errors (the adapters log it as info)
 
-    # -- states (read on every step: no generic getattr here) ------------------
-    @property
-    def x1(self):
-        plant = self.plant
-        return plant.x1 if plant is not None else self._pending["x1"]
+    # -- states ---------------------------------------------------------------
+    def _state(name):  # noqa: N805 -- a property factory, used in the class body only
+        def get(self):
+            plant = self.plant
+            return getattr(plant, name) if plant is not None else self._pending[name]
 
-    @x1.setter
-    def x1(self, value):
-        self._set_state("x1", value)
+        def set_(self, value):
+            if self.plant is not None:
+                setattr(self.plant, name, value)
+            else:
+                self._pending[name] = value
 
-    @property
-    def v(self):
-        plant = self.plant
-        return plant.v if plant is not None else self._pending["v"]
+        return property(get, set_, doc=f"State {name}: the plant's once initialized")
 
-    @v.setter
-    def v(self, value):
-        self._set_state("v", value)
-
-    @property
-    def phi(self):
-        plant = self.plant
-        return plant.phi if plant is not None else self._pending["phi"]
-
-    @phi.setter
-    def phi(self, value):
-        self._set_state("phi", value)
-
-    def _set_state(self, name, value):
-        if self.plant is not None:
-            setattr(self.plant, name, value)
-        else:
-            self._pending[name] = value
+    x1, v, phi = _state("x1"), _state("v"), _state("phi")
+    del _state
 
     @property
     def dyn(self) -> DynamicModel | None:

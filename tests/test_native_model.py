@@ -38,10 +38,11 @@ def lib(tmp_path_factory):
         pytest.skip("no C compiler")
     sys.path.insert(0, str(ROOT))
     import build_fmu
+    import native_build
 
     d = tmp_path_factory.mktemp("native")
-    (d / "dea_variables.h").write_text(build_fmu.native_variables_header())
-    (d / "dea_table.h").write_text(build_fmu.native_table_header(build_fmu.surrogate_table()))
+    (d / "dea_variables.h").write_text(native_build.variables_header())
+    (d / "dea_table.h").write_text(native_build.table_header(build_fmu.surrogate_table()))
     so = d / "libdea.so"
     subprocess.run([cc, "-std=c99", "-Wall", "-Wextra", "-pedantic", "-O2", "-ffp-contract=off", "-shared", "-fPIC", f"-I{d}", f"-I{NATIVE}",
                     str(NATIVE / "dea_model.c"), str(NATIVE / "dea_surrogate.c"), "-o", str(so), "-lm"], check=True)
