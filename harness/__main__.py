@@ -25,6 +25,8 @@ def _parser():
     fr.add_argument("--quick", action="store_true")
     sc = sub.add_parser("scene", help="run a scene file (TOML)")
     sc.add_argument("file")
+    sc.add_argument("--fmu", choices=["native", "python"], help="override the scene's FMU (default: native where "
+                    "it has the shape model)")
     sc.add_argument("--duration", type=float, help="override the scene's duration (s)")
     sb = sub.add_parser("scene-bench", help="wall time per simulated second of each shipped scene and effect")
     sb.add_argument("--quick", action="store_true")
@@ -36,6 +38,8 @@ def _parser():
     ac.add_argument("--jobs", type=int, default=2, help="parallel processes")
     d = sub.add_parser("demo", help="the main job: build the FMUs and run the experiments")
     d.add_argument("--quick", action="store_true", help="60 s instead of 300 s for the 0.003 Hz sine")
+    d.add_argument("--fmu", choices=["native", "python"], default="native",
+                   help="the FMU of the loops: native where it has the shape model (default), or the Python FMI 2.0")
     return ap
 
 
@@ -64,6 +68,8 @@ def main(argv=None):
             scene = scenes.load(args.file)
             if args.duration:
                 scene = scene.with_changes(duration=args.duration)
+            if args.fmu:
+                scene = scene.with_changes(fmu="native" if args.fmu == "native" else "fmi2")
         except scenes.SceneError as exc:
             print(f"scene error: {exc}", file=sys.stderr)
             return 2
@@ -88,7 +94,7 @@ def main(argv=None):
     elif args.cmd == "demo":
         from . import demo
 
-        demo.run(quick=args.quick)
+        demo.run(quick=args.quick, fmu=args.fmu)
     return 0
 
 

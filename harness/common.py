@@ -9,7 +9,15 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 DIST = ROOT / "dist"
 #: The FMUs that build_fmu.py writes, by kind.
-FMU_PATHS = {"fmi2": DIST / "TubularDEA.fmu", "fmi3": DIST / "TubularDEA_fmi3.fmu"}
+FMU_PATHS = {"fmi2": DIST / "TubularDEA.fmu", "fmi3": DIST / "TubularDEA_fmi3.fmu",
+             "native": DIST / "TubularDEA_native_fmi2.fmu"}
+#: The shape models the native FMU has (the exact shape solver is Python's only).
+NATIVE_SHAPES = ("cylinder", "uniaxial", "surrogate")
+
+
+def fmu_for(shape_model, choice="native"):
+    """The FMU to run a shape model through: ``native`` where the native FMU has it, else the Python FMI 2.0."""
+    return FMU_PATHS["native" if choice == "native" and shape_model in NATIVE_SHAPES else "fmi2"]
 
 GF = 9.80665e-3  # N per gram-force
 OUT = Path("out")

@@ -11,7 +11,7 @@ import numpy as np
 
 from . import controllers as C
 from . import experiments as E
-from .common import FMU_PATHS, OUT, ROOT
+from .common import FMU_PATHS, OUT, ROOT, fmu_for
 
 
 def hinf_on_paper_plant():
@@ -31,10 +31,12 @@ def hinf_on_paper_plant():
                 robustly_stable=sg_ours["robustly_stable"] and sg_paper["robustly_stable"])
 
 
-def run(quick=False):
+def run(quick=False, fmu="native"):
+    """``fmu``: ``native`` runs the loops through the native FMU where it has the shape model, ``python``
+    through the Python FMI 2.0 FMU (the numbers agree to 1e-12 m)."""
     t0 = time.perf_counter()
     subprocess.run([sys.executable, str(ROOT / "build_fmu.py")], check=True, cwd=ROOT)
-    fmi2, fmi3 = FMU_PATHS["fmi2"], FMU_PATHS["fmi3"]
+    fmi2, fmi3 = fmu_for("cylinder", fmu), FMU_PATHS["fmi3"]
     hinf = hinf_on_paper_plant()
     records, results, info = E.run_all(fmi2, "cylinder", quick=quick)
     # The same runner through the FMI 3.0 FMU (co-simulation).
@@ -44,11 +46,12 @@ def run(quick=False):
     # The full shape from the surrogate (the FMUs' default) beside the cylinder, with the
     # controllers designed on its own linearization, and the paper's eq 40 for comparison.
     # (the 300 s sine shortened to 60 s, as --quick does: the surrogate costs twice the cylinder)
-    rs, ress, _ = E.run_all(fmi2, "surrogate", quick=True, controllers=["PID eq40", "Hinf FMU", "PI spec FMU"])
+    rs, ress, _ = E.run_all(fmu_for("surrogate", fmu), "surrogate", quick=True,
+                            controllers=["PID eq40", "Hinf FMU", "PI spec FMU"])
     records += rs
     results += ress
     # The full shape on the step (the exact solver at every call: slow, so one short experiment).
-    rx, resx, info_x = E.run_all(fmi2, "exact", quick=True, controllers=["PI spec FMU", "Hinf FMU"],
+    rx, resx, info_x = E.run_all(FMU_PATHS["fmi2"], "exact", quick=True, controllers=["PI spec FMU", "Hinf FMU"],
                                  only=lambda e: e.name == "step")
     records += rx
     E.plot(results + resx, records)

@@ -35,7 +35,7 @@ import numpy as np
 from tubular_dea import ELECTRICAL_MODELS, SHAPE_MODELS
 
 from .closed_loop import Experiment
-from .common import FMU_PATHS, OUT, U_BIAS, write_csv
+from .common import FMU_PATHS, OUT, U_BIAS, fmu_for, write_csv
 from .design import CONTROLLER_NAMES, design
 
 SCENES_DIR = Path(__file__).resolve().parent / "scenes"
@@ -65,7 +65,7 @@ SCHEMA = {
         "description": ("", lambda x: isinstance(x, str), "a string"),
         "duration": (2.0, _pos, "a duration > 0 in s"),
         "step": (1e-3, lambda x: _pos(x) and x <= 1.0, "a communication step in (0, 1] s"),
-        "fmu": ("fmi2", lambda x: x in FMU_PATHS, "one of " + ", ".join(FMU_PATHS)),
+        "fmu": ("auto", lambda x: x == "auto" or x in FMU_PATHS, "auto or one of " + ", ".join(FMU_PATHS)),
     },
     "plant": {
         "shape_model": ("surrogate", lambda x: x in SHAPE_MODELS, "one of " + ", ".join(SHAPE_MODELS)),
@@ -127,6 +127,11 @@ class Scene:
         return self.values["control"]["controllers"] is not None
 
     def fmu_path(self):
+        """auto (the default): the native FMU where it has what the scene needs (its shape model; r_min
+        and the exact solver's continuation past the surrogate's table are the Python FMUs'), else the
+        Python FMI 2.0 FMU."""
+        if self["fmu"] == "auto":
+            return fmu_for(self["plant.shape_model"], "python" if "r_min" in self["record.outputs"] else "native")
         return FMU_PATHS[self["fmu"]]
 
     def experiment(self) -> Experiment:
