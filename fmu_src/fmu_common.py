@@ -177,10 +177,6 @@ class TubularDEAModel:
     x1, v, phi = _state("x1"), _state("v"), _state("phi")
     del _state
 
-    @property
-    def dyn(self) -> DynamicModel | None:
-        return self.plant.model if self.plant is not None else None
-
     # -- initialization -------------------------------------------------------
     def try_initialize(self):
         """Initialize; on invalid input keep the message in ``self.error`` and return it.
