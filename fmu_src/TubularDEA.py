@@ -11,7 +11,17 @@ from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Intege
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
-from fmu_common import DEFAULT_EXPERIMENT, DESCRIPTION, UNITS, VARIABLES, VERSION, StepRejected, TubularDEAModel
+from fmu_common import (
+    DEFAULT_EXPERIMENT,
+    DEPENDENCIES,
+    DESCRIPTION,
+    INPUTS,
+    UNITS,
+    VARIABLES,
+    VERSION,
+    StepRejected,
+    TubularDEAModel,
+)
 
 _KINDS = {"real": Real, "string": String, "boolean": Boolean, "integer": Integer}
 _OUT_GETTERS = {"phi": "phi_out"}
@@ -92,6 +102,10 @@ class TubularDEA(Fmi2Slave):
             if unit:
                 sv.find("Real").set("unit", unit)
         structure = root.find("ModelStructure")
+        by_index = {i: n for n, i in index.items()}
+        for unknown in structure.find("Outputs"):  # co-simulation: only inputs count as direct dependencies
+            deps = [index[d] for d in DEPENDENCIES[by_index[int(unknown.get("index"))]] if d in INPUTS]
+            unknown.set("dependencies", " ".join(map(str, deps)))
         outputs = [v.name for v in VARIABLES if v.causality == "output"]
         init = SubElement(structure, "InitialUnknowns")
         for name in outputs:

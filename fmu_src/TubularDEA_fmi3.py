@@ -22,6 +22,7 @@ from pythonfmu3.unit import Unit
 
 from fmu_common import (
     DEFAULT_EXPERIMENT,
+    DEPENDENCIES,
     DESCRIPTION,
     STATES,
     UNITS,
@@ -84,6 +85,17 @@ class TubularDEA(Fmi3Slave, ModelExchange):
         if var.unit and var.kind == "real":
             kw["unit"] = var.unit
         self.register_variable(_KINDS[var.kind](var.name, **kw))
+
+    def to_xml(self, model_options=dict()):
+        """pythonfmu3's description, with the dependencies of outputs and derivatives (value references
+        of states and inputs, fmu_common.DEPENDENCIES): no false direct feedthrough from u to x1."""
+        root = super().to_xml(model_options)
+        vr = {v.name: v.value_reference for v in self.vars.values()}
+        name = {r: n for n, r in vr.items()}
+        for el in root.find("ModelStructure"):
+            if el.tag in ("Output", "ContinuousStateDerivative"):
+                el.set("dependencies", " ".join(str(vr[d]) for d in DEPENDENCIES[name[int(el.get("valueReference"))]]))
+        return root
 
     # -- FMI calls ---------------------------------------------------------------------
     def exit_initialization_mode(self):

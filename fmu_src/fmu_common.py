@@ -107,6 +107,17 @@ VARIABLES = (
 )
 
 PHYSICAL = ("R", "H", "L", "mu", "eps", "m", "c", "tau", "g")
+
+#: Direct dependencies of each output and derivative on the states and inputs (ModelStructure).
+#: electrical_model is a structural parameter: with ``ideal`` phi follows u, so phi, F_el and r_min
+#: list u too (conservative for ``rc``); x1, v and stretch never depend on an input directly, so a
+#: host sees no algebraic loop when it feeds x1 back to u.
+DEPENDENCIES = {
+    "x1": ("x1",), "v": ("v",), "phi": ("phi", "u"), "F_el": ("x1", "phi", "u"), "stretch": ("x1",),
+    "r_min": ("x1", "phi", "u"), "n_shape_solves": (),
+    "der_x1": ("v",), "der_v": ("x1", "v", "phi", "u", "F_ext"), "der_phi": ("phi", "u"),
+}
+INPUTS = tuple(v.name for v in VARIABLES if v.causality == "input")
 STATES = ("x1", "v", "phi")
 COMPUTED = ("phi_out", "F_el", "stretch", "r_min", "n_shape_solves")  # outputs computed when read
 SURROGATE_TABLE = "surrogate_table.npz"  # in the FMU's resources, built by build_fmu.py

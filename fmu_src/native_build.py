@@ -88,18 +88,6 @@ def table_header(path) -> str:
         "", "#endif", ""])
 
 
-def _dependencies(names, electrical_structural=True):
-    """Minimal dependencies of each output and derivative on states and inputs.
-
-    electrical_model is a structural parameter: with ``ideal`` phi follows u, so phi, F_el and
-    r_min list u too (conservative for ``rc``); x1, v and stretch never depend on an input.
-    """
-    dep = {"x1": ["x1"], "v": ["v"], "phi": ["phi", "u"], "F_el": ["x1", "phi", "u"], "stretch": ["x1"],
-           "r_min": ["x1", "phi", "u"], "n_shape_solves": [],
-           "der_x1": ["v"], "der_v": ["x1", "v", "phi", "u", "F_ext"], "der_phi": ["phi", "u"]}
-    return {n: " ".join(str(names[d]) for d in dep[n]) for n in dep}
-
-
 def model_description_fmi2(guid: str) -> bytes:
     """The FMI 2.0 modelDescription.xml (model exchange and co-simulation) from fmu_common.VARIABLES."""
     fc, enums = _core()
@@ -168,7 +156,7 @@ def model_description_fmi2(guid: str) -> bytes:
             t["derivative"] = str(names[var.derivative_of])
         SubElement(sv, tag, t)
     ms = SubElement(root, "ModelStructure")
-    dep = _dependencies(names)
+    dep = {n: " ".join(str(names[d]) for d in deps) for n, deps in fc.DEPENDENCIES.items()}
     outputs = [v.name for v in fc.VARIABLES if v.causality == "output"]
     derivs = [v.name for v in fc.VARIABLES if v.derivative_of]
     for tag, group in (("Outputs", outputs), ("Derivatives", derivs)):

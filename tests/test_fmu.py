@@ -254,3 +254,18 @@ def test_step_beyond_the_physics_is_discarded_and_the_state_kept(fmus, kind):
         f.set(u=1000.0)
         f.step(1e-3)
         assert math.isfinite(f.get("x1"))
+
+
+def test_every_fmu_declares_minimal_dependencies(fmus):
+    # No false direct feedthrough: a host closing a loop from x1 to u must not see an algebraic loop.
+    from fmpy import read_model_description
+
+    native = fmus["fmi2"].parent / "TubularDEA_native_fmi2.fmu"
+    for path in (fmus["fmi2"], fmus["fmi3"], native):
+        md = read_model_description(str(path))
+        unknowns = list(md.outputs) + list(md.derivatives)
+        assert unknowns and all(u.dependencies is not None for u in unknowns), path.name
+        deps = {u.variable.name: {d.name for d in u.dependencies} for u in unknowns}
+        for out in ("x1", "v", "stretch"):
+            assert not deps[out] & {"u", "F_ext"}, (path.name, out, deps[out])
+        assert "u" in deps["F_el"]  # electrical_model = ideal: phi follows u (conservative for rc)
