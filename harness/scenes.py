@@ -8,7 +8,7 @@ output ``n_shape_solves`` counts the shape solves.
 
 Keys (every one optional but ``name``; defaults in :data:`SCHEMA`)::
 
-    name = "..."            duration = 2.0 (s)      step = 1e-3 (s)     fmu = "fmi2" | "fmi3"
+    name = "..."   duration = 2.0 (s)   step = 1e-3 (s)   fmu = "auto" (native where it can) | "fmi2" | "fmi3" | "native"
     [plant]    shape_model, electrical_model, damping (N s/m), gravity (m/s2), load (kg), tau (s),
                x1_0 (m), v_0 (m/s)  -- given initial states instead of the equilibrium
     [input]    kind = constant | step | sine | ramp, u0, u1 (V), t_step (s), amplitude (V),
