@@ -13,6 +13,7 @@ library is imported here.
 """
 from __future__ import annotations
 
+import contextlib
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -144,6 +145,30 @@ class StepRejected(Exception):
         self.error = error
 
 
+class _OneBlasThread:
+    """A context that runs the shape solver's linear algebra on one BLAS thread.
+
+    The FMU's own choice, not the host's environment: OpenBLAS's threads spin while
+    they wait, and on a busy 2-core machine a warm exact solve took 4.2 ms on the
+    default two threads against 1.9 ms on one (1.4 ms either way when idle). Entering
+    costs about 30 us, so only the models that solve shapes at every step use it.
+    Without threadpoolctl in the host's Python it does nothing.
+    """
+
+    def __init__(self):
+        try:
+            from threadpoolctl import ThreadpoolController
+
+            self._controller = ThreadpoolController()
+        except ImportError:
+            self._controller = None
+
+    def __call__(self):
+        if self._controller is None:
+            return contextlib.nullcontext()
+        return self._controller.limit(limits=1)
+
+
 def _internal(exc):
     return f"internal error {type(exc).__name__}: {exc}"
 
@@ -199,7 +224,8 @@ class TubularDEAModel:
         """
         self.error = None
         try:
-            self.initialize()
+            with _OneBlasThread()() if self.shape_model == "exact" else contextlib.nullcontext():
+                self.initialize()
         except (ValueError, ConvergenceError) as exc:
             self.error = f"initialization failed: {exc}"
             self.plant = None
@@ -256,6 +282,8 @@ class TubularDEAModel:
         x1, v, phi = self._initial_state(dyn)
         dyn.spring.force(x1, dyn.membrane_voltage(phi, self.u))  # raises if outside the domain
         self.plant = Plant(dyn, x1, v, phi, tolerance=self.cs_tolerance)
+        solves_shapes = self.shape_model == "exact" or (self.shape_model == "surrogate" and not dyn.spring.covered)
+        self._blas = _OneBlasThread() if solves_shapes else contextlib.nullcontext
 
     # -- outputs --------------------------------------------------------------
     def getter(self, attr):
@@ -321,7 +349,8 @@ class TubularDEAModel:
             self.domain_message = self.error or "derivatives requested before initialization"
             return [0.0, 0.0, 0.0]
         try:
-            return list(plant.derivatives(self.u, self.F_ext))
+            with self._blas():
+                return list(plant.derivatives(self.u, self.F_ext))
         except DomainError as exc:
             self.domain_message = (f"t = {self.time:.6g} s: x1 = {self.x1!r} m, phi = {self._phi_eff()!r} V "
                                    f"outside the model's domain ({exc})")
@@ -338,7 +367,8 @@ class TubularDEAModel:
         if self.plant is None:
             raise StepRejected("doStep called before initialization (exitInitializationMode)", error=True)
         try:
-            self.plant.step(h, self.u, self.F_ext)
+            with self._blas():
+                self.plant.step(h, self.u, self.F_ext)
         except StepInputError as exc:
             raise StepRejected(f"step at t = {t:.6g} s refused: {exc}") from None
         except (DomainError, ConvergenceError) as exc:

@@ -159,3 +159,16 @@ def test_the_bottom_disk_never_passes_through_the_top_disk():
             kept = plant.snapshot()
             plant.step(1e-3, 0.0, -50.0)
     assert plant.snapshot() == kept and plant.x1 > 0.0
+
+
+def test_the_fmus_shape_solves_run_on_one_blas_thread():
+    # The FMU's own limit (fmu_common._OneBlasThread), whatever the host's BLAS threads: on a busy
+    # 2-core machine two spinning OpenBLAS threads made a warm exact solve twice as slow.
+    pytest.importorskip("threadpoolctl")
+    import scipy.linalg  # noqa: F401 -- scipy's own OpenBLAS must be loaded to be limited
+    from threadpoolctl import ThreadpoolController
+
+    from fmu_common import _OneBlasThread
+
+    with _OneBlasThread()():
+        assert all(lib["num_threads"] == 1 for lib in ThreadpoolController().info())
