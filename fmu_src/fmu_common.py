@@ -283,7 +283,7 @@ class TubularDEAModel:
         dyn.spring.force(x1, dyn.membrane_voltage(phi, self.u))  # raises if outside the domain
         self.plant = Plant(dyn, x1, v, phi, tolerance=self.cs_tolerance)
         solves_shapes = self.shape_model == "exact" or (self.shape_model == "surrogate" and not dyn.spring.covered)
-        self._blas = _OneBlasThread() if solves_shapes else contextlib.nullcontext
+        self._blas = _OneBlasThread() if solves_shapes else None  # None: no BLAS on the hot path
 
     # -- outputs --------------------------------------------------------------
     def getter(self, attr):
@@ -349,6 +349,8 @@ class TubularDEAModel:
             self.domain_message = self.error or "derivatives requested before initialization"
             return [0.0, 0.0, 0.0]
         try:
+            if self._blas is None:
+                return list(plant.derivatives(self.u, self.F_ext))
             with self._blas():
                 return list(plant.derivatives(self.u, self.F_ext))
         except DomainError as exc:
@@ -367,8 +369,11 @@ class TubularDEAModel:
         if self.plant is None:
             raise StepRejected("doStep called before initialization (exitInitializationMode)", error=True)
         try:
-            with self._blas():
+            if self._blas is None:
                 self.plant.step(h, self.u, self.F_ext)
+            else:
+                with self._blas():
+                    self.plant.step(h, self.u, self.F_ext)
         except StepInputError as exc:
             raise StepRejected(f"step at t = {t:.6g} s refused: {exc}") from None
         except (DomainError, ConvergenceError) as exc:
