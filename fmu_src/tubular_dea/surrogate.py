@@ -25,9 +25,9 @@ from math import acos
 import numpy as np
 
 from .errors import DomainError, NoPositiveRootError, SlackMembraneError
-from .params import Parameters
+from .params import TABLE3, Parameters
 from .shape import ShapeSolver
-from .surrogate_table import T_FLOOR, SurrogateTable, interpolation_matrix, lobatto
+from .surrogate_table import A_RANGE, T_FLOOR, SurrogateTable, interpolation_matrix, lobatto, one_blas_thread
 
 # Lobatto points per patch axis on which the hot path's piecewise polynomials are fitted to the
 # Chebyshev interpolant (clustered at the ends, where the force is steepest: near the lower end
@@ -172,16 +172,11 @@ class SurrogateSpring:
 
     def _region(self, x1, phi):
         """Which approximation serves (x1, phi): (patch, 'inside' | 'below'), or 'exact'."""
-        e = self._k_e * phi * phi
-        if e > self._e_max or e >= 1.0:
-            return "exact"
-        k = 0 if e <= self._e_star else 1
-        P = self._patches[k]
-        eta = (e - P.e0) * P.inv_de
+        ends = self.bounds(phi)
         lam = x1 * self._inv_L
-        if lam > P.hi(eta) * UPPER_SLACK:
+        if ends is None or lam > ends[1] * UPPER_SLACK:
             return "exact"
-        return (k, "below" if lam < P.lo(eta) else "inside")
+        return (0 if self._k_e * phi * phi <= self._e_star else 1, "below" if lam < ends[0] else "inside")
 
     def force_and_gradient(self, x1: float, phi: float):
         """(F, dF/dx1, dF/dphi); differences stay on one side of the table's edges and patches."""
@@ -296,8 +291,6 @@ EDGE_FRACTION = 0.01  # the edge points lie within this fraction of an edge of t
 
 def _draw(rng, n, n_edge, aspect_ratios, e_max):
     """Points (a, e, s): uniform in the domain, then n_edge near its six edges (two per coordinate)."""
-    from .surrogate_table import A_RANGE
-
     a_lo, a_hi = A_RANGE
     pts = []
     for k in range(n + n_edge):
@@ -314,8 +307,6 @@ def _draw(rng, n, n_edge, aspect_ratios, e_max):
 def _point_errors(args):
     """Errors at one point: (F, dF/dx1, dF/dphi), dimensionless, relative to the bound's scales."""
     table, a, e, s = args
-    from .params import TABLE3
-
     p = TABLE3.with_(L=a * TABLE3.R)
     sur = SurrogateSpring(p, table)
     phi = p.voltage_scale * math.sqrt(e)
@@ -346,8 +337,6 @@ def accuracy(table, n=2000, n_edge=200, seed=0, aspect_ratios=None, processes=2)
     jobs = [(table, *pt) for pt in _draw(rng, n, n_edge, aspect_ratios, table.e_max)]
     if processes > 1:
         from concurrent.futures import ProcessPoolExecutor
-
-        from .surrogate_table import one_blas_thread
 
         with ProcessPoolExecutor(processes, initializer=one_blas_thread) as pool:
             rows = [r for r in pool.map(_point_errors, jobs, chunksize=16) if r is not None]

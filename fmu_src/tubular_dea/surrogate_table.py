@@ -235,6 +235,7 @@ class _Continuation:
         self.fold, self.lower, self.rows = (_solver(a) for _ in range(3))
         self.p = self.rows.p
         self.top = None  # warm start at the top of the last row
+        self.kink_top = None  # that of the kink's row, where the high patch starts again
         self.lows = []  # (e, zeta) of the lower end so far, for the predictor
 
     def row(self, e, lam_hi, s_nodes):
