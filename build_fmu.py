@@ -5,7 +5,8 @@
 * dist/TubularDEA.fmu              FMI 2.0 co-simulation (pythonfmu)
 * dist/TubularDEA_fmi3.fmu         FMI 3.0 model exchange + co-simulation (pythonfmu3)
 * dist/TubularDEA_native_fmi2.fmu  FMI 2.0 model exchange + co-simulation, C99, no Python in the host
-                                   (fmu_src/native_build.py, with the system C compiler)
+* dist/TubularDEA_native_fmi3.fmu  FMI 3.0 model exchange + co-simulation, C99, no Python in the host
+                                   (both by fmu_src/native_build.py, with the system C compiler)
 
 Exits non-zero if a build fails or validate_fmu reports any problem.
 """
@@ -120,7 +121,7 @@ def build(dest: Path = ROOT / "dist", validate: bool = True) -> list[Path]:
         built.append(target)
     import native_build
 
-    built.append(native_build.build_fmi2(dest, surrogate_table()))
+    built += [native_build.build(version, dest, surrogate_table()) for version in (2, 3)]
     if validate:
         from fmpy.validation import validate_fmu
 

@@ -3,7 +3,9 @@
 Generated from ``fmu_common.VARIABLES`` (so names, units, descriptions and
 defaults cannot drift from the Python FMUs): ``dea_variables.h`` (value
 references, start values), ``dea_table.h`` (the surrogate's table, the same the
-Python FMUs ship) and the ``modelDescription.xml``. Compiled with the system C
+Python FMUs ship) and the ``modelDescription.xml`` of FMI 2.0 and FMI 3.0 (with
+FMI 3's ``sources/buildDescription.xml``). Value references are the Python
+FMUs': the table's order from 1, FMI 3's ``time`` at 0. Compiled with the system C
 compiler against the FMI headers that fmpy installs; the FMU carries its
 ``sources/`` so that a host on another platform can compile it.
 """
@@ -22,8 +24,12 @@ from xml.etree.ElementTree import Element, SubElement, indent, tostring
 SRC = Path(__file__).resolve().parent
 NATIVE = SRC / "native"
 MODEL_IDENTIFIER = "TubularDEA_native"
-SOURCES = ("dea_model.c", "dea_surrogate.c", "fmi2.c")
-HEADERS = ("dea_model.h", "dea_surrogate.h")
+SOURCES = ("dea_model.c", "dea_surrogate.c", "dea_instance.c")  # model equations, table, shared glue
+GLUE = {2: "fmi2.c", 3: "fmi3.c"}
+HEADERS = ("dea_model.h", "dea_surrogate.h", "dea_instance.h")
+FMI_HEADERS = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
+               3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")}
+PLATFORM = {2: "linux64", 3: "x86_64-linux"}  # the binaries/ folder each standard names
 CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fPIC", "-Wall", "-Wextra")
 DISPLAY_UNITS = {"m": ("mm", 1000.0), "V": ("kV", 0.001)}
 LOG_CATEGORIES = {"logStatusError": "errors: invalid parameters, calls in the wrong state, misuse",
@@ -88,103 +94,186 @@ def table_header(path) -> str:
         "", "#endif", ""])
 
 
-def model_description_fmi2(guid: str) -> bytes:
-    """The FMI 2.0 modelDescription.xml (model exchange and co-simulation) from fmu_common.VARIABLES."""
-    fc, enums = _core()
+def _root(version: str, token_attr: str, token: str) -> Element:
+    fc, _ = _core()
     from tubular_dea import __version__
 
-    root = Element("fmiModelDescription", fmiVersion="2.0", modelName="TubularDEA", guid=guid,
-                   description=fc.DESCRIPTION + " Native (C99) FMU: no Python needed in the host.",
-                   author="tubular-dea project", version=__version__, license="MIT",
-                   generationTool="tubular-dea fmu_src/native_build.py", variableNamingConvention="flat",
-                   numberOfEventIndicators="0")
-    def files(el):
-        listing = SubElement(el, "SourceFiles")
-        for f in SOURCES:
-            SubElement(listing, "File", name=f)
+    return Element("fmiModelDescription", {"fmiVersion": version, "modelName": "TubularDEA", token_attr: token,
+                   "description": fc.DESCRIPTION + " Native (C99) FMU: no Python needed in the host.",
+                   "author": "tubular-dea project", "version": __version__, "license": "MIT",
+                   "generationTool": "tubular-dea fmu_src/native_build.py", "variableNamingConvention": "flat"})
 
-    caps = dict(modelIdentifier=MODEL_IDENTIFIER, canGetAndSetFMUstate="true", canSerializeFMUstate="true",
-                providesDirectionalDerivative="true", canNotUseMemoryManagementFunctions="true")
-    me = SubElement(root, "ModelExchange", **caps)
-    files(me)
-    cs = SubElement(root, "CoSimulation", **caps, canHandleVariableCommunicationStepSize="true")
-    files(cs)
+
+def _units(root: Element) -> None:
+    fc, _ = _core()
     units = SubElement(root, "UnitDefinitions")
-    used = sorted({v.unit for v in fc.VARIABLES if v.unit})
-    for name in used:
+    for name in sorted({v.unit for v in fc.VARIABLES if v.unit}):
         u = SubElement(units, "Unit", name=name)
         SubElement(u, "BaseUnit", {k: str(e) for k, e in fc.UNITS[name].items()})
         if name in DISPLAY_UNITS:
             SubElement(u, "DisplayUnit", name=DISPLAY_UNITS[name][0], factor=repr(DISPLAY_UNITS[name][1]))
-    types = SubElement(root, "TypeDefinitions")
-    for var_name, (type_name, items) in enums.items():
-        st = SubElement(types, "SimpleType", name=type_name)
-        en = SubElement(st, "Enumeration")
-        for k, item in enumerate(items, start=1):
-            SubElement(en, "Item", name=item, value=str(k))
+
+
+def _enum_items(parent: Element, items) -> None:
+    for k, item in enumerate(items, start=1):
+        SubElement(parent, "Item", name=item, value=str(k))
+
+
+def _tail(root: Element) -> None:
+    """LogCategories and DefaultExperiment (the same in both standards)."""
+    fc, _ = _core()
     cats = SubElement(root, "LogCategories")
     for name, text in LOG_CATEGORIES.items():
         SubElement(cats, "Category", name=name, description=text)
     d = fc.DEFAULT_EXPERIMENT
     SubElement(root, "DefaultExperiment", startTime=repr(d["start_time"]), stopTime=repr(d["stop_time"]),
                stepSize=repr(d["step_size"]), tolerance=repr(d["tolerance"]))
-    mv = SubElement(root, "ModelVariables")
+
+
+def _real_attributes(var, names) -> dict:
+    t = {}
+    if var.unit:
+        t["unit"] = var.unit
+        if var.unit in DISPLAY_UNITS:
+            t["displayUnit"] = DISPLAY_UNITS[var.unit][0]
+    if var.start is not None:
+        t["start"] = repr(var.start)
+    if var.name in POSITIVE or var.name in NONNEGATIVE:
+        t["min"] = "0.0"
+    if var.derivative_of:
+        t["derivative"] = str(names[var.derivative_of])
+    return t
+
+
+def _common_attributes(var, vr) -> dict:
+    attrs = dict(name=var.name, valueReference=str(vr), description=var.description, causality=var.causality,
+                 variability=var.variability)
+    if var.causality == "parameter":
+        attrs["initial"] = "exact"
+    elif var.causality in ("output", "local"):
+        attrs["initial"] = "calculated"
+    return attrs
+
+
+def _structure():
+    """(names -> value reference, outputs, derivatives, dependencies as value-reference strings)."""
+    fc, _ = _core()
     names = {v.name: i for i, v in enumerate(fc.VARIABLES, start=1)}
-    for vr, var in enumerate(fc.VARIABLES, start=1):
-        attrs = dict(name=var.name, valueReference=str(vr), description=var.description,
-                     causality=var.causality, variability=var.variability)
-        if var.causality == "parameter":
-            attrs["initial"] = "exact"
-        elif var.causality in ("output", "local"):
-            attrs["initial"] = "calculated"
-        sv = SubElement(mv, "ScalarVariable", attrs)
-        if var.name in enums:
-            SubElement(sv, "Enumeration", declaredType=enums[var.name][0],
-                       start=str(enums[var.name][1].index(var.start) + 1))
-            continue
-        tag = {"real": "Real", "integer": "Integer", "boolean": "Boolean"}[var.kind]
-        t = {}
-        if var.kind == "real" and var.unit:
-            t["unit"] = var.unit
-            if var.unit in DISPLAY_UNITS:
-                t["displayUnit"] = DISPLAY_UNITS[var.unit][0]
-        if var.start is not None:
-            t["start"] = str(var.start).lower() if isinstance(var.start, bool) else repr(var.start)
-        if var.name in POSITIVE or var.name in NONNEGATIVE:
-            t["min"] = "0.0"
-        if var.derivative_of:
-            t["derivative"] = str(names[var.derivative_of])
-        SubElement(sv, tag, t)
-    ms = SubElement(root, "ModelStructure")
     dep = {n: " ".join(str(names[d]) for d in deps) for n, deps in fc.DEPENDENCIES.items()}
     outputs = [v.name for v in fc.VARIABLES if v.causality == "output"]
     derivs = [v.name for v in fc.VARIABLES if v.derivative_of]
+    return names, outputs, derivs, dep
+
+
+def model_description_fmi2(guid: str) -> bytes:
+    """The FMI 2.0 modelDescription.xml (model exchange and co-simulation) from fmu_common.VARIABLES."""
+    fc, enums = _core()
+    root = _root("2.0", "guid", guid)
+    root.set("numberOfEventIndicators", "0")
+
+    def files(el):
+        listing = SubElement(el, "SourceFiles")
+        for f in SOURCES + (GLUE[2],):
+            SubElement(listing, "File", name=f)
+
+    caps = dict(modelIdentifier=MODEL_IDENTIFIER, canGetAndSetFMUstate="true", canSerializeFMUstate="true",
+                providesDirectionalDerivative="true", canNotUseMemoryManagementFunctions="true")
+    files(SubElement(root, "ModelExchange", **caps))
+    files(SubElement(root, "CoSimulation", **caps, canHandleVariableCommunicationStepSize="true"))
+    _units(root)
+    types = SubElement(root, "TypeDefinitions")
+    for type_name, items in enums.values():
+        _enum_items(SubElement(SubElement(types, "SimpleType", name=type_name), "Enumeration"), items)
+    _tail(root)
+    mv = SubElement(root, "ModelVariables")
+    names, outputs, derivs, dep = _structure()
+    for vr, var in enumerate(fc.VARIABLES, start=1):
+        sv = SubElement(mv, "ScalarVariable", _common_attributes(var, vr))
+        if var.name in enums:
+            SubElement(sv, "Enumeration", declaredType=enums[var.name][0],
+                       start=str(enums[var.name][1].index(var.start) + 1))
+        elif var.kind == "real":
+            SubElement(sv, "Real", _real_attributes(var, names))
+        else:
+            start = {} if var.start is None else {"start": str(var.start).lower()}
+            SubElement(sv, {"integer": "Integer", "boolean": "Boolean"}[var.kind], start)
+    ms = SubElement(root, "ModelStructure")
+    index = {n: str(i) for n, i in names.items()}  # FMI 2 counts ScalarVariables from 1: the value references
     for tag, group in (("Outputs", outputs), ("Derivatives", derivs)):
         el = SubElement(ms, tag)
         for n in group:
-            SubElement(el, "Unknown", index=str(names[n]), dependencies=dep[n])
+            SubElement(el, "Unknown", index=index[n], dependencies=dep[n])
     init = SubElement(ms, "InitialUnknowns")
     for n in sorted(outputs + derivs, key=names.get):
-        SubElement(init, "Unknown", index=str(names[n]))
+        SubElement(init, "Unknown", index=index[n])
+    indent(root)
+    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, encoding="utf-8")
+
+
+def model_description_fmi3(token: str) -> bytes:
+    """The FMI 3.0 modelDescription.xml (model exchange and co-simulation) from fmu_common.VARIABLES."""
+    fc, enums = _core()
+    root = _root("3.0", "instantiationToken", token)
+    caps = dict(modelIdentifier=MODEL_IDENTIFIER, canGetAndSetFMUState="true", canSerializeFMUState="true",
+                providesDirectionalDerivatives="true")
+    SubElement(root, "ModelExchange", **caps, needsCompletedIntegratorStep="false")
+    SubElement(root, "CoSimulation", **caps, canHandleVariableCommunicationStepSize="true", hasEventMode="false")
+    _units(root)
+    types = SubElement(root, "TypeDefinitions")
+    for type_name, items in enums.values():
+        _enum_items(SubElement(types, "EnumerationType", name=type_name), items)
+    _tail(root)
+    mv = SubElement(root, "ModelVariables")
+    SubElement(mv, "Float64", name="time", valueReference="0", causality="independent", variability="continuous",
+               unit="s", description="Simulation time")
+    names, outputs, derivs, dep = _structure()
+    for vr, var in enumerate(fc.VARIABLES, start=1):
+        attrs = _common_attributes(var, vr)
+        if var.name in enums:
+            SubElement(mv, "Enumeration", attrs, declaredType=enums[var.name][0],
+                       start=str(enums[var.name][1].index(var.start) + 1))
+        elif var.kind == "real":
+            SubElement(mv, "Float64", {**attrs, **_real_attributes(var, names)})
+        else:
+            start = {} if var.start is None else {"start": str(var.start).lower()}
+            SubElement(mv, {"integer": "Int32", "boolean": "Boolean"}[var.kind], {**attrs, **start})
+    ms = SubElement(root, "ModelStructure")
+    for tag, group in (("Output", outputs), ("ContinuousStateDerivative", derivs)):
+        for n in group:
+            SubElement(ms, tag, valueReference=str(names[n]), dependencies=dep[n])
+    for n in sorted(outputs + derivs, key=names.get):
+        SubElement(ms, "InitialUnknown", valueReference=str(names[n]))
+    indent(root)
+    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, encoding="utf-8")
+
+
+def build_description() -> bytes:
+    """FMI 3's sources/buildDescription.xml: what a host compiles on another platform."""
+    root = Element("fmiBuildDescription", fmiVersion="3.0")
+    files = SubElement(SubElement(root, "BuildConfiguration", modelIdentifier=MODEL_IDENTIFIER), "SourceFileSet",
+                       language="C99")
+    for f in SOURCES + (GLUE[3],):
+        SubElement(files, "SourceFile", name=f)
     indent(root)
     return b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, encoding="utf-8")
 
 
 def fmi_headers() -> Path:
-    """The FMI 2.0 headers that fmpy installs (fmpy/c-code)."""
+    """The FMI 2.0 and 3.0 headers that fmpy installs (fmpy/c-code)."""
     import fmpy
 
     return Path(fmpy.__file__).parent / "c-code"
 
 
-def build_fmi2(dest: Path, table_path: Path, cc: str | None = None) -> Path:
-    """Compile and package dist/TubularDEA_native_fmi2.fmu; returns its path."""
+def build(version: int, dest: Path, table_path: Path, cc: str | None = None) -> Path:
+    """Compile and package dist/TubularDEA_native_fmi{version}.fmu (FMI 2.0 or 3.0); returns its path."""
     cc = cc or shutil.which("cc") or shutil.which("gcc")
     if cc is None:
         raise RuntimeError("no C compiler (cc or gcc) found for the native FMU")
     table_h = table_header(table_path)
+    sources = SOURCES + (GLUE[version],)
     digest = hashlib.sha256(table_h.encode())
-    for f in SOURCES + HEADERS:
+    for f in sources + HEADERS:
         digest.update((NATIVE / f).read_bytes())
     digest.update(variables_header().encode())
     guid = "{" + str(uuid.UUID(digest.hexdigest()[:32])) + "}"
@@ -192,18 +281,22 @@ def build_fmi2(dest: Path, table_path: Path, cc: str | None = None) -> Path:
         tmp = Path(tmp)
         gen = tmp / "sources"
         gen.mkdir()
-        for f in SOURCES + HEADERS:
+        for f in sources + HEADERS:
             shutil.copy(NATIVE / f, gen / f)
         (gen / "dea_variables.h").write_text(variables_header(guid))
         (gen / "dea_table.h").write_text(table_h)
-        for h in ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"):
+        for h in FMI_HEADERS[version]:
             shutil.copy(fmi_headers() / h, gen / h)
-        binary = tmp / "binaries" / "linux64" / f"{MODEL_IDENTIFIER}.so"
+        binary = tmp / "binaries" / PLATFORM[version] / f"{MODEL_IDENTIFIER}.so"
         binary.parent.mkdir(parents=True)
-        subprocess.run([cc, *CFLAGS, "-shared", f"-I{gen}", *[str(gen / f) for f in SOURCES], "-o", str(binary),
+        subprocess.run([cc, *CFLAGS, "-shared", f"-I{gen}", *[str(gen / f) for f in sources], "-o", str(binary),
                         "-lm"], check=True)
-        (tmp / "modelDescription.xml").write_bytes(model_description_fmi2(guid))
-        fmu = Path(dest) / "TubularDEA_native_fmi2.fmu"
+        if version == 2:
+            (tmp / "modelDescription.xml").write_bytes(model_description_fmi2(guid))
+        else:
+            (tmp / "modelDescription.xml").write_bytes(model_description_fmi3(guid))
+            (gen / "buildDescription.xml").write_bytes(build_description())
+        fmu = Path(dest) / f"TubularDEA_native_fmi{version}.fmu"
         with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as z:
             for path in sorted(tmp.rglob("*")):
                 if path.is_file():

@@ -36,6 +36,9 @@ def _parser():
     ac = sub.add_parser("accuracy", help="work-precision study: error against wall time per simulated second")
     ac.add_argument("--quick", action="store_true", help="reduced sweep (under two minutes)")
     ac.add_argument("--jobs", type=int, default=2, help="parallel processes")
+    ho = sub.add_parser("hosts", help="each FMU in every host (fmpy, libcosim, ecos), a fresh process per run")
+    ho.add_argument("--runs", type=int, default=50, help="runs per host and FMU")
+    ho.add_argument("--json", action="store_true")
     d = sub.add_parser("demo", help="the main job: build the FMUs and run the experiments")
     d.add_argument("--quick", action="store_true", help="60 s instead of 300 s for the 0.003 Hz sine")
     d.add_argument("--fmu", choices=["native", "python"], default="native",
@@ -91,6 +94,11 @@ def main(argv=None):
         from . import accuracy
 
         accuracy.run(quick=args.quick, jobs=args.jobs)
+    elif args.cmd == "hosts":
+        from . import hosts
+
+        ensure_fmus()
+        hosts.run(runs=args.runs, as_json=args.json)
     elif args.cmd == "demo":
         from . import demo
 

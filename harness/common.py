@@ -10,7 +10,7 @@ ROOT = Path(__file__).resolve().parents[1]
 DIST = ROOT / "dist"
 #: The FMUs that build_fmu.py writes, by kind.
 FMU_PATHS = {"fmi2": DIST / "TubularDEA.fmu", "fmi3": DIST / "TubularDEA_fmi3.fmu",
-             "native": DIST / "TubularDEA_native_fmi2.fmu"}
+             "native": DIST / "TubularDEA_native_fmi2.fmu", "native_fmi3": DIST / "TubularDEA_native_fmi3.fmu"}
 #: The shape models the native FMU has (the exact shape solver is Python's only).
 NATIVE_SHAPES = ("cylinder", "uniaxial", "surrogate")
 

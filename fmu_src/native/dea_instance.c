@@ -1,0 +1,382 @@
+/* The native FMUs' shared glue (see dea_instance.h) over dea_model.
+ *
+ * Calls in the wrong state, unknown value references and misuse get Error with a message and change
+ * nothing, never a crash; a step the physics cannot take gets Discard and keeps the last good state.
+ */
+#include "dea_instance.h"
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "dea_variables.h"
+
+#define VR_time 0u  /* FMI 3's independent variable */
+
+static const char *category(DiStatus s) {
+    switch (s) {
+    case DI_OK: return "logEvents";
+    case DI_WARNING: return "logStatusWarning";
+    case DI_DISCARD: return "logStatusDiscard";
+    default: return "logStatusError";
+    }
+}
+
+static void vlog(DeaInstance *c, DiStatus status, const char *fmt, va_list ap) {
+    if (!c->logger || (!c->logging && status < DI_WARNING)) return;
+    char buf[1024];
+    vsnprintf(buf, sizeof buf, fmt, ap);
+    c->logger(c->env, c->name, status, category(status), buf);
+}
+
+void di_log(DeaInstance *c, DiStatus status, const char *fmt, ...) {
+    va_list ap;
+    va_start(ap, fmt);
+    vlog(c, status, fmt, ap);
+    va_end(ap);
+}
+
+DiStatus di_error(DeaInstance *c, const char *fmt, ...) {
+    va_list ap;
+    va_start(ap, fmt);
+    vlog(c, DI_ERROR, fmt, ap);
+    va_end(ap);
+    return DI_ERROR;
+}
+
+static DiStatus model_status(DeaInstance *c, DeaResult r, const char *what) {
+    switch (r) {
+    case DEA_OK: return DI_OK;
+    case DEA_INVALID: return di_error(c, "%s: %s", what, c->m.message);
+    default:
+        di_log(c, DI_DISCARD, "%s rejected, state kept: %s", what, c->m.message);
+        return DI_DISCARD;
+    }
+}
+
+/* -- life cycle ---------------------------------------------------------------------------- */
+DeaInstance *di_new(const char *name, const char *token, int logging, int has_time_variable, DiLogger *logger,
+                    void *env) {
+    DeaInstance tmp;
+    memset(&tmp, 0, sizeof tmp);
+    tmp.logger = logger;
+    tmp.env = env;
+    tmp.logging = logging != 0;
+    tmp.has_time_variable = has_time_variable;
+    snprintf(tmp.name, sizeof tmp.name, "%s", name ? name : "");
+    if (!token || strcmp(token, DEA_GUID) != 0) {
+        di_error(&tmp, "wrong GUID / instantiation token %s: this FMU is %s", token ? token : "(null)", DEA_GUID);
+        return NULL;
+    }
+    DeaInstance *c = calloc(1, sizeof *c);
+    if (!c) return NULL;
+    *c = tmp;
+    dea_defaults(&c->m);
+    c->phase = DI_INSTANTIATED;
+    return c;
+}
+
+void di_free(DeaInstance *c) {
+    if (!c) return;
+    dea_free(&c->m);
+    free(c);
+}
+
+DiStatus di_enter_initialization(DeaInstance *c, double start_time, const char *fn) {
+    if (c->phase != DI_INSTANTIATED) return di_error(c, "%s is allowed only once, after instantiation", fn);
+    if (!isfinite(start_time)) return di_error(c, "%s: start time %g is not finite", fn, start_time);
+    c->time = start_time;
+    c->phase = DI_INITIALIZATION;
+    return DI_OK;
+}
+
+DiStatus di_exit_initialization(DeaInstance *c, const char *fn) {
+    if (c->phase != DI_INITIALIZATION) return di_error(c, "%s outside initialization mode", fn);
+    if (dea_initialize(&c->m) != DEA_OK) {
+        c->phase = DI_FAILED;
+        return di_error(c, "%s: %s", fn, c->m.message);
+    }
+    c->phase = DI_RUNNING;
+    return DI_OK;
+}
+
+DiStatus di_terminate(DeaInstance *c, const char *fn) {
+    if (c->phase != DI_RUNNING && c->phase != DI_FAILED) return di_error(c, "%s before initialization", fn);
+    c->phase = DI_TERMINATED;
+    return DI_OK;
+}
+
+void di_reset(DeaInstance *c) {
+    dea_free(&c->m);
+    dea_defaults(&c->m);
+    c->phase = DI_INSTANTIATED;
+    c->time = 0.0;
+    c->warned_rmin = 0;
+}
+
+/* -- values ------------------------------------------------------------------------------ */
+static double spring_force(DeaInstance *c) {  /* F_el: no force outside the domain (as the Python FMUs) */
+    double F;
+    if (c->phase != DI_RUNNING) return 0.0;
+    return dea_force(&c->m, c->m.x1, dea_membrane_voltage(&c->m, c->m.phi, c->m.u), &F) == DEA_OK ? F : 0.0;
+}
+
+static double r_min(DeaInstance *c) {
+    DeaModel *m = &c->m;
+    if (c->phase != DI_RUNNING || m->shape_model == DEA_CYLINDER) return m->R;
+    if (m->shape_model == DEA_UNIAXIAL) {
+        double lam = m->x1 * m->inv_L, phi = dea_membrane_voltage(m, m->phi, m->u), e = m->k_e * phi * phi;
+        double a = 1.0 - e * lam * lam;
+        return a > 0.0 ? m->R * fmin(1.0, sqrt(1.0 / sqrt(lam * lam * a))) : m->R;
+    }
+    if (!c->warned_rmin) {
+        c->warned_rmin = 1;
+        di_log(c, DI_WARNING, "%s", "r_min needs the exact shape, which the native FMU does not solve: it reads "
+               "as NaN (the Python FMUs compute it)");
+    }
+    return NAN;
+}
+
+static double *real_ref(DeaInstance *c, unsigned vr) {
+    DeaModel *m = &c->m;
+    switch (vr) {
+    case VR_u: return &m->u; case VR_F_ext: return &m->F_ext;
+    case VR_x1: return &m->x1; case VR_v: return &m->v; case VR_phi: return &m->phi;
+    case VR_R: return &m->R; case VR_H: return &m->H; case VR_L: return &m->L; case VR_mu: return &m->mu;
+    case VR_eps: return &m->eps; case VR_m: return &m->m; case VR_c: return &m->c; case VR_tau: return &m->tau;
+    case VR_g: return &m->g; case VR_x1_0: return &m->x1_0; case VR_v_0: return &m->v_0;
+    case VR_phi_0: return &m->phi_0; case VR_cs_tolerance: return &m->cs_tolerance;
+    case VR_shape_rtol: return &m->shape_rtol;
+    default: return NULL;
+    }
+}
+
+DiStatus di_get_reals(DeaInstance *c, const unsigned vr[], size_t n, double value[], const char *fn) {
+    if (n && (!vr || !value)) return di_error(c, "%s: NULL array", fn);
+    double der[3] = {0.0, 0.0, 0.0};
+    int have_der = 0;
+    for (size_t i = 0; i < n; i++) {
+        double *p = real_ref(c, vr[i]);
+        if (vr[i] == VR_phi) value[i] = dea_membrane_voltage(&c->m, c->m.phi, c->m.u);
+        else if (p) value[i] = *p;
+        else if (vr[i] == VR_F_el) value[i] = spring_force(c);
+        else if (vr[i] == VR_stretch) value[i] = c->m.x1 / c->m.L;
+        else if (vr[i] == VR_r_min) value[i] = r_min(c);
+        else if (vr[i] == VR_time && c->has_time_variable) value[i] = c->time;
+        else if (vr[i] == VR_der_x1 || vr[i] == VR_der_v || vr[i] == VR_der_phi) {
+            if (!have_der) { if (c->phase == DI_RUNNING) dea_derivatives(&c->m, der); have_der = 1; }
+            value[i] = der[vr[i] - VR_der_x1];
+        } else return di_error(c, "%s: %u is not the value reference of a Real / Float64", fn, vr[i]);
+    }
+    return DI_OK;
+}
+
+static int is_parameter(unsigned vr) {
+    return (vr >= VR_R && vr <= VR_g) || (vr >= VR_x1_0 && vr <= VR_shape_rtol) || vr == VR_shape_model ||
+           vr == VR_electrical_model || vr == VR_init_equilibrium;
+}
+
+static DiStatus settable(DeaInstance *c, unsigned vr, const char *fn) {
+    if (c->phase == DI_TERMINATED || c->phase == DI_FAILED)
+        return di_error(c, "%s after terminate or a failed initialization: nothing changed", fn);
+    if (is_parameter(vr) && c->phase == DI_RUNNING)
+        return di_error(c, "%s: value reference %u is a fixed parameter: set it before the end of initialization",
+                        fn, vr);
+    return DI_OK;
+}
+
+DiStatus di_set_reals(DeaInstance *c, const unsigned vr[], size_t n, const double value[], const char *fn) {
+    if (n && (!vr || !value)) return di_error(c, "%s: NULL array", fn);
+    for (size_t i = 0; i < n; i++) {  /* check all first: a refused call changes nothing */
+        if (!real_ref(c, vr[i]) || vr[i] == VR_x1 || vr[i] == VR_v || vr[i] == VR_phi)
+            return di_error(c, "%s: %u is not an input or parameter Real (outputs and the independent variable "
+                            "cannot be set; states are set with SetContinuousStates)", fn, vr[i]);
+        if (settable(c, vr[i], fn) != DI_OK) return DI_ERROR;
+    }
+    for (size_t i = 0; i < n; i++) *real_ref(c, vr[i]) = value[i];
+    return DI_OK;
+}
+
+static int integer_kind(unsigned vr) {
+    if (vr == VR_shape_model || vr == VR_electrical_model) return DI_ENUM;
+    return vr == VR_n_shape_solves ? DI_INT32 : 0;
+}
+
+DiStatus di_get_integer(DeaInstance *c, unsigned vr, int kinds, long long *value, const char *fn) {
+    if (!(integer_kind(vr) & kinds)) return di_error(c, "%s: %u is not the value reference of a variable of this "
+                                                     "type", fn, vr);
+    if (vr == VR_shape_model) *value = c->m.shape_model;
+    else if (vr == VR_electrical_model) *value = c->m.electrical_model;
+    else *value = 0;  /* n_shape_solves: the native FMU never solves the shape */
+    return DI_OK;
+}
+
+DiStatus di_set_integer(DeaInstance *c, unsigned vr, int kinds, long long value, const char *fn) {
+    if (!(integer_kind(vr) & kinds) || vr == VR_n_shape_solves)
+        return di_error(c, "%s: %u is not a settable variable of this type", fn, vr);
+    if (settable(c, vr, fn) != DI_OK) return DI_ERROR;
+    *(vr == VR_shape_model ? &c->m.shape_model : &c->m.electrical_model) = (int)value;
+    return DI_OK;
+}
+
+DiStatus di_get_boolean(DeaInstance *c, unsigned vr, int *value, const char *fn) {
+    if (vr != VR_init_equilibrium) return di_error(c, "%s: %u is not the value reference of a Boolean", fn, vr);
+    *value = c->m.init_equilibrium;
+    return DI_OK;
+}
+
+DiStatus di_set_boolean(DeaInstance *c, unsigned vr, int value, const char *fn) {
+    if (vr != VR_init_equilibrium) return di_error(c, "%s: %u is not the value reference of a Boolean", fn, vr);
+    if (settable(c, vr, fn) != DI_OK) return DI_ERROR;
+    c->m.init_equilibrium = value != 0;
+    return DI_OK;
+}
+
+/* -- FMU state ---------------------------------------------------------------------------- */
+typedef struct {  /* the model's values; the surrogate's patches stay the instance's own */
+    DeaModel m;
+    double time;
+    DiPhase phase;
+} State;
+
+static const unsigned MAGIC = 0x44454132u;  /* "DEA2" */
+
+DiStatus di_get_state(DeaInstance *c, void **state, const char *fn) {
+    if (!state) return di_error(c, "%s: NULL", fn);
+    State *s = *state ? (State *)*state : calloc(1, sizeof *s);
+    if (!s) return di_error(c, "%s: out of memory", fn);
+    s->m = c->m;
+    s->m.sur = NULL;
+    s->time = c->time;
+    s->phase = c->phase;
+    *state = s;
+    return DI_OK;
+}
+
+DiStatus di_set_state(DeaInstance *c, const void *state, const char *fn) {
+    if (!state) return di_error(c, "%s: NULL state", fn);
+    const State *s = (const State *)state;
+    DeaSurrogate *own = c->m.sur;
+    if (s->m.shape_model != c->m.shape_model || s->m.L != c->m.L || s->m.R != c->m.R)
+        return di_error(c, "%s: the state belongs to another geometry or shape model", fn);
+    c->m = s->m;
+    c->m.sur = own;
+    c->time = s->time;
+    c->phase = s->phase;
+    return DI_OK;
+}
+
+void di_free_state(void **state) {
+    if (state) { free(*state); *state = NULL; }
+}
+
+size_t di_serialized_size(void) { return sizeof(State) + sizeof MAGIC; }
+
+DiStatus di_serialize(DeaInstance *c, const void *state, unsigned char bytes[], size_t size, const char *fn) {
+    if (!state || !bytes || size < di_serialized_size()) return di_error(c, "%s: bad state or size", fn);
+    memcpy(bytes, &MAGIC, sizeof MAGIC);
+    memcpy(bytes + sizeof MAGIC, state, sizeof(State));
+    return DI_OK;
+}
+
+DiStatus di_deserialize(DeaInstance *c, const unsigned char bytes[], size_t size, void **state, const char *fn) {
+    unsigned magic;
+    if (!bytes || !state || size != di_serialized_size()) return di_error(c, "%s: wrong size", fn);
+    memcpy(&magic, bytes, sizeof magic);
+    if (magic != MAGIC) return di_error(c, "%s: not a state of this FMU", fn);
+    State *s = calloc(1, sizeof *s);
+    if (!s) return di_error(c, "%s: out of memory", fn);
+    memcpy(s, bytes + sizeof magic, sizeof *s);
+    s->m.sur = NULL;
+    *state = s;
+    return DI_OK;
+}
+
+/* -- directional derivatives (eqs 29-31 differentiated; the spring's gradient) ---------------- */
+DiStatus di_directional_derivative(DeaInstance *c, const unsigned unknown[], size_t nu, const unsigned known[],
+                                   size_t nk, const double seed[], double sensitivity[], const char *fn) {
+    if (c->phase != DI_RUNNING) return di_error(c, "%s before initialization", fn);
+    if ((nu && (!unknown || !sensitivity)) || (nk && (!known || !seed))) return di_error(c, "%s: NULL array", fn);
+    DeaModel *m = &c->m;
+    int ideal = m->electrical_model == DEA_IDEAL;
+    double F, Fx, Fp;
+    if (dea_force_gradient(m, m->x1, dea_membrane_voltage(m, m->phi, m->u), &F, &Fx, &Fp) != DEA_OK) F = Fx = Fp = 0.0;
+    double dx = 0, dv = 0, dphi = 0, du = 0, dF = 0;  /* seeds of the states x1, v, phi and the inputs u, F_ext */
+    for (size_t j = 0; j < nk; j++) {
+        switch (known[j]) {
+        case VR_x1: dx = seed[j]; break;
+        case VR_v: dv = seed[j]; break;
+        case VR_phi: dphi = seed[j]; break;
+        case VR_u: du = seed[j]; break;
+        case VR_F_ext: dF = seed[j]; break;
+        default: return di_error(c, "%s: known %u is not a state or an input", fn, known[j]);
+        }
+    }
+    double dphi_m = ideal ? du : dphi, dFel = Fx * dx + Fp * dphi_m;
+    for (size_t i = 0; i < nu; i++) {
+        switch (unknown[i]) {
+        case VR_der_x1: sensitivity[i] = dv; break;
+        case VR_der_v: sensitivity[i] = (dF - dFel - m->c * dv) * m->inv_m; break;
+        case VR_der_phi: sensitivity[i] = ideal ? 0.0 : (du - dphi) * m->inv_tau; break;
+        case VR_x1: sensitivity[i] = dx; break;
+        case VR_v: sensitivity[i] = dv; break;
+        case VR_phi: sensitivity[i] = dphi_m; break;
+        case VR_F_el: sensitivity[i] = F > 0.0 ? dFel : 0.0; break;
+        case VR_stretch: sensitivity[i] = dx / m->L; break;
+        default: return di_error(c, "%s: unknown %u is not a derivative or an output", fn, unknown[i]);
+        }
+    }
+    return DI_OK;
+}
+
+/* -- model exchange ------------------------------------------------------------------------ */
+DiStatus di_running(DeaInstance *c, const char *fn) {
+    return c->phase == DI_RUNNING ? DI_OK : di_error(c, "%s outside the running phase (before initialization, "
+                                                     "after terminate or a failed initialization)", fn);
+}
+
+static DiStatus three(DeaInstance *c, const double x[], size_t nx, const char *fn) {
+    if (di_running(c, fn) != DI_OK) return DI_ERROR;
+    return nx == 3 && x ? DI_OK : di_error(c, "%s: the model has 3 continuous states (x1, v, phi), not %zu", fn, nx);
+}
+
+DiStatus di_set_states(DeaInstance *c, const double x[], size_t nx, const char *fn) {
+    if (three(c, x, nx, fn) != DI_OK) return DI_ERROR;
+    if (!isfinite(x[0]) || !isfinite(x[1]) || !isfinite(x[2]))
+        return di_error(c, "%s: non-finite state (%g, %g, %g) refused, state kept", fn, x[0], x[1], x[2]);
+    c->m.x1 = x[0]; c->m.v = x[1]; c->m.phi = x[2];
+    return DI_OK;
+}
+
+DiStatus di_get_states(DeaInstance *c, double x[], size_t nx, const char *fn) {
+    if (three(c, x, nx, fn) != DI_OK) return DI_ERROR;
+    x[0] = c->m.x1; x[1] = c->m.v; x[2] = c->m.phi;
+    return DI_OK;
+}
+
+DiStatus di_get_derivatives(DeaInstance *c, double der[], size_t nx, const char *fn) {
+    if (three(c, der, nx, fn) != DI_OK) return DI_ERROR;
+    if (dea_derivatives(&c->m, der) != DEA_OK)
+        di_log(c, DI_WARNING, "t = %g s: outside the model's domain (%s); F_el = 0 used", c->time, c->m.message);
+    return DI_OK;
+}
+
+DiStatus di_get_nominals(DeaInstance *c, double nominal[], size_t nx, const char *fn) {
+    if (!nominal || nx != 3) return di_error(c, "%s: the model has 3 continuous states, not %zu", fn, nx);
+    nominal[0] = c->m.L;         /* m */
+    nominal[1] = 10.0 * c->m.L;  /* m/s: L per 0.1 s */
+    nominal[2] = 1000.0;         /* V */
+    return DI_OK;
+}
+
+/* -- co-simulation -------------------------------------------------------------------------- */
+DiStatus di_do_step(DeaInstance *c, double t, double h, const char *fn) {
+    if (c->phase == DI_FAILED) return di_error(c, "%s after a failed initialization", fn);
+    if (c->phase != DI_RUNNING) return di_error(c, "%s outside step mode (before initialization or after "
+                                                "terminate)", fn);
+    DiStatus s = model_status(c, dea_step(&c->m, h), fn);
+    if (s == DI_OK) c->time = t + h;
+    return s;
+}

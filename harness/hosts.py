@@ -1,0 +1,203 @@
+"""The FMUs in real hosts: each FMU N times, a fresh process per run, in every host it can run in.
+
+``python -m harness hosts [--runs N]`` prints the table host x FMU -> runs,
+agrees, exits cleanly (counts) and writes it to ``out/hosts.json``. The hosts:
+fmpy (FMI 2 CS and ME, FMI 3 CS and ME), libcosim through libcosimpy (FMI 2)
+and the ``ecos`` command-line host that ecospy ships (FMI 2 and FMI 3; a native
+program: the Python FMUs need libpython preloaded there, the native FMUs
+nothing). Each run lasts 0.2 s at 1 ms steps with the default shape model
+(the surrogate): in fmpy a 2 kV step at 10 ms from rest, in libcosim a hold
+at 2 kV (its start value: libcosimpy sets no input later), in ecos the rest
+equilibrium (its command line sets no input). "agrees" compares the last x1 with the physics
+core run in this process (co-simulation: 1e-12 m; model exchange under
+CVode: 1e-7 m; ecos writes 6 decimals: 1e-6 m). "clean" is exit status 0
+with no crash, abort or hang.
+"""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import stat
+import subprocess
+import sys
+import sysconfig
+import tempfile
+from collections import Counter
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+from .common import FMU_PATHS, OUT, ROOT, U_BIAS
+
+STOP, STEP, STEP_AT = 0.2, 1e-3, 0.01
+TIMEOUT_S = 180.0
+#: host -> (FMI version, interface, scenario, agreement tolerance in m)
+HOSTS = {"fmpy FMI 2 CS": (2, "cs", "step", 1e-12), "fmpy FMI 2 ME": (2, "me", "step", 1e-7),
+         "fmpy FMI 3 CS": (3, "cs", "step", 1e-12), "fmpy FMI 3 ME": (3, "me", "step", 1e-7),
+         "libcosim FMI 2": (2, "libcosim", "hold", 1e-12),
+         "ecos FMI 2": (2, "ecos", "rest", 1e-6), "ecos FMI 3": (3, "ecos", "rest", 1e-6)}
+#: (kind, FMI version) -> FMU
+FMUS = {("python", 2): FMU_PATHS["fmi2"], ("python", 3): FMU_PATHS["fmi3"],
+        ("native", 2): FMU_PATHS["native"], ("native", 3): FMU_PATHS["native_fmi3"]}
+#: What each FMU offers: the pythonfmu FMI 2 FMU has no model exchange.
+NOT_PROVIDED = {("python", "fmpy FMI 2 ME")}
+
+
+def _drive(t):
+    """u(t) of the fmpy runs: 0 V, then a 2 kV step at STEP_AT."""
+    return U_BIAS if t >= STEP_AT - 1e-12 else 0.0
+
+
+def reference():
+    """x1 at STOP from the physics core, by scenario: the fmpy step, the 2 kV hold (libcosim), rest (ecos)."""
+    from tubular_dea.stepping import Plant
+
+    from .common import core_model
+
+    model = core_model("surrogate")
+    out = {}
+    for name, u0, drive in (("step", 0.0, _drive), ("hold", U_BIAS, lambda t: U_BIAS), ("rest", 0.0, lambda t: 0.0)):
+        plant = Plant(model, model.equilibrium(u0), 0.0, u0)  # the FMUs' init_equilibrium at the start value of u
+        for k in range(round(STOP / STEP)):
+            plant.step(STEP, u=drive(k * STEP))
+        out[name] = plant.x1
+    return out
+
+
+def _child(host, fmu):
+    """One run (in its own process): print {"x1": ...} and return normally."""
+    version, interface, _, _ = HOSTS[host]
+    if interface == "libcosim":
+        from libcosimpy.CosimExecution import CosimExecution
+        from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+        from libcosimpy.CosimObserver import CosimObserver
+        from libcosimpy.CosimSlave import CosimLocalSlave
+
+        log_output_level(CosimLogLevel.ERROR)
+        ex = CosimExecution.from_step_size(step_size=round(STEP * 1e9))
+        idx = ex.add_local_slave(local_slave=CosimLocalSlave(fmu_path=str(fmu), instance_name="dea"))
+        vr = {v.name.decode(): v.reference for v in ex.slave_variables(idx)}
+        obs = CosimObserver.create_last_value()
+        ex.add_observer(obs)
+        ex.real_initial_value(idx, vr["u"], U_BIAS)
+        if not ex.simulate_until(round(STOP * 1e9)):
+            raise RuntimeError("libcosim: simulate_until failed")
+        x1 = obs.last_real_values(idx, [vr["x1"]])[0]
+    else:
+        import numpy as np
+        from fmpy import simulate_fmu
+
+        signal = np.array([(0.0, 0.0), (STEP_AT, 0.0), (STEP_AT, U_BIAS), (STOP, U_BIAS)],
+                          dtype=[("time", float), ("u", float)])
+        r = simulate_fmu(str(fmu), fmi_type="CoSimulation" if interface == "cs" else "ModelExchange", input=signal,
+                         stop_time=STOP, output_interval=STEP, output=["x1"])
+        x1 = float(r["x1"][-1])
+    print(json.dumps({"x1": x1}))
+
+
+def ecos_binary():
+    """The ``ecos`` program inside ecospy's package folder (given its run bit), or None."""
+    try:
+        import ecospy
+    except ImportError:
+        return None
+    exe = Path(ecospy.__file__).parent / "binaries" / "ecos"
+    if not exe.exists():
+        return None
+    for f in (exe, exe.with_name("proxyfmu")):
+        if f.exists() and not os.access(f, os.X_OK):
+            f.chmod(f.stat().st_mode | stat.S_IXUSR | stat.S_IXGRP | stat.S_IXOTH)
+    return exe
+
+
+def _python_in_native_host_env(kind):
+    """A native host's environment: nothing for the native FMUs; libpython and this venv for the Python ones."""
+    env = {"PATH": "/usr/bin:/bin", "HOME": os.environ.get("HOME", "/tmp")}
+    if kind == "python":
+        libdir = Path(sysconfig.get_config_var("LIBDIR"))
+        env["LD_PRELOAD"] = str(libdir / sysconfig.get_config_var("LDLIBRARY"))
+        env["PYTHONHOME"] = sys.base_prefix
+        env["PYTHONPATH"] = os.pathsep.join(p for p in sys.path if p.endswith("site-packages"))
+    return env
+
+
+def _run_ecos(exe, kind, fmu):
+    with tempfile.TemporaryDirectory() as tmp:
+        local = Path(tmp) / fmu.name
+        shutil.copy(fmu, local)
+        p = subprocess.run([str(exe), "simulate", "--path", str(local), "--stopTime", repr(STOP), "--stepSize",
+                            repr(STEP), "--noParallel", "-l", "err"], cwd=tmp, env=_python_in_native_host_env(kind),
+                           capture_output=True, text=True, timeout=TIMEOUT_S)
+        x1 = None
+        csv = Path(tmp) / (fmu.stem + ".csv")
+        if csv.exists():
+            lines = csv.read_text().strip().splitlines()
+            names = [h.strip() for h in lines[0].split(",")]
+            col = next(i for i, h in enumerate(names) if h.startswith("instance::x1["))
+            x1 = float(lines[-1].split(",")[col])
+        return p.returncode, x1, p.stderr
+
+
+def one_run(host, kind):
+    """(exit status or 'timeout', x1 or None, stderr's tail) of one run in a fresh process."""
+    fmu = FMUS[(kind, HOSTS[host][0])]
+    try:
+        if HOSTS[host][1] == "ecos":
+            rc, x1, err = _run_ecos(ecos_binary(), kind, fmu)
+        else:
+            p = subprocess.run([sys.executable, "-m", "harness.hosts", host, str(fmu)], cwd=ROOT, capture_output=True,
+                               text=True, timeout=TIMEOUT_S)
+            rc, err = p.returncode, p.stderr
+            line = next((ln for ln in p.stdout.splitlines() if ln.startswith('{"x1"')), None)
+            x1 = json.loads(line)["x1"] if line else None
+    except subprocess.TimeoutExpired:
+        return "timeout", None, ""
+    return rc, x1, err[-400:]
+
+
+def available_hosts():
+    hosts = [h for h in HOSTS if HOSTS[h][1] != "ecos" or ecos_binary() is not None]
+    try:
+        import libcosimpy  # noqa: F401
+    except ImportError:
+        hosts = [h for h in hosts if HOSTS[h][1] != "libcosim"]
+    return hosts
+
+
+def table(runs=50, kinds=("native", "python"), hosts=None, jobs=2):
+    """{host: {kind: {runs, ran, agrees, clean, exit_codes, last_error}}} over fresh processes."""
+    ref = reference()
+    hosts = hosts or available_hosts()
+    cells = [(h, k) for h in hosts for k in kinds if (k, h) not in NOT_PROVIDED]
+    with ThreadPoolExecutor(jobs) as pool:
+        futures = {(h, k): [pool.submit(one_run, h, k) for _ in range(runs)] for h, k in cells}
+        out = {}
+        for (h, k), fs in futures.items():
+            results = [f.result() for f in fs]
+            want, tol = ref[HOSTS[h][2]], HOSTS[h][3]
+            codes = Counter(str(rc) for rc, _, _ in results)
+            bad = [err for rc, _, err in results if rc != 0]
+            out.setdefault(h, {})[k] = {
+                "runs": runs, "ran": sum(x1 is not None for _, x1, _ in results),
+                "agrees": sum(x1 is not None and abs(x1 - want) <= tol for _, x1, _ in results),
+                "clean": codes.get("0", 0), "exit_codes": dict(codes), "last_error": bad[-1] if bad else ""}
+    return out
+
+
+def run(runs=50, as_json=False):
+    result = table(runs)
+    OUT.mkdir(exist_ok=True)
+    (OUT / "hosts.json").write_text(json.dumps(result, indent=2))
+    if as_json:
+        print(json.dumps(result))
+        return result
+    print(f"{'host':<16} {'FMU':<7} {'runs':>5} {'ran':>5} {'agrees':>7} {'clean':>6}  exit codes")
+    for h, by_kind in result.items():
+        for k, r in by_kind.items():
+            print(f"{h:<16} {k:<7} {r['runs']:>5} {r['ran']:>5} {r['agrees']:>7} {r['clean']:>6}  {r['exit_codes']}")
+    print(f"written: {OUT / 'hosts.json'}")
+    return result
+
+
+if __name__ == "__main__":
+    _child(sys.argv[1], Path(sys.argv[2]))
