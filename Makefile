@@ -10,6 +10,10 @@ STAMP := $(VENV)/.installed
 .PHONY: demo test fmus curves bench clean
 
 $(STAMP): pyproject.toml
+	@# the ecos host (ecospy) needs Debian's libtbb12: installed where it is missing and apt-get can
+	@ldconfig -p | grep -q 'libtbb.so.12 ' || apt-get install -y -q libtbb12 >/dev/null 2>&1 || \
+	  (apt-get update -q >/dev/null 2>&1 && apt-get install -y -q libtbb12 >/dev/null 2>&1) || \
+	  echo "note: libtbb12 not installed: the ecos host checks will be skipped"
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[test]'

@@ -265,8 +265,11 @@ def fmi_headers() -> Path:
     return Path(fmpy.__file__).parent / "c-code"
 
 
-def build(version: int, dest: Path, table_path: Path, cc: str | None = None) -> Path:
-    """Compile and package dist/TubularDEA_native_fmi{version}.fmu (FMI 2.0 or 3.0); returns its path."""
+def build(version: int, dest: Path, table_path: Path, cc: str | None = None, floor: bool = False) -> Path:
+    """Compile and package dist/TubularDEA_native_fmi{version}.fmu (FMI 2.0 or 3.0); returns its path.
+
+    floor=True builds the benchmark's empty FMU instead (``*_floor.fmu``): the same sources, variables and
+    calls, with a doStep that only advances time (``-DDEA_FLOOR``)."""
     cc = cc or shutil.which("cc") or shutil.which("gcc")
     if cc is None:
         raise RuntimeError("no C compiler (cc or gcc) found for the native FMU")
@@ -289,14 +292,14 @@ def build(version: int, dest: Path, table_path: Path, cc: str | None = None) -> 
             shutil.copy(fmi_headers() / h, gen / h)
         binary = tmp / "binaries" / PLATFORM[version] / f"{MODEL_IDENTIFIER}.so"
         binary.parent.mkdir(parents=True)
-        subprocess.run([cc, *CFLAGS, "-shared", f"-I{gen}", *[str(gen / f) for f in sources], "-o", str(binary),
-                        "-lm"], check=True)
+        subprocess.run([cc, *CFLAGS, *(["-DDEA_FLOOR"] if floor else []), "-shared", f"-I{gen}",
+                        *[str(gen / f) for f in sources], "-o", str(binary), "-lm"], check=True)
         if version == 2:
             (tmp / "modelDescription.xml").write_bytes(model_description_fmi2(guid))
         else:
             (tmp / "modelDescription.xml").write_bytes(model_description_fmi3(guid))
             (gen / "buildDescription.xml").write_bytes(build_description())
-        fmu = Path(dest) / f"TubularDEA_native_fmi{version}.fmu"
+        fmu = Path(dest) / f"TubularDEA_native_fmi{version}{'_floor' if floor else ''}.fmu"
         with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as z:
             for path in sorted(tmp.rglob("*")):
                 if path.is_file():

@@ -21,6 +21,8 @@ def _parser():
     li = sub.add_parser("linearize", help="linearize the FMU (model exchange and co-simulation) against eq 34")
     li.add_argument("--json", action="store_true", help="print one JSON object")
     li.add_argument("--shape-model", default="cylinder", choices=SHAPE_MODELS)
+    li.add_argument("--fmu", choices=["native", "python"], help="the FMUs to linearize (default: native where "
+                    "they have the shape model)")
     fr = sub.add_parser("freqresp", help="sine sweep through the co-simulation FMU, Bode plot")
     fr.add_argument("--quick", action="store_true")
     sc = sub.add_parser("scene", help="run a scene file (TOML)")
@@ -33,6 +35,7 @@ def _parser():
     bb = sub.add_parser("bench", help="performance: cost per step against an empty FMU, start-up, real-time factor")
     bb.add_argument("--json", action="store_true")
     bb.add_argument("--quick", action="store_true")
+    bb.add_argument("--fmu", choices=["native", "python"], help="measure only that FMU's keys (default: both)")
     ac = sub.add_parser("accuracy", help="work-precision study: error against wall time per simulated second")
     ac.add_argument("--quick", action="store_true", help="reduced sweep (under two minutes)")
     ac.add_argument("--jobs", type=int, default=2, help="parallel processes")
@@ -59,7 +62,7 @@ def main(argv=None):
     elif args.cmd == "linearize":
         from . import linearize
 
-        linearize.run(as_json=args.json, shape_model=args.shape_model)
+        linearize.run(as_json=args.json, shape_model=args.shape_model, fmu=args.fmu)
     elif args.cmd == "freqresp":
         from . import freqresp
 
@@ -89,7 +92,7 @@ def main(argv=None):
     elif args.cmd == "bench":
         from . import bench
 
-        bench.run(as_json=args.json, quick=args.quick)
+        bench.run(as_json=args.json, quick=args.quick, fmu=args.fmu)
     elif args.cmd == "accuracy":
         from . import accuracy
 

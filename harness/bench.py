@@ -7,6 +7,8 @@ All ratios are measured side by side in one process:
 * floor: an empty FMU built with the same wrapper (pythonfmu; one input, one
   output, a do_step that does nothing), stepped by fmpy at 1 ms with the same
   loop (set u, doStep, get x1) as the tubular DEA FMU at each shape model;
+* the native FMU against its own floor: the same C sources built with a
+  doStep that only advances time (``native_*`` keys);
 * the shape solver: median warm-started displacement-controlled solve, and
   the time to build the surrogate table;
 * start-up: instantiate + initialize of each FMU;
@@ -74,11 +76,38 @@ def _startup(path, params=None, repeats=3, first=False):
     return times[0] if first else statistics.median(times)
 
 
-def run(as_json=False, quick=False):
+def _native(n, quick):
+    """The native FMU (surrogate, the default) against an empty native FMU built the same way, interleaved;
+    the paper's 300 s loop through it."""
+    from build_fmu import surrogate_table  # puts fmu_src/ on the path
+
+    import native_build
+
+    with tempfile.TemporaryDirectory() as tmp:
+        floor = native_build.build(2, Path(tmp), surrogate_table(), floor=True)
+        f, d, c = [], [], []
+        for _ in range(3):
+            f.append(_per_step(floor, n=5 * n, repeats=1))
+            d.append(_per_step(FMU_PATHS["native"], n=5 * n, repeats=1))
+            c.append(_per_step(FMU_PATHS["native"], {"shape_model": "cylinder"}, n=5 * n, repeats=1))
+    res = {"native_floor_us_per_step": statistics.median(f), "native_us_per_step": statistics.median(d),
+           "native_cylinder_us_per_step": statistics.median(c)}
+    res["native_ratio_to_floor"] = res["native_us_per_step"] / res["native_floor_us_per_step"]
+    paper = _paper_experiment(FMU_PATHS["native"], quick)
+    res.update({"native_" + k: v for k, v in paper.items()})
+    return res
+
+
+def run(as_json=False, quick=False, fmu=None):
+    """fmu: "native" or "python" measures only that FMU's keys; None both."""
     ensure_fmus()
     res = {}
     fmi2, fmi3 = FMU_PATHS["fmi2"], FMU_PATHS["fmi3"]
     n = 500 if quick else 2000
+    if fmu in (None, "native"):
+        res.update(_native(n, quick))
+    if fmu == "native":
+        return _report(res, as_json)
     # The floor and the default fidelity side by side in one separate process, which loads
     # no slycot: pythonfmu's heap corruption then cannot abort it at exit (see harness.__main__).
     import subprocess
@@ -113,11 +142,17 @@ def run(as_json=False, quick=False):
     res.update(_paper_experiment(fmi2, quick))
     # model exchange
     res.update(_model_exchange(fmi3, quick))
+    if "native_paper_300s_wall_s" in res:
+        res["native_speedup_paper_300s"] = res["paper_300s_wall_s"] / res["native_paper_300s_wall_s"]
+    return _report(res, as_json)
+
+
+def _report(res, as_json):
     if as_json:
         print(json.dumps(res))
     else:
         for k, v in res.items():
-            print(f"  {k:28s} {v:12.4g}" if isinstance(v, float) else f"  {k:28s} {v}")
+            print(f"  {k:30s} {v:12.4g}" if isinstance(v, float) else f"  {k:30s} {v}")
     return res
 
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import json
 import shutil
+from ctypes import c_double
 from pathlib import Path
 
 import control as ct
@@ -27,7 +28,7 @@ import numpy as np
 from tubular_dea import TABLE3, DynamicModel, Linearization, analytic_linearization
 from tubular_dea.dynamics import PAPER, paper_eq37
 
-from .common import FMU_PATHS, U_BIAS, ensure_fmus
+from .common import FMU_PATHS, NATIVE_SHAPES, U_BIAS, ensure_fmus
 from .runner import CoSimFMU
 
 U0 = U_BIAS
@@ -35,6 +36,15 @@ U0 = U_BIAS
 
 def _state_space(lin: Linearization):
     return ct.ss(*lin.state_space(), inputs=["u"], outputs=["x1"], states=["x1", "v", "phi"])
+
+
+def _set_choice(fmu, md, name, item):
+    """Set shape_model / electrical_model by item name: a String in the Python FMUs, an Enumeration natively."""
+    v = next(v for v in md.modelVariables if v.name == name)
+    if v.type == "Enumeration":
+        fmu.setInt64([v.valueReference], [next(int(it.value) for it in v.declaredType.items if it.name == item)])
+    else:
+        fmu.setString([v.valueReference], [item])
 
 
 def linearize_model_exchange(fmu3_path, u0=U0, F_ext=0.0, shape_model="cylinder", params=None):
@@ -50,18 +60,21 @@ def linearize_model_exchange(fmu3_path, u0=U0, F_ext=0.0, shape_model="cylinder"
     try:
         fmu.instantiate()
         fmu.enterInitializationMode()
-        fmu.setString([vr["shape_model"]], [shape_model])
+        _set_choice(fmu, md, "shape_model", shape_model)
         for k, v in (params or {}).items():
             fmu.setFloat64([vr[k]], [float(v)])
         fmu.setFloat64([vr["u"], vr["F_ext"]], [u0, F_ext])
         fmu.exitInitializationMode()
         fmu.enterContinuousTimeMode()
         x0 = np.array(fmu.getFloat64([vr["x1"], vr["v"], vr["phi"]]))
+        states, der = (c_double * 3)(), (c_double * 3)()
 
         def deriv(x, u):
             fmu.setFloat64([vr["u"]], [u])
-            fmu.setFloat64([vr["x1"], vr["v"], vr["phi"]], list(x))
-            return np.array(fmu.getFloat64([vr["der_x1"], vr["der_v"], vr["der_phi"]]))
+            states[:] = list(x)
+            fmu.setContinuousStates(states, 3)
+            fmu.getContinuousStateDerivatives(der, 3)
+            return np.array(der[:])
 
         eps3 = np.finfo(float).eps ** (1.0 / 3.0)  # ~6e-6
         scales = np.array([x0[0], 0.01, max(abs(x0[2]), 100.0)])
@@ -205,15 +218,23 @@ def report(result):
     return "\n".join(lines)
 
 
-def run(as_json=False, shape_model="cylinder", out=Path("out") / "linearization"):
+def run(as_json=False, shape_model="cylinder", out=Path("out") / "linearization", fmu=None):
+    """fmu: "native" (the native FMI 3.0 ME and FMI 2.0 CS; the default where they have the shape model) or
+    "python" (the pythonfmu3 ME and pythonfmu CS)."""
     ensure_fmus(quiet=as_json)
-    fmu2, fmu3 = FMU_PATHS["fmi2"], FMU_PATHS["fmi3"]
+    fmu = fmu or ("native" if shape_model in NATIVE_SHAPES else "python")
+    if fmu == "native":
+        fmu2, fmu3 = FMU_PATHS["native"], FMU_PATHS["native_fmi3"]
+    else:
+        fmu2, fmu3 = FMU_PATHS["fmi2"], FMU_PATHS["fmi3"]
     result = linearize(fmu2, fmu3, shape_model=shape_model)
+    result["fmus"] = {"model_exchange": fmu3.name, "co_simulation": fmu2.name}
     export(Linearization(**result["model_exchange"]), out / f"linear_model_{shape_model}.json",
            result["operating_point"])
     if as_json:
         print(json.dumps(result))
     else:
+        print(f"FMUs: model exchange {fmu3.name}, co-simulation {fmu2.name}")
         print(report(result))
         print(f"linear model written to {out / f'linear_model_{shape_model}.json'}")
     return result

@@ -1,8 +1,12 @@
-"""The native FMI 2.0 FMU (C99, issue 12): valid, self-contained, the Python FMUs' numbers, the standard's statuses."""
+"""The native FMUs (C99, FMI 2.0 and 3.0, issue 12): valid, self-contained, the Python FMUs' numbers, the standard's
+statuses."""
 import math
 import re
+import shutil
 import subprocess
+import sys
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,9 +16,13 @@ from tubular_dea import TABLE3, analytic_linearization
 from harness.runner import CoSimFMU, StepDiscarded
 
 
-@pytest.fixture(scope="module")
-def native(built_fmus):
-    return built_fmus[0].parent / "TubularDEA_native_fmi2.fmu"
+@pytest.fixture(scope="module", params=[2, 3], ids=["fmi2", "fmi3"])
+def native(built_fmus, request):
+    return built_fmus[0].parent / f"TubularDEA_native_fmi{request.param}.fmu"
+
+
+def _version(path):
+    return 3 if path.name.endswith("fmi3.fmu") else 2
 
 
 def _run(path, params, drive, n, h=1e-3):
@@ -30,12 +38,16 @@ def _run(path, params, drive, n, h=1e-3):
 def test_valid_and_needs_only_libc_and_libm(native, tmp_path):
     from fmpy.validation import validate_fmu
 
+    v = _version(native)
     assert validate_fmu(str(native)) == []
     with zipfile.ZipFile(native) as z:
         z.extractall(tmp_path)
         names = z.namelist()
-    assert {"sources/dea_model.c", "sources/fmi2.c", "sources/dea_table.h"} <= set(names)
-    libs = subprocess.run(["ldd", str(tmp_path / "binaries/linux64/TubularDEA_native.so")], capture_output=True,
+    assert {"sources/dea_model.c", f"sources/fmi{v}.c", "sources/dea_table.h"} <= set(names)
+    if v == 3:
+        assert "sources/buildDescription.xml" in names
+    platform = "linux64" if v == 2 else "x86_64-linux"
+    libs = subprocess.run(["ldd", str(tmp_path / f"binaries/{platform}/TubularDEA_native.so")], capture_output=True,
                           text=True, check=True).stdout
     linked = set(re.findall(r"^\s*(\S+)", libs, re.M))
     assert linked <= {"linux-vdso.so.1", "libm.so.6", "libc.so.6", "/lib64/ld-linux-x86-64.so.2"}, linked
@@ -52,8 +64,41 @@ def test_model_description_has_enumerations_and_minimal_dependencies(native):
     deps = {o.variable.name: {d.name for d in o.dependencies} for o in md.outputs}
     assert deps["x1"] == {"x1"} and deps["stretch"] == {"x1"}  # no direct feedthrough from u to x1
     assert "u" not in deps["v"]
-    assert md.modelExchange.providesDirectionalDerivative and md.coSimulation.canSerializeFMUstate
+    assert md.coSimulation.canSerializeFMUstate and md.modelExchange.canSerializeFMUstate
+    with zipfile.ZipFile(native) as z:  # fmpy reads FMI 3's providesDirectionalDerivatives under FMI 2's name only
+        xml = z.read("modelDescription.xml").decode()
+    flag = "providesDirectionalDerivative" + ("s" if _version(native) == 3 else "")
+    assert xml.count(f'{flag}="true"') == 2
     assert {u.name for u in md.unitDefinitions if u.name == "m"} and var["x1"].displayUnit == "mm"
+    derivs = {d.variable.name for d in md.derivatives}
+    assert derivs == {"der_x1", "der_v", "der_phi"}
+    assert all(d.dependencies is not None for d in md.outputs + md.derivatives)
+
+
+def test_fmutool_check_is_clean(native):
+    exe = shutil.which("fmutool") or str(Path(sys.executable).with_name("fmutool"))
+    if not Path(exe).exists():
+        pytest.skip("fmu-manipulation-toolbox not installed")
+    out = subprocess.run([exe, "-input", str(native), "-check"], capture_output=True, text=True, timeout=120)
+    text = out.stdout + out.stderr
+    assert out.returncode == 0 and "No semantic error" in text and f"compliant with FMI-{_version(native)}.0" in text
+
+
+def test_sources_compile_on_a_host_without_the_binary(native, tmp_path):
+    """What a user on another platform does: fmpy compiles the shipped sources (cmake), and the result runs."""
+    from fmpy import extract
+    from fmpy.build import build_platform_binary
+
+    if shutil.which("cmake") is None:
+        pytest.skip("cmake not installed")
+    d = Path(extract(str(native), str(tmp_path / "fmu")))
+    shutil.rmtree(d / "binaries")
+    (tmp_path / "build").mkdir()
+    build_platform_binary(d, build_dir=tmp_path / "build")
+    rebuilt = shutil.make_archive(str(tmp_path / "rebuilt"), "zip", d)
+    rebuilt = Path(rebuilt).rename(tmp_path / native.name)
+    drive = lambda t: 2000.0  # noqa: E731
+    assert np.array_equal(_run(rebuilt, {}, drive, 50), _run(native, {}, drive, 50))
 
 
 @pytest.mark.parametrize("shape", ["cylinder", "uniaxial", "surrogate"])
@@ -105,8 +150,14 @@ def test_fmu_state_replays_bit_for_bit_also_serialized(native):
     f, _ = _slave(native, {"shape_model": "surrogate"})
     try:
         f.step(1e-3)
-        state = f.fmu.getFMUstate()
-        data = f.fmu.serializeFMUstate(state)
+        if f.fmi3:
+            get, put, ser, de = (f.fmu.getFMUState, f.fmu.setFMUState, f.fmu.serializeFMUState,
+                                 f.fmu.deserializeFMUState)
+        else:
+            get, put, ser, de = (f.fmu.getFMUstate, f.fmu.setFMUstate, f.fmu.serializeFMUstate,
+                                 f.fmu.deSerializeFMUstate)
+        state = get()
+        data = ser(state)
 
         def run():
             out = []
@@ -118,13 +169,13 @@ def test_fmu_state_replays_bit_for_bit_also_serialized(native):
 
         t0 = f.time
         first = run()
-        f.fmu.setFMUstate(state)
+        put(state)
         f.time = t0
         assert run() == first
-        f.fmu.setFMUstate(f.fmu.deSerializeFMUstate(data))
+        put(de(data))
         f.time = t0
         assert run() == first
-        f.fmu.freeFMUstate(state)
+        (f.fmu.freeFMUState if f.fmi3 else f.fmu.freeFMUstate)(state)
     finally:
         f.close()
 
@@ -157,16 +208,18 @@ def test_bad_input_gets_the_standards_status(native):
 def test_wrong_guid_and_calls_in_the_wrong_state(native, tmp_path):
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
+    from fmpy.fmi3 import FMU3Slave
 
+    cls = FMU3Slave if _version(native) == 3 else FMU2Slave
     md = read_model_description(str(native))
     d = extract(str(native), str(tmp_path / "x"))
-    bad = FMU2Slave(guid="{00000000-0000-0000-0000-000000000000}", unzipDirectory=d,
-                    modelIdentifier=md.coSimulation.modelIdentifier)
+    bad = cls(guid="{00000000-0000-0000-0000-000000000000}", unzipDirectory=d,
+              modelIdentifier=md.coSimulation.modelIdentifier)
     with pytest.raises(Exception):
         bad.instantiate()
-    f = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier)
+    f = cls(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier)
     f.instantiate()
-    with pytest.raises(Exception):  # doStep before initialization: fmi2Error
+    with pytest.raises(Exception):  # doStep before initialization: Error
         f.doStep(0.0, 1e-3)
     f.freeInstance()
 
@@ -185,8 +238,10 @@ def test_instances_are_independent_and_free_cleanly(native):
     np.testing.assert_array_equal(xa, alone)
 
 
-def test_runs_in_libcosim(built_fmus, native):
+def test_runs_in_libcosim(built_fmus):
+    """libcosimpy loads FMI 1.0 and 2.0 FMUs: the FMI 2.0 one."""
     pytest.importorskip("libcosimpy")
+    native = built_fmus[0].parent / "TubularDEA_native_fmi2.fmu"
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimObserver import CosimObserver

@@ -376,6 +376,10 @@ DiStatus di_do_step(DeaInstance *c, double t, double h, const char *fn) {
     if (c->phase == DI_FAILED) return di_error(c, "%s after a failed initialization", fn);
     if (c->phase != DI_RUNNING) return di_error(c, "%s outside step mode (before initialization or after "
                                                 "terminate)", fn);
+#ifdef DEA_FLOOR
+    c->time = t + h;  /* the benchmark's empty FMU: the same glue and calls, no physics */
+    return DI_OK;
+#endif
     DiStatus s = model_status(c, dea_step(&c->m, h), fn);
     if (s == DI_OK) c->time = t + h;
     return s;
