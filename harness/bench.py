@@ -13,7 +13,8 @@ All ratios are measured side by side in one process:
   the time to build the surrogate table;
 * start-up: instantiate + initialize of each FMU;
 * the paper's longest experiment (0.003 Hz sine, 300 s at 1 kHz) in closed
-  loop through the FMI 2.0 FMU: wall time and real-time factor;
+  loop through the Python FMI 2.0 FMU and the native one, with the cylinder
+  and the surrogate (``*_surrogate``): wall time, real-time factor, speed-up;
 * model exchange: one derivative call, and a CVode run of the step scene.
 """
 from __future__ import annotations
@@ -93,8 +94,9 @@ def _native(n, quick):
     res = {"native_floor_us_per_step": statistics.median(f), "native_us_per_step": statistics.median(d),
            "native_cylinder_us_per_step": statistics.median(c)}
     res["native_ratio_to_floor"] = res["native_us_per_step"] / res["native_floor_us_per_step"]
-    paper = _paper_experiment(FMU_PATHS["native"], quick)
-    res.update({"native_" + k: v for k, v in paper.items()})
+    for shape, tag in (("cylinder", ""), ("surrogate", "_surrogate")):
+        paper = _paper_experiment(FMU_PATHS["native"], quick, shape)
+        res.update({f"native_{k}{tag}": v for k, v in paper.items()})
     return res
 
 
@@ -140,10 +142,12 @@ def run(as_json=False, quick=False, fmu=None):
     res["startup_cylinder_s"] = _startup(fmi2, {"shape_model": "cylinder"})
     res["startup_table1_surrogate_s"] = _startup(fmi2, TABLE1_PARAMS, first=True)
     res.update(_paper_experiment(fmi2, quick))
+    res.update({k + "_surrogate": v for k, v in _paper_experiment(fmi2, quick, "surrogate").items()})
     # model exchange
     res.update(_model_exchange(fmi3, quick))
-    if "native_paper_300s_wall_s" in res:
-        res["native_speedup_paper_300s"] = res["paper_300s_wall_s"] / res["native_paper_300s_wall_s"]
+    if "native_paper_300s_wall_s" in res:  # the same loop through the Python FMU over the native one
+        for tag in ("", "_surrogate"):
+            res[f"native_speedup_paper_300s{tag}"] = res[f"paper_300s_wall_s{tag}"] / res[f"native_paper_300s_wall_s{tag}"]
     return _report(res, as_json)
 
 
@@ -167,8 +171,9 @@ def _surrogate_table():
             "surrogate_voltage_gain_error": info["accuracy"]["voltage_gain"]}
 
 
-def _paper_experiment(fmi2, quick):
-    """The paper's longest experiment (0.003 Hz, 300 s, closed loop): wall time and real-time factor."""
+def _paper_experiment(fmi2, quick, shape="cylinder"):
+    """The paper's longest experiment (0.003 Hz, 300 s, closed loop with the PI of eq 40 designed on the
+    cylinder) through an FMU at a shape model: wall time and real-time factor."""
     from .closed_loop import run as close_loop
     from .design import design
     from .scenes import SCENES_DIR, load
@@ -177,7 +182,7 @@ def _paper_experiment(fmi2, quick):
     if quick:
         scene = scene.with_changes(duration=30.0)
     make, info = design("cylinder")
-    with CoSimFMU(fmi2, {"shape_model": "cylinder"}, {"u": U_BIAS}) as fmu:
+    with CoSimFMU(fmi2, {"shape_model": shape}, {"u": U_BIAS}) as fmu:
         t0 = time.perf_counter()
         r = close_loop(fmu, make("slow")["PI spec FMU"], scene.experiment(), info["x_op_m"], U_BIAS)
         wall = time.perf_counter() - t0

@@ -1,7 +1,7 @@
 """Closed loops of section 5: a Python controller between co-simulation steps.
 
-The plant is anything with ``set(u=..., F_ext=...)``, ``step(h)`` and
-``get("x1")``: the FMI 2.0 or FMI 3.0 FMU through :class:`harness.runner.CoSimFMU`,
+The plant is anything with ``get("x1")`` and ``advance(h, u, F_ext)`` (set the
+inputs, step by h, return x1): the FMI 2.0 or FMI 3.0 FMU through :class:`harness.runner.CoSimFMU`,
 or :class:`LinearPlant` (a discretized transfer function, for checks).
 
 Per sample k (period ``ts``): the sensor reads y_k = x1(t_k) + noise; the
@@ -93,37 +93,38 @@ def run(plant, controller, exp: Experiment, x_op, u_bias, ts=1e-3, progress=None
 
     n = int(round(exp.t_end / ts))
     rng = np.random.default_rng(exp.seed)
-    noise = rng.normal(0.0, exp.noise_std, n) if exp.noise_std > 0 else np.zeros(n)
-    t = np.arange(n) * ts
-    r = np.empty(n)
-    y = np.empty(n)
-    u = np.empty(n)
-    F = np.empty(n)
+    # plain floats on the loop: numpy scalars cost as much as the native FMU's step
+    noise = (rng.normal(0.0, exp.noise_std, n) if exp.noise_std > 0 else np.zeros(n)).tolist()
+    t = (np.arange(n) * ts).tolist()
+    r, y, u, F = [], [], [], []
     controller.reset()
     status = "ok"
     limit = 50.0 * max(exp.amplitude, 1e-6)
     ref, force = exp.reference, exp.force
-    k_end = n
+    advance = plant.advance
+    yk = plant.get("x1")
     for k in range(n):
         tk = t[k]
-        yk = plant.get("x1")
         rk = ref(tk, x_op)
         uk = controller(1e3 * (rk - yk - noise[k]))
         fk = force(tk)
-        r[k], y[k], u[k], F[k] = rk, yk, uk, fk
+        r.append(rk)
+        y.append(yk)
+        u.append(uk)
+        F.append(fk)
         if abs(rk - yk) > limit:
-            status, k_end = "diverged", k + 1
+            status = "diverged"
             break
-        plant.set(u=uk, F_ext=fk)
         try:
-            plant.step(ts)
+            yk = advance(ts, uk, fk)
         except StepDiscarded:
-            status, k_end = "discarded", k + 1
+            status = "discarded"
             break
         if progress is not None and k % 1000 == 0:
             progress.update(min(1000, n - k))
-    sl = slice(0, k_end)
-    return Result(exp.name, controller.name, t[sl], r[sl], y[sl], u[sl], F[sl], u_bias, status)
+    m = len(r)
+    return Result(exp.name, controller.name, np.array(t[:m]), np.array(r), np.array(y), np.array(u), np.array(F),
+                  u_bias, status)
 
 
 class LinearPlant:
@@ -151,3 +152,8 @@ class LinearPlant:
 
     def get(self, name):
         return self.y0 + float((self.sys.C @ self.x)[0])
+
+    def advance(self, h, u, F_ext=0.0):
+        self.set(u=u, F_ext=F_ext)
+        self.step(h)
+        return self.get("x1")

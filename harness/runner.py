@@ -9,6 +9,7 @@ it with inputs set between steps: the loop a Python controller needs.
 from __future__ import annotations
 
 import shutil
+from ctypes import byref, c_bool, c_double, c_uint
 
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
@@ -51,6 +52,7 @@ class CoSimFMU:
                 logger(msg)
 
         self._log = log
+        self._buffers = None  # the hot path's, bound once initialized
         if self.fmi3:
             self.fmu.instantiate(loggingOn=True, logMessage=log)
         else:
@@ -62,6 +64,38 @@ class CoSimFMU:
         self.set(**(parameters or {}))
         self.set(**(inputs or {}))
         self.fmu.exitInitializationMode()
+        self._bind_hot_path()
+
+    def _bind_hot_path(self):
+        """The closed loop's calls (set Reals, doStep, get Reals) straight on the FMU's C functions.
+
+        fmpy's wrappers build ctypes arrays and check logging on every call (about 3 us each, as much as
+        the native FMU's whole step): here the value-reference arrays and buffers are made once per tuple
+        of names. Statuses are checked as fmpy would (Warning passes, Discard and Error raise)."""
+        dll, self._c = self.fmu.dll, self.fmu.component
+        prefix = "fmi3" if self.fmi3 else "fmi2"
+        self._raw_set = getattr(dll, prefix + ("SetFloat64" if self.fmi3 else "SetReal"))
+        self._raw_get = getattr(dll, prefix + ("GetFloat64" if self.fmi3 else "GetReal"))
+        self._raw_step = getattr(dll, prefix + "DoStep")
+        if self.fmi3:
+            self._step_out = (byref(c_bool()), byref(c_bool()), byref(c_bool()), byref(c_double()))
+        self._buffers = {}
+
+    def _buffer(self, names):
+        """(value references, values, n) for a tuple of Real names; False if one is not Real or not bound."""
+        b = self._buffers.get(names) if self._buffers is not None else False
+        if b is None:
+            if any(self.vars[n].type not in ("Real", "Float64") for n in names):
+                b = False
+            else:
+                n = len(names)
+                b = ((c_uint * n)(*[self._vr(x) for x in names]), (c_double * n)(), n)
+            self._buffers[names] = b
+        return b
+
+    def _check(self, status, what):
+        if status > 1:
+            raise FMICallException(what, status)
 
     @staticmethod
     def _fmi2_callbacks(log):
@@ -91,6 +125,13 @@ class CoSimFMU:
         return self.vars[name].valueReference
 
     def set(self, **values):
+        b = self._buffer(tuple(values))
+        if b:
+            vr, buf, n = b
+            buf[:] = list(values.values())
+            self._check(self._raw_set(self._c, vr, n, buf, n) if self.fmi3 else self._raw_set(self._c, vr, n, buf),
+                        "set")
+            return
         for name, value in values.items():
             v = self.vars[name]
             vr = [v.valueReference]
@@ -109,6 +150,12 @@ class CoSimFMU:
 
     def get(self, *names):
         """Real outputs by name (an Integer such as n_shape_solves is returned as a float)."""
+        b = self._buffer(names)
+        if b:
+            vr, buf, n = b
+            self._check(self._raw_get(self._c, vr, n, buf, n) if self.fmi3 else self._raw_get(self._c, vr, n, buf),
+                        "get")
+            return buf[0] if n == 1 else buf[:]
         if any(self.vars[n].type not in ("Real", "Float64") for n in names):
             vals = [float(self.get_int(n)) if self.vars[n].type in ("Integer", "Int32") else self.get(n)
                     for n in names]
@@ -124,11 +171,32 @@ class CoSimFMU:
     # -- stepping ------------------------------------------------------------------
     def step(self, h):
         """doStep from the current time by h; raises StepDiscarded on Discard or Error."""
-        try:
-            self.fmu.doStep(currentCommunicationPoint=self.time, communicationStepSize=h)
-        except FMICallException as exc:
-            raise StepDiscarded(exc.status, self.time) from None
+        if self.fmi3:
+            status = self._raw_step(self._c, self.time, h, True, *self._step_out)
+        else:
+            status = self._raw_step(self._c, self.time, h, True)
+        if status > 1:
+            raise StepDiscarded(status, self.time)
         self.time += h
+
+    def advance(self, h, u, F_ext):
+        """The closed loop's sample in one call: set u and F_ext, doStep by h, return x1 (plain float)."""
+        vr, buf, _ = self._buffers.get(("u", "F_ext")) or self._buffer(("u", "F_ext"))
+        out_vr, out, _ = self._buffers.get(("x1",)) or self._buffer(("x1",))
+        buf[0] = u
+        buf[1] = F_ext
+        c = self._c
+        if self.fmi3:
+            self._check(self._raw_set(c, vr, 2, buf, 2), "set")
+            status = self._raw_step(c, self.time, h, True, *self._step_out)
+        else:
+            self._check(self._raw_set(c, vr, 2, buf), "set")
+            status = self._raw_step(c, self.time, h, True)
+        if status > 1:
+            raise StepDiscarded(status, self.time)
+        self.time += h
+        self._check(self._raw_get(c, out_vr, 1, out, 1) if self.fmi3 else self._raw_get(c, out_vr, 1, out), "get")
+        return out[0]
 
     def get_state(self):
         state = self.fmu.getFMUState() if self.fmi3 else self.fmu.getFMUstate()
