@@ -21,7 +21,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent
 SRC = ROOT / "fmu_src"
-PROJECT_FILES = [SRC / "tubular_dea", SRC / "fmu_common.py", SRC / "requirements.txt"]
+PROJECT_FILES = [SRC / "tubular_dea", SRC / "fmu_common.py", SRC / "pythonfmu_exit.py", SRC / "requirements.txt"]
 
 TARGETS = {
     "TubularDEA.fmu": ("pythonfmu", SRC / "TubularDEA.py",
@@ -102,6 +102,28 @@ def surrogate_table() -> Path:
     return path
 
 
+def _ship_patched_export_library(fmu: Path) -> None:
+    """Replace the FMI 3.0 FMU's Linux binary by pythonfmu3's export library rebuilt with the project's fixes
+    (fmu_src/pythonfmu3_export.py: no write into a freed block at exit, no Py_Finalize at unload, Error
+    instead of Fatal for a bad call)."""
+    import zipfile
+
+    import pythonfmu3_export
+
+    lib = pythonfmu3_export.build(CACHE)
+    tmp = fmu.with_suffix(".tmp")
+    with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as out:
+        names = [n for n in src.namelist() if n.startswith("binaries/x86_64-linux/") and n.endswith(".so")]
+        if len(names) != 1:
+            raise RuntimeError(f"{fmu.name}: expected one Linux binary, found {names}")
+        for item in src.infolist():
+            if item.filename == names[0]:
+                out.write(lib, names[0])
+            else:
+                out.writestr(item, src.read(item.filename))
+    tmp.replace(fmu)
+
+
 def build(dest: Path = ROOT / "dist", validate: bool = True) -> list[Path]:
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
@@ -118,6 +140,8 @@ def build(dest: Path = ROOT / "dist", validate: bool = True) -> list[Path]:
             fmu = _builder(package).build_FMU(script, dest=tmp, project_files=PROJECT_FILES + [table], **options)
             target = dest / name
             shutil.move(str(fmu), target)
+        if package == "pythonfmu3":
+            _ship_patched_export_library(target)
         built.append(target)
     import native_build
 

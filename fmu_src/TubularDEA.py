@@ -22,6 +22,9 @@ from fmu_common import (
     StepRejected,
     TubularDEAModel,
 )
+from pythonfmu_exit import release_export_library_at_exit
+
+release_export_library_at_exit(__file__, "linux64", "TubularDEA")
 
 _KINDS = {"real": Real, "string": String, "boolean": Boolean, "integer": Integer}
 _OUT_GETTERS = {"phi": "phi_out"}

@@ -109,20 +109,5 @@ def main(argv=None):
     return 0
 
 
-def _exit(code):
-    """Leave without running native exit-time finalizers.
-
-    pythonfmu's export library corrupts the C heap after FMU instances are
-    freed (seen with fmpy's own default callbacks too); gfortran's finalizer
-    (loaded with slycot) then aborts the process at exit, turning a successful
-    run into exit code 134. Everything is written and flushed before this.
-    """
-    import os
-
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(code)
-
-
 if __name__ == "__main__":
-    _exit(main() or 0)
+    sys.exit(main() or 0)

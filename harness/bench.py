@@ -38,9 +38,11 @@ def _floor_fmu(dest):
     import sys
 
     script = Path(__file__).parent / "floor" / "EmptyFloor.py"
-    subprocess.run([sys.executable, "-c", "import sys; from pythonfmu.builder import FmuBuilder; "
-                    "FmuBuilder.build_FMU(sys.argv[1], dest=sys.argv[2])", str(script), str(dest)],
-                   check=True, stdout=subprocess.DEVNULL)
+    exit_fix = ROOT / "fmu_src" / "pythonfmu_exit.py"
+    subprocess.run([sys.executable, "-c", "import sys; sys.path.insert(0, sys.argv[3]); "
+                    "from pythonfmu.builder import FmuBuilder; "
+                    "FmuBuilder.build_FMU(sys.argv[1], dest=sys.argv[2], project_files=[sys.argv[3] + '/pythonfmu_exit.py'])",
+                    str(script), str(dest), str(exit_fix.parent)], check=True, stdout=subprocess.DEVNULL)
     return Path(dest) / "EmptyFloor.fmu"
 
 
@@ -110,8 +112,7 @@ def run(as_json=False, quick=False, fmu=None):
         res.update(_native(n, quick))
     if fmu == "native":
         return _report(res, as_json)
-    # The floor and the default fidelity side by side in one separate process, which loads
-    # no slycot: pythonfmu's heap corruption then cannot abort it at exit (see harness.__main__).
+    # The floor and the default fidelity side by side in one fresh process (the floor FMU is built there).
     import subprocess
     import sys
 
@@ -237,10 +238,8 @@ def floor_pair(n):
 
 
 if __name__ == "__main__":
-    import os
     import sys
 
     if sys.argv[1:2] == ["--floor-pair"]:
         sys.path.insert(0, str(ROOT))
         print(json.dumps(floor_pair(int(sys.argv[2]))), flush=True)
-        os._exit(0)  # skip native exit-time finalizers (see harness.__main__._exit)

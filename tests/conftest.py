@@ -10,27 +10,9 @@ for sub in ("fmu_src", ""):
 GF = 9.80665e-3  # N per gram-force
 
 
-import os
 import subprocess
 
 import pytest
-
-_SESSION = {}
-
-
-def pytest_sessionfinish(session, exitstatus):
-    _SESSION["status"] = int(exitstatus)
-
-
-@pytest.hookimpl(trylast=True)
-def pytest_unconfigure(config):
-    # pythonfmu's export library corrupts the C heap when FMU instances are freed;
-    # gfortran's finalizer (slycot) can then abort at process exit after every test
-    # passed. Leave with pytest's own status once its report is written.
-    if "status" in _SESSION:
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(_SESSION["status"])
 
 
 @pytest.fixture(scope="session")

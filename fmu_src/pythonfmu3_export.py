@@ -1,0 +1,119 @@
+"""Rebuild pythonfmu3's export library from the C++ sources its installed package ships, with three fixes.
+
+The FMI 3.0 Python FMU's binary is pythonfmu3's ``libpythonfmu-export.so``.
+Its sources (``pythonfmu3/pythonfmu-export``) are read from the installed
+package, copied to a build folder, patched by the replacements below and
+compiled with cmake; nothing of them is kept in this repository. Each
+replacement must match exactly once, so a pythonfmu3 release that changes
+these lines stops the build with a message instead of shipping an unpatched
+library.
+
+The fixes (measured causes, issue 14):
+
+1. **Write into a freed block at exit.** The interpreter's keeper is a global
+   ``std::shared_ptr`` that C++ destroys at exit; the library's
+   ``__attribute__((destructor))`` then assigns to it again, releasing the
+   control block a second time (glibc: "corrupted double-linked list", exit
+   code 134; segfaults in native hosts). The keeper becomes a pointer that is
+   never destroyed, so the destructor's reset is the only release.
+2. **Python finalized from the worker thread at unload.** In a native host
+   the library calls ``Py_Finalize`` when it is unloaded; scipy's and numpy's
+   extension modules do not survive it (scipy's ``_uarray`` state is used
+   after it is freed) and numpy cannot be initialized again in the same
+   process anyway. The worker now leaves the interpreter initialized, with the
+   GIL released, when it is asked to stop.
+3. **Misuse answered with Fatal, then a crash.** Any Python exception in a
+   call after instantiation threw ``FatalError`` and first destroyed the
+   instance's Python objects, so the next call on the instance dereferenced
+   freed objects. After instantiation an exception is now an Error (the
+   standard's answer to a bad call) and the instance stays usable.
+
+Also: the ``sys.path`` entry's string was leaked on every instantiation.
+"""
+from __future__ import annotations
+
+import hashlib
+import shutil
+import subprocess
+from pathlib import Path
+
+PATCHES = [
+    # 1. the keeper: never destroyed
+    ("src/pythonfmu/PySlaveInstance.cpp",
+     "    std::shared_ptr<pythonfmu::PyState> pyState{};\n",
+     "    // Never destroyed: the library's destructor below is its only release (tubular-dea patch).\n"
+     "    std::shared_ptr<pythonfmu::PyState>& pyState = *new std::shared_ptr<pythonfmu::PyState>();\n"),
+    # 2. no Py_Finalize from the worker
+    ("src/pythonfmu/PyState.hpp",
+     "                    PyEval_RestoreThread(mainPyThread);\n                    Py_Finalize();\n",
+     "                    // Left initialized (tubular-dea patch): numpy and scipy do not survive Py_Finalize.\n"
+     "                    (void)mainPyThread;\n"),
+    # 3. exceptions after instantiation: Error, objects kept
+    ("src/pythonfmu/PySlaveInstance.cpp",
+     "    auto err = PyErr_Occurred();\n    if (err != nullptr) {\n        cleanPyObject();\n",
+     "    auto err = PyErr_Occurred();\n    if (err != nullptr) {\n"
+     "        const bool constructed = pInstance_ != nullptr;  // tubular-dea patch: keep a live instance\n"
+     "        if (!constructed) cleanPyObject();\n"),
+    ("src/pythonfmu/PySlaveInstance.cpp",
+     "        auto msg = oss.str();\n        throw cppfmu::FatalError(msg.c_str());\n",
+     "        auto msg = oss.str();\n"
+     "        if (constructed) throw std::runtime_error(msg);  // fmi3Error: the instance stays usable\n"
+     "        throw cppfmu::FatalError(msg.c_str());\n"),
+    # the leaked sys.path string
+    ("src/pythonfmu/PySlaveInstance.cpp",
+     "        int success = PyList_Insert(sys_path, 0, PyUnicode_FromString(resources_.c_str()));\n",
+     "        PyObject* resources_path = PyUnicode_FromString(resources_.c_str());\n"
+     "        int success = PyList_Insert(sys_path, 0, resources_path);\n"
+     "        Py_XDECREF(resources_path);\n"),
+]
+
+LIBRARY = "libpythonfmu-export.so"
+
+
+def sources() -> Path:
+    """The export library's sources inside the installed pythonfmu3 package."""
+    import pythonfmu3
+
+    src = Path(pythonfmu3.__file__).parent / "pythonfmu-export"
+    if not (src / "CMakeLists.txt").exists():
+        raise RuntimeError(f"pythonfmu3 at {src.parent} ships no export-library sources: cannot apply the fix")
+    return src
+
+
+def fingerprint() -> str:
+    """A hash of the installed sources and of the patches (the cache key of the built library)."""
+    h = hashlib.sha256()
+    for f in sorted(sources().rglob("*")):
+        if f.is_file() and f.suffix in (".cpp", ".hpp", ".h", ".txt"):
+            h.update(f.read_bytes())
+    h.update(repr(PATCHES).encode())
+    return h.hexdigest()[:16]
+
+
+def patch(tree: Path) -> None:
+    for rel, old, new in PATCHES:
+        f = tree / rel
+        text = f.read_text()
+        if text.count(old) != 1:
+            raise RuntimeError(f"pythonfmu3's {rel} changed: the fix for it no longer applies (looked for "
+                               f"{old.strip()[:60]!r}); check the new release against tubular-dea issue 14")
+        f.write_text(text.replace(old, new))
+
+
+def build(cache: Path) -> Path:
+    """The patched library, built with cmake into ``cache`` (reused while the sources are the same)."""
+    out = Path(cache) / f"pythonfmu3-export-{fingerprint()}" / LIBRARY
+    if out.exists():
+        return out
+    tree = out.parent / "src"
+    if tree.exists():
+        shutil.rmtree(tree)
+    shutil.copytree(sources(), tree)
+    patch(tree)
+    build_dir = out.parent / "cmake"
+    run = dict(check=True, stdout=subprocess.DEVNULL)
+    subprocess.run(["cmake", "-S", str(tree), "-B", str(build_dir), "-DCMAKE_BUILD_TYPE=Release"], **run)
+    subprocess.run(["cmake", "--build", str(build_dir), "--parallel", "2"], **run)
+    built = next((tree.parent / "resources" / "binaries").rglob(LIBRARY))
+    shutil.copy(built, out)
+    return out
