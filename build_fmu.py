@@ -25,9 +25,11 @@ PROJECT_FILES = [SRC / "tubular_dea", SRC / "fmu_common.py", SRC / "pythonfmu_ex
 
 TARGETS = {
     "TubularDEA.fmu": ("pythonfmu", SRC / "TubularDEA.py",
-                       dict(canGetAndSetFMUstate=True, canHandleVariableCommunicationStepSize=True)),
+                       dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True,
+                            canHandleVariableCommunicationStepSize=True)),
     "TubularDEA_fmi3.fmu": ("pythonfmu3", SRC / "TubularDEA_fmi3.py",
-                            dict(canGetAndSetFMUState=True, canHandleVariableCommunicationStepSize=True,
+                            dict(canGetAndSetFMUState=True, canSerializeFMUState=True,
+                                 canHandleVariableCommunicationStepSize=True,
                                  needsCompletedIntegratorStep=False)),
 }
 

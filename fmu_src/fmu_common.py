@@ -19,7 +19,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from tubular_dea import SHAPE_MODELS, DynamicModel, Parameters, Plant, __version__
+from tubular_dea.collocation import CollocationState
 from tubular_dea.errors import ConvergenceError, DomainError, StepInputError
+from tubular_dea.stepping import PlantState
 from tubular_dea.params import TABLE3
 from tubular_dea.surrogate_table import A_RANGE
 
@@ -385,12 +387,20 @@ class TubularDEAModel:
 
     # -- state save / restore -------------------------------------------------------
     def get_state(self):
-        plant = self.plant.snapshot() if self.plant is not None else None
-        return (self.time, self.u, self.F_ext, plant, dict(self._pending))
+        """The FMU state as lists, floats and strings only: the wrappers serialize it as JSON (the exact shape
+        model's warm start included), and the same plain form is restored in this process or another."""
+        plant = None
+        if self.plant is not None:
+            s = self.plant.snapshot()
+            warm = s.warm_start.to_plain() if s.warm_start is not None else None
+            plant = [s.x1, s.v, s.phi, s.substep, list(s.fsal) if s.fsal is not None else None, warm]
+        return [self.time, self.u, self.F_ext, plant, dict(self._pending)]
 
     def set_state(self, state):
         self.time, self.u, self.F_ext, plant, pending = state
         self._pending = dict(pending)
         if plant is not None and self.plant is not None:
-            self.plant.restore(plant)
+            x1, v, phi, substep, fsal, warm = plant
+            warm = CollocationState.from_plain(warm) if warm is not None else None
+            self.plant.restore(PlantState(x1, v, phi, substep, tuple(fsal) if fsal is not None else None, warm))
         self._rmin = (None, None)

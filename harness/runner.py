@@ -207,6 +207,22 @@ class CoSimFMU:
         (self.fmu.setFMUState if self.fmi3 else self.fmu.setFMUstate)(state)
         self.time = t
 
+    def serialize_state(self, saved) -> bytes:
+        """An FMU state from get_state as bytes (the FMU's own serialization) with its time."""
+        import struct
+
+        state, t = saved
+        data = self.fmu.serializeFMUState(state) if self.fmi3 else self.fmu.serializeFMUstate(state)
+        return struct.pack("<d", t) + data
+
+    def deserialize_state(self, data: bytes):
+        """The inverse of serialize_state, in this instance (another process's state included)."""
+        import struct
+
+        (t,) = struct.unpack("<d", data[:8])
+        state = self.fmu.deserializeFMUState(data[8:]) if self.fmi3 else self.fmu.deSerializeFMUstate(data[8:])
+        return state, t
+
     def free_state(self, saved):
         (self.fmu.freeFMUState if self.fmi3 else self.fmu.freeFMUstate)(saved[0])
 

@@ -269,3 +269,47 @@ def test_every_fmu_declares_minimal_dependencies(fmus):
         for out in ("x1", "v", "stretch"):
             assert not deps[out] & {"u", "F_ext"}, (path.name, out, deps[out])
         assert "u" in deps["F_el"]  # electrical_model = ideal: phi follows u (conservative for rc)
+
+
+_REPLAY = """
+import json, math, sys
+from harness.runner import CoSimFMU
+path, shape, data = sys.argv[1], sys.argv[2], bytes.fromhex(sys.stdin.read())
+with CoSimFMU(path, {"shape_model": shape}, {"u": 0.0}) as f:
+    f.set_state(f.deserialize_state(data))
+    out = []
+    for k in range(30):
+        f.set(u=1500.0 * math.sin(0.3 * k) + 3000.0, F_ext=0.001 * (k % 3))
+        f.step(1e-3 if k % 2 else 2.5e-4)
+        out.append(f.get("x1", "v", "phi", "F_el"))
+print(json.dumps(out))
+"""
+
+
+@pytest.mark.parametrize("kind", ["fmi2", "fmi3"])
+@pytest.mark.parametrize("shape_model", ["cylinder", "uniaxial", "surrogate", "exact"])
+def test_a_serialized_state_replays_bit_for_bit_in_another_process(fmus, kind, shape_model):
+    import json
+    import subprocess
+    import sys
+
+    from fmpy import read_model_description
+
+    md = read_model_description(str(fmus[kind]))
+    assert md.coSimulation.canSerializeFMUstate
+    with CoSimFMU(fmus[kind], {"shape_model": shape_model}, {"u": 0.0}) as f:
+        for k in range(20):
+            f.set(u=200.0 * k)
+            f.step(1e-3)
+        saved = f.get_state()
+        data = f.serialize_state(saved)
+        here = []
+        for k in range(30):
+            f.set(u=1500.0 * math.sin(0.3 * k) + 3000.0, F_ext=0.001 * (k % 3))
+            f.step(1e-3 if k % 2 else 2.5e-4)
+            here.append(f.get("x1", "v", "phi", "F_el"))
+        f.free_state(saved)
+    p = subprocess.run([sys.executable, "-c", _REPLAY, str(fmus[kind]), shape_model], input=data.hex(), text=True,
+                       capture_output=True, cwd=Path(__file__).resolve().parents[1], timeout=300)
+    assert p.returncode == 0, p.stderr[-2000:]
+    assert json.loads(p.stdout.strip().splitlines()[-1]) == here

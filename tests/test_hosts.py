@@ -18,8 +18,9 @@ def test_the_native_fmus_run_agree_and_exit_cleanly_in_every_host(host_table):
         assert (r["ran"], r["agrees"], r["clean"]) == (5, 5, 5), (host, r)
 
 
-def test_the_python_fmus_run_and_agree_in_every_host(host_table):
+def test_the_python_fmus_run_agree_and_exit_cleanly_in_every_host(host_table):
+    """pythonfmu3's export library rebuilt with the project's patch, pythonfmu's keeper released at exit."""
     for host, by_kind in host_table.items():
         if "python" in by_kind:
             r = by_kind["python"]
-            assert (r["ran"], r["agrees"]) == (5, 5), (host, r)
+            assert (r["ran"], r["agrees"], r["clean"]) == (5, 5, 5), (host, r)

@@ -16,7 +16,7 @@ shape solver (:mod:`tubular_dea.shape`) drives it.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from functools import partial
 
 import numpy as np
@@ -63,6 +63,30 @@ class CollocationState:
     @property
     def n(self) -> int:
         return len(self.rho) - 1
+
+    def to_plain(self) -> dict:
+        """Lists and floats only (JSON: an FMU state serialized in one process restores bit for bit in another,
+        Python's float repr being exact)."""
+        out = {}
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, np.ndarray):
+                v = {"array": v.tolist(), "shape": list(v.shape)}
+            elif isinstance(v, CollocationState):
+                v = v.to_plain()
+            out[f.name] = v
+        return out
+
+    @classmethod
+    def from_plain(cls, d: dict) -> "CollocationState":
+        kw = {}
+        for k, v in d.items():
+            if isinstance(v, dict) and "array" in v:
+                v = np.array(v["array"], dtype=float).reshape(v["shape"])
+            elif isinstance(v, dict):
+                v = cls.from_plain(v)
+            kw[k] = v
+        return cls(**kw)
 
 
 def guess(half, material, zeta, e, n):
