@@ -21,7 +21,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent
 SRC = ROOT / "fmu_src"
-PROJECT_FILES = [SRC / "tubular_dea", SRC / "fmu_common.py", SRC / "pythonfmu_exit.py", SRC / "requirements.txt"]
+PROJECT_FILES = [SRC / "tubular_dea", SRC / "fmu_common.py", SRC / "pythonfmu_host.py", SRC / "requirements.txt"]
 
 TARGETS = {
     "TubularDEA.fmu": ("pythonfmu", SRC / "TubularDEA.py",

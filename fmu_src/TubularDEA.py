@@ -7,6 +7,11 @@ and the InitialUnknowns of the ModelStructure.
 """
 from xml.etree.ElementTree import Element, SubElement
 
+from pythonfmu_host import release_export_library_at_exit, require_packages
+
+require_packages("TubularDEA.fmu")
+release_export_library_at_exit(__file__, "linux64", "TubularDEA")
+
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
@@ -22,9 +27,7 @@ from fmu_common import (
     StepRejected,
     TubularDEAModel,
 )
-from pythonfmu_exit import release_export_library_at_exit
 
-release_export_library_at_exit(__file__, "linux64", "TubularDEA")
 
 _KINDS = {"real": Real, "string": String, "boolean": Boolean, "integer": Integer}
 _OUT_GETTERS = {"phi": "phi_out"}

@@ -4,6 +4,10 @@ Thin: the variables come from ``fmu_common.VARIABLES``, the numerics from
 ``fmu_common.TubularDEAModel``. Model exchange exposes the states x1, v, phi
 and their derivatives; the importer integrates.
 """
+from pythonfmu_host import require_packages
+
+require_packages("TubularDEA_fmi3.fmu")
+
 from pythonfmu3 import (
     Boolean,
     Fmi3Causality,

@@ -1,4 +1,4 @@
-"""Rebuild pythonfmu3's export library from the C++ sources its installed package ships, with three fixes.
+"""Rebuild pythonfmu3's export library from the C++ sources its installed package ships, with the project's fixes.
 
 The FMI 3.0 Python FMU's binary is pythonfmu3's ``libpythonfmu-export.so``.
 Its sources (``pythonfmu3/pythonfmu-export``) are read from the installed
@@ -27,6 +27,11 @@ The fixes (measured causes, issue 14):
    instance's Python objects, so the next call on the instance dereferenced
    freed objects. After instantiation an exception is now an Error (the
    standard's answer to a bad call) and the instance stays usable.
+
+4. **A failed import crashed instantiation.** ``PyErr_Print`` cleared the
+   error before it was reported, so a module that could not be imported (numpy
+   missing in the host's Python) went on as a NULL pointer: a segfault instead
+   of a refused instantiation with the message in the host's log.
 
 Also: the ``sys.path`` entry's string was leaked on every instantiation.
 """
@@ -59,6 +64,14 @@ PATCHES = [
      "        auto msg = oss.str();\n"
      "        if (constructed) throw std::runtime_error(msg);  // fmi3Error: the instance stays usable\n"
      "        throw cppfmu::FatalError(msg.c_str());\n"),
+    # 4. PyErr_Print cleared the error that handle_py_exception reports: a failed import went on with a NULL
+    #    module (segfault); the message is kept for the host's logger instead
+    ("src/pythonfmu/PySlaveInstance.cpp",
+     "        if (pModule == nullptr) {\n            PyErr_Print();\n",
+     "        if (pModule == nullptr) {\n"),
+    ("src/pythonfmu/PySlaveInstance.cpp",
+     "        if (f == nullptr) {\n            PyErr_Print();\n",
+     "        if (f == nullptr) {\n"),
     # the leaked sys.path string
     ("src/pythonfmu/PySlaveInstance.cpp",
      "        int success = PyList_Insert(sys_path, 0, PyUnicode_FromString(resources_.c_str()));\n",

@@ -38,10 +38,10 @@ def _floor_fmu(dest):
     import sys
 
     script = Path(__file__).parent / "floor" / "EmptyFloor.py"
-    exit_fix = ROOT / "fmu_src" / "pythonfmu_exit.py"
+    exit_fix = ROOT / "fmu_src" / "pythonfmu_host.py"
     subprocess.run([sys.executable, "-c", "import sys; sys.path.insert(0, sys.argv[3]); "
                     "from pythonfmu.builder import FmuBuilder; "
-                    "FmuBuilder.build_FMU(sys.argv[1], dest=sys.argv[2], project_files=[sys.argv[3] + '/pythonfmu_exit.py'])",
+                    "FmuBuilder.build_FMU(sys.argv[1], dest=sys.argv[2], project_files=[sys.argv[3] + '/pythonfmu_host.py'])",
                     str(script), str(dest), str(exit_fix.parent)], check=True, stdout=subprocess.DEVNULL)
     return Path(dest) / "EmptyFloor.fmu"
 

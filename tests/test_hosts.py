@@ -24,3 +24,44 @@ def test_the_python_fmus_run_agree_and_exit_cleanly_in_every_host(host_table):
         if "python" in by_kind:
             r = by_kind["python"]
             assert (r["ran"], r["agrees"], r["clean"]) == (5, 5, 5), (host, r)
+
+
+@pytest.mark.parametrize("fmu, version, platform", [("TubularDEA.fmu", 2, "linux64"),
+                                                    ("TubularDEA_fmi3.fmu", 3, "x86_64-linux")])
+def test_a_host_python_without_numpy_gets_a_message_and_a_refused_instantiation(built_fmus, tmp_path, fmu,
+                                                                                  version, platform):
+    """A native C host (tests/hosts/c_host.c) whose Python lacks numpy: fmiInstantiate returns NULL, and the
+    logged message names the missing package and the cure; no crash. numpy is hidden by a stub package."""
+    import shutil
+    import subprocess
+    import zipfile
+    from pathlib import Path
+
+    from fmpy import read_model_description
+
+    from harness.hosts import _python_in_native_host_env
+    from native_build import fmi_headers
+
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        pytest.skip("no C compiler")
+    host = tmp_path / "c_host"
+    subprocess.run([cc, "-std=c99", f"-I{fmi_headers()}", str(Path(__file__).parent / "hosts" / "c_host.c"), "-o",
+                    str(host), "-ldl"], check=True)
+    path = built_fmus[0].parent / fmu
+    d = tmp_path / "fmu"
+    zipfile.ZipFile(path).extractall(d)
+    md = read_model_description(str(path))
+    stub = tmp_path / "hide" / "numpy"
+    stub.mkdir(parents=True)
+    (stub / "__init__.py").write_text('raise ModuleNotFoundError("No module named numpy", name="numpy")\n')
+    binary = d / "binaries" / platform / f"{md.coSimulation.modelIdentifier}.so"
+    args = [str(host), str(version), str(binary), md.guid, (d / "resources").as_uri()]
+    for hide, want in ((True, 3), (False, 0)):
+        env = _python_in_native_host_env("python")
+        if hide:
+            env["PYTHONPATH"] = f"{stub.parent}:{env['PYTHONPATH']}"
+        p = subprocess.run(args, env=env, capture_output=True, text=True, timeout=120)
+        assert p.returncode == want, (p.returncode, p.stdout[-1500:], p.stderr[-1500:])
+        if hide:
+            assert "lacks numpy" in p.stdout and f"pythonfmu deploy -f {fmu}" in p.stdout

@@ -1,7 +1,7 @@
-"""pythonfmu's FMI 2.0 export library at process exit: the one fault the project can remove from its side.
+"""What the Python FMUs need from their host, checked and arranged before anything else runs.
 
-Shipped inside the Python FMI 2.0 FMUs (the tubular DEA and the benchmark's
-empty floor); no imports beyond the standard library.
+Shipped inside the Python FMUs (and the benchmark's empty floor); no imports
+beyond the standard library, so that it runs where numpy is missing.
 """
 from __future__ import annotations
 
@@ -41,3 +41,24 @@ def release_export_library_at_exit(module_file: str, platform: str, model_identi
             pass
 
     atexit.register(release)
+
+
+def require_packages(fmu_name: str, packages=("numpy", "scipy")) -> None:
+    """Fail the import (so instantiation fails, with this message in the host's log) when a package is missing.
+
+    Without it the first line that needs numpy fails deep inside the core, with a message that names
+    neither the FMU nor the cure.
+    """
+    import importlib
+
+    missing = []
+    for p in packages:
+        try:
+            importlib.import_module(p)
+        except ImportError:  # absent, or present but broken for this Python
+            missing.append(p)
+    if missing:
+        raise ImportError(f"{fmu_name}: the host's Python {sys.version.split()[0]} ({sys.prefix}) lacks "
+                          f"{', '.join(missing)}; install the FMU's resources/requirements.txt into it, e.g. "
+                          f"`pythonfmu deploy -f {fmu_name}` (or pip install {' '.join(missing)}), or use the native "
+                          f"FMU, which needs no Python")
