@@ -257,3 +257,90 @@ def test_runs_in_libcosim(built_fmus):
     assert ex.simulate_until(5 * 10 ** 8)
     py = _run(built_fmus[0], {}, lambda t: 2000.0, 500)
     assert obs.last_real_values(idx, [vr["x1"]])[0] == pytest.approx(py[-1], abs=1e-12)
+
+
+@pytest.mark.parametrize("shape", ["cylinder", "uniaxial", "surrogate"])
+def test_directional_derivatives_agree_with_central_differences(native, shape):
+    """The analytic directional derivatives of the derivatives against central differences of the FMU's own
+    model-exchange derivatives (a second method), at a deflected state."""
+    from ctypes import c_double
+
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Model
+    from fmpy.fmi3 import FMU3Model
+
+    md = read_model_description(str(native))
+    d = extract(str(native))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    cls = FMU3Model if _version(native) == 3 else FMU2Model
+    fmu = cls(guid=md.guid, unzipDirectory=d, modelIdentifier=md.modelExchange.modelIdentifier)
+    fmu.instantiate()
+    if _version(native) == 2:
+        fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    code = {it.name: int(it.value) for it in next(v for v in md.modelVariables if v.name == "shape_model")
+            .declaredType.items}[shape]
+    (fmu.setInt64 if _version(native) == 3 else fmu.setInteger)([vr["shape_model"]], [code])
+    (fmu.setFloat64 if _version(native) == 3 else fmu.setReal)([vr["u"]], [3000.0])
+    fmu.exitInitializationMode()
+    if _version(native) == 2:
+        fmu.enterContinuousTimeMode()
+    else:
+        fmu.enterContinuousTimeMode()
+    x = (c_double * 3)()
+    fmu.getContinuousStates(x, 3)
+    x0 = [x[0] * 1.01, 0.002, 3500.0]  # off the equilibrium: every term of eqs 29-31 is active
+    der = (c_double * 3)()
+
+    def f(xs):
+        x[:] = xs
+        fmu.setContinuousStates(x, 3)
+        (fmu.getContinuousStateDerivatives if _version(native) == 3 else fmu.getDerivatives)(der, 3)
+        return np.array(der[:])
+
+    steps = [1e-7 * x0[0], 1e-7, 1e-4]
+    for j, name in enumerate(("x1", "v", "phi")):
+        xp, xm = list(x0), list(x0)
+        xp[j] += steps[j]
+        xm[j] -= steps[j]
+        fd = (f(xp) - f(xm)) / (2 * steps[j])
+        f(x0)
+        dd = np.array(fmu.getDirectionalDerivative([vr["der_x1"], vr["der_v"], vr["der_phi"]], [vr[name]], [1.0]))
+        np.testing.assert_allclose(dd, fd, rtol=1e-7, atol=1e-9 * np.max(np.abs(fd)))
+    fmu.terminate()
+    fmu.freeInstance()
+
+
+def test_1000_instantiate_free_cycles_do_not_grow_memory(native):
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    from fmpy.fmi3 import FMU3Slave
+
+    md = read_model_description(str(native))
+    d = extract(str(native))
+    cls = FMU3Slave if _version(native) == 3 else FMU2Slave
+
+    def cycle():  # fmpy unloads the library in freeInstance: a new wrapper each time
+        fmu = cls(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier)
+        fmu.instantiate()
+        if _version(native) == 2:
+            fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.exitInitializationMode()  # the default: the surrogate, its patches made at initialization
+        fmu.doStep(0.0, 1e-3)
+        fmu.terminate()
+        fmu.freeInstance()
+
+    for _ in range(50):
+        cycle()
+    before = _rss_kib()
+    for _ in range(1000):
+        cycle()
+    assert _rss_kib() - before < 2048  # the surrogate's patches are ~0.5 MB an instance: no leak
+
+
+def _rss_kib():
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1])
+    return 0

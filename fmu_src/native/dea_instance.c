@@ -259,12 +259,14 @@ DiStatus di_set_state(DeaInstance *c, const void *state, const char *fn) {
     if (!state) return di_error(c, "%s: NULL state", fn);
     const State *s = (const State *)state;
     DeaSurrogate *own = c->m.sur;
+    if (s->phase != c->phase)  /* a state of another phase (before initialization, after terminate) */
+        return di_error(c, "%s: the state was taken in another phase of the instance (before initialization, "
+                        "or the instance has been terminated since)", fn);
     if (s->m.shape_model != c->m.shape_model || s->m.L != c->m.L || s->m.R != c->m.R)
         return di_error(c, "%s: the state belongs to another geometry or shape model", fn);
     c->m = s->m;
     c->m.sur = own;
     c->time = s->time;
-    c->phase = s->phase;
     return DI_OK;
 }
 
