@@ -61,14 +61,27 @@ class TubularDEA(Fmi2Slave):
             getter=model.getter(attr),
         )
         if var.causality in ("parameter", "input"):
-            kw["setter"] = lambda value, n=var.name: setattr(model, n, value)
+            kw["setter"] = lambda value, n=var.name: self._set(n, value)
         if var.causality == "parameter":
             kw["initial"] = Fmi2Initial.exact
         self.register_variable(_KINDS[var.kind](var.name, **kw))
         if var.unit:
             self._units[var.name] = var.unit
 
+    def _set(self, name, value):
+        # pythonfmu's FMI 2.0 wrapper turns a raised exception into fmi2Fatal and then crashes: a refused
+        # set is logged as an Error, and nothing changes
+        why = self.model.set_variable(name, value)
+        if why:
+            self.log(why, Fmi2Status.error)
+
     # -- FMI calls ---------------------------------------------------------------
+    def enter_initialization_mode(self):
+        self.model.enter_initialization()
+
+    def terminate(self):
+        self.model.terminate()
+
     def exit_initialization_mode(self):
         error = self.model.try_initialize()
         for note in self.model.notes:
@@ -89,7 +102,9 @@ class TubularDEA(Fmi2Slave):
         return {"model": self.model.get_state()}
 
     def _set_fmu_state(self, state):
-        self.model.set_state(state["model"])
+        why = self.model.set_state(state.get("model") if isinstance(state, dict) else None)
+        if why:
+            self.log(why, Fmi2Status.error)
 
     # -- model description -----------------------------------------------------------
     def to_xml(self, model_options=dict()):

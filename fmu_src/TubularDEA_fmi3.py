@@ -78,12 +78,13 @@ class TubularDEA(Fmi3Slave, ModelExchange):
             kw["derivative"] = vr[var.derivative_of]
         elif var.causality == "output":
             kw["getter"] = model.getter(attr)
-            if var.name in STATES:
-                # continuous states: the importer may set them (model exchange)
-                kw["setter"] = lambda value, n=var.name: setattr(model, n, value)
+            if var.name in STATES:  # pythonfmu3 needs a setter here; states are set by set_continuous_states
+                kw["setter"] = lambda value, n=var.name: self._refuse(
+                    f"{n} is an output: it cannot be set (in model exchange, set the states with "
+                    f"fmi3SetContinuousStates); refused, nothing changed")
         else:
             kw["getter"] = model.getter(attr)
-            kw["setter"] = lambda value, n=var.name: setattr(model, n, value)
+            kw["setter"] = lambda value, n=var.name: self._refuse(model.set_variable(n, value))
         if var.causality == "parameter":
             kw["initial"] = Fmi3Initial.exact
         if var.unit and var.kind == "real":
@@ -101,13 +102,27 @@ class TubularDEA(Fmi3Slave, ModelExchange):
                 el.set("dependencies", " ".join(str(vr[d]) for d in DEPENDENCIES[name[int(el.get("valueReference"))]]))
         return root
 
+    @staticmethod
+    def _refuse(why):
+        """A refused call: raised, which the rebuilt wrapper (fmu_src/pythonfmu3_export.py) answers with
+        fmi3Error, the instance usable."""
+        if why:
+            raise ValueError(why)
+
     # -- FMI calls ---------------------------------------------------------------------
+    def enter_initialization_mode(self):
+        self.model.enter_initialization()
+
+    def terminate(self):
+        self.model.terminate()
+
     def exit_initialization_mode(self):
         error = self.model.try_initialize()
         for note in self.model.notes:
             self.log(note, Fmi3Status.ok)
         if error:
             self.log(error, Fmi3Status.error)
+            self._refuse(error)
 
     def do_step(self, current_time, step_size):
         try:
@@ -125,6 +140,9 @@ class TubularDEA(Fmi3Slave, ModelExchange):
         self.time = time
         self.model.time = time
 
+    def set_continuous_states(self, values):
+        self._refuse(self.model.set_states(values))
+
     def _derivatives(self):
         return self.model.derivatives()
 
@@ -140,5 +158,7 @@ class TubularDEA(Fmi3Slave, ModelExchange):
         return {"model": self.model.get_state(), "time": self.time}
 
     def _set_fmu_state(self, state):
-        self.model.set_state(state["model"])
+        if not isinstance(state, dict) or "time" not in state:
+            self._refuse("setFMUState: not a state of this FMU: refused")
+        self._refuse(self.model.set_state(state["model"]))
         self.time = state["time"]

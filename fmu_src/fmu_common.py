@@ -123,6 +123,9 @@ DEPENDENCIES = {
 INPUTS = tuple(v.name for v in VARIABLES if v.causality == "input")
 STATES = ("x1", "v", "phi")
 COMPUTED = ("phi_out", "F_el", "stretch", "r_min", "n_shape_solves")  # outputs computed when read
+PARAMETERS = tuple(v.name for v in VARIABLES if v.causality == "parameter")
+#: The largest x1 a model-exchange importer may set, in lengths L: beyond it the tube is no tube.
+X1_MAX_IN_L = 100.0
 SURROGATE_TABLE = "surrogate_table.npz"  # in the FMU's resources, built by build_fmu.py
 VERSION = __version__
 
@@ -197,6 +200,45 @@ class TubularDEAModel:
         self.error = None  # set when initialization failed: every later step reports it
         self.report = lambda message: None
         self.notes = []  # what initialization says beside errors (the adapters log it as info)
+        self.phase = "instantiated"  # then initialization, running or failed, terminated
+
+    # -- the call sequence ----------------------------------------------------
+    def enter_initialization(self):
+        self.phase = "initialization"
+
+    def terminate(self):
+        self.phase = "terminated"
+
+    def refusal(self, name):
+        """Why setting ``name`` now is refused (a message), or None: the FMI state machine's rules."""
+        if self.phase in ("terminated", "failed"):
+            return f"{name} set after terminate or a failed initialization: refused, nothing changed"
+        if name in PARAMETERS and self.phase == "running":
+            return (f"{name} is a fixed parameter: set it before exitInitializationMode; refused, "
+                    f"nothing changed")
+        return None
+
+    def set_variable(self, name, value):
+        """Set a parameter or an input unless the call sequence forbids it; returns the refusal or None."""
+        why = self.refusal(name)
+        if why is None:
+            setattr(self, name, value)
+        return why
+
+    def set_states(self, values):
+        """Model exchange: x1, v, phi from the importer; returns the refusal or None (nothing changed)."""
+        if self.phase != "running":
+            return "continuous states set outside the running phase: refused"
+        if len(values) != 3:
+            return f"the model has 3 continuous states (x1, v, phi), got {len(values)} values: refused"
+        x1, v, phi = (float(x) for x in values)
+        if not all(math.isfinite(x) for x in (x1, v, phi)):
+            return f"non-finite continuous states ({x1!r}, {v!r}, {phi!r}): refused, state kept"
+        if not 0.0 < x1 <= X1_MAX_IN_L * self.L:
+            return (f"x1 = {x1!r} m is outside (0, {X1_MAX_IN_L:g} L]: the disk would be at or above the top "
+                    f"disk, or the tube no tube; refused, state kept")
+        self.x1, self.v, self.phi = x1, v, phi
+        return None
 
     # -- states ---------------------------------------------------------------
     def _state(name):  # noqa: N805 -- a property factory, used in the class body only
@@ -234,6 +276,7 @@ class TubularDEAModel:
         except Exception as exc:  # noqa: BLE001 -- never let it reach the wrapper (fatal)
             self.error = f"initialization failed: {_internal(exc)}"
             self.plant = None
+        self.phase = "failed" if self.error else "running"
         return self.error
 
     def _check_numerics(self):
@@ -324,6 +367,8 @@ class TubularDEAModel:
 
     @property
     def stretch(self):
+        if self.plant is None:  # before or without a successful initialization: the undeformed tube
+            return 1.0
         return self.x1 / self.L
 
     @property
@@ -368,6 +413,8 @@ class TubularDEAModel:
         """Advance from t to t + h. Raises StepRejected (state unchanged) if the physics cannot."""
         if self.error is not None:
             raise StepRejected(self.error, error=True)
+        if self.phase == "terminated":
+            raise StepRejected("doStep after terminate: refused", error=True)
         if self.plant is None:
             raise StepRejected("doStep called before initialization (exitInitializationMode)", error=True)
         try:
@@ -394,13 +441,20 @@ class TubularDEAModel:
             s = self.plant.snapshot()
             warm = s.warm_start.to_plain() if s.warm_start is not None else None
             plant = [s.x1, s.v, s.phi, s.substep, list(s.fsal) if s.fsal is not None else None, warm]
-        return [self.time, self.u, self.F_ext, plant, dict(self._pending)]
+        return [self.time, self.u, self.F_ext, plant, dict(self._pending), self.phase]
 
     def set_state(self, state):
-        self.time, self.u, self.F_ext, plant, pending = state
+        """Restore a state of get_state; returns the refusal (nothing changed) or None."""
+        if not isinstance(state, (list, tuple)) or len(state) != 6:
+            return "setFMUstate: not a state of this FMU: refused"
+        if state[5] != self.phase:
+            return (f"setFMUstate: the state was taken in another phase ({state[5]}) than the instance's "
+                    f"({self.phase}): refused")
+        self.time, self.u, self.F_ext, plant, pending, _ = state
         self._pending = dict(pending)
         if plant is not None and self.plant is not None:
             x1, v, phi, substep, fsal, warm = plant
             warm = CollocationState.from_plain(warm) if warm is not None else None
             self.plant.restore(PlantState(x1, v, phi, substep, tuple(fsal) if fsal is not None else None, warm))
         self._rmin = (None, None)
+        return None

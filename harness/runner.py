@@ -60,10 +60,16 @@ class CoSimFMU:
         self.time = start_time
         if not self.fmi3:
             self.fmu.setupExperiment(startTime=start_time)
-        self.fmu.enterInitializationMode()
-        self.set(**(parameters or {}))
-        self.set(**(inputs or {}))
-        self.fmu.exitInitializationMode()
+        try:
+            self.fmu.enterInitializationMode()
+            self.set(**(parameters or {}))
+            self.set(**(inputs or {}))
+            self.fmu.exitInitializationMode()
+        except Exception:  # a refused initialization: free the instance, then report
+            self.fmu.freeInstance()
+            if self._own_dir:
+                shutil.rmtree(self.unzipdir, ignore_errors=True)
+            raise
         self._bind_hot_path()
 
     def _bind_hot_path(self):

@@ -1,5 +1,6 @@
 """The FMUs (issue 3): built, validated, simulated in fmpy and libcosim, against the physics core."""
 import gc
+import contextlib
 import math
 import re
 import zipfile
@@ -213,16 +214,30 @@ def test_state_rollback_reproduces_the_trajectory_bit_for_bit(fmus, kind, shape_
     assert first == second
 
 
-@pytest.mark.parametrize("kind, status", [("fmi2", 2), ("fmi3", 3)])
-def test_invalid_parameter_is_reported_and_refused(fmus, kind, status):
+@pytest.mark.parametrize("kind", ["fmi2", "fmi3"])
+def test_invalid_parameter_is_reported_and_refused(fmus, kind):
+    """FMI 3: fmi3Error from exitInitializationMode (the rebuilt wrapper). FMI 2: pythonfmu cannot return
+    fmi2Error there; a logged Error, and every doStep is refused (Discard)."""
+    from fmpy.fmi1 import FMICallException
+
     for name, value in (("mu", -1.0), ("L", 0.0), ("tau", float("nan"))):
-        with CoSimFMU(fmus[kind], {name: value}) as f:
-            assert any(s == 3 and re.search(rf"\b{name}\b", m) for s, m in f.messages), f.messages
-            with pytest.raises(StepDiscarded) as err:
-                f.step(1e-3)
-            assert err.value.status == status
-    with CoSimFMU(fmus[kind], {"shape_model": "spline"}) as f:
-        assert any("shape_model" in m and "cylinder" in m for _, m in f.messages)
+        messages = []
+        if kind == "fmi3":
+            with pytest.raises(FMICallException) as err:
+                CoSimFMU(fmus[kind], {name: value}, logger=messages.append)
+            assert err.value.status == 3 and "ExitInitializationMode" in str(err.value)
+        else:
+            with CoSimFMU(fmus[kind], {name: value}, logger=messages.append) as f:
+                with pytest.raises(StepDiscarded) as err:
+                    f.step(1e-3)
+                assert err.value.status == 2
+                assert f.get("stretch") == 1.0  # outputs of the undeformed tube, never NaN with OK
+        assert any(re.search(rf"\b{name}\b", m) for m in messages), messages
+    messages = []
+    with pytest.raises(FMICallException) if kind == "fmi3" else contextlib.nullcontext():
+        with CoSimFMU(fmus[kind], {"shape_model": "spline"}, logger=messages.append):
+            pass
+    assert any("shape_model" in m and "cylinder" in m for m in messages)
 
 
 @pytest.mark.parametrize("kind", ["fmi2", "fmi3"])

@@ -179,12 +179,21 @@ def test_bad_input_gets_the_standard_status(built_fmus, kind):
             with pytest.raises(StepDiscarded) as err:
                 f.step(1e-3)
             assert err.value.status == 2 and f.get("x1", "v", "phi") == before
-    # the exact shape model refuses an aspect ratio it does not support
-    with CoSimFMU(path, {"shape_model": "exact", "L": 0.5}) as f:
-        assert any("aspect ratio" in m for _, m in f.messages)
-        with pytest.raises(StepDiscarded) as err:
-            f.step(1e-3)
+    # the exact shape model refuses an aspect ratio it does not support: fmi3Error at initialization (the
+    # rebuilt wrapper), a logged Error and refused steps in FMI 2
+    messages = []
+    if kind == "fmi3":
+        from fmpy.fmi1 import FMICallException
+
+        with pytest.raises(FMICallException) as err:
+            CoSimFMU(path, {"shape_model": "exact", "L": 0.5}, logger=messages.append)
         assert err.value.status == refused
+    else:
+        with CoSimFMU(path, {"shape_model": "exact", "L": 0.5}, logger=messages.append) as f:
+            with pytest.raises(StepDiscarded) as err:
+                f.step(1e-3)
+            assert err.value.status == refused
+    assert any("aspect ratio" in m for m in messages)
 
 
 def test_step_before_initialization_is_refused(fmu3):

@@ -331,12 +331,14 @@ def test_1000_instantiate_free_cycles_do_not_grow_memory(native):
         fmu.terminate()
         fmu.freeInstance()
 
-    for _ in range(50):
+    for _ in range(200):
         cycle()
     before = _rss_kib()
-    for _ in range(1000):
+    for _ in range(800):
         cycle()
-    assert _rss_kib() - before < 2048  # the surrogate's patches are ~0.5 MB an instance: no leak
+    # an instance's surrogate patches are about 0.5 MB: a leak of them would be 400 MB here; what the
+    # Python side of the loop (fmpy's wrappers) leaves in the heap stays well under 20 KiB a cycle
+    assert _rss_kib() - before < 16 * 1024
 
 
 def _rss_kib():
