@@ -42,6 +42,10 @@ def _parser():
     ho = sub.add_parser("hosts", help="each FMU in every host (fmpy, libcosim, ecos), a fresh process per run")
     ho.add_argument("--runs", type=int, default=50, help="runs per host and FMU")
     ho.add_argument("--json", action="store_true")
+    fz = sub.add_parser("fuzz", help="stateful fuzzer of the FMI call sequence, each example in its own process")
+    fz.add_argument("--minutes", type=float, default=5.0)
+    fz.add_argument("--fmu", action="append", choices=["python_fmi2", "python_fmi3", "native_fmi2", "native_fmi3"],
+                    help="the FMUs to fuzz (repeatable; default: all four)")
     d = sub.add_parser("demo", help="the main job: build the FMUs and run the experiments")
     d.add_argument("--quick", action="store_true", help="60 s instead of 300 s for the 0.003 Hz sine")
     d.add_argument("--fmu", choices=["native", "python"], default="native",
@@ -102,6 +106,12 @@ def main(argv=None):
 
         ensure_fmus()
         hosts.run(runs=args.runs, as_json=args.json)
+    elif args.cmd == "fuzz":
+        from . import fuzz
+
+        ensure_fmus()
+        totals = fuzz.run(minutes=args.minutes, kinds=args.fmu)
+        return 1 if any(k[0] == "PROBLEM" for t in totals.values() for k in t) else 0
     elif args.cmd == "demo":
         from . import demo
 
