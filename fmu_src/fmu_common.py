@@ -352,12 +352,23 @@ class TubularDEAModel:
     def phi_out(self):
         return self._phi_eff()
 
+    def _pure(self, fn, *args):
+        """fn(*args) with the shape solver's warm start put back: reading an output leaves no trace."""
+        spring = self.plant.model.spring
+        if not spring.solves_shapes:
+            return fn(*args)
+        warm = spring.warm_start()
+        try:
+            return fn(*args)
+        finally:
+            spring.set_warm_start(warm)
+
     @property
     def F_el(self):
         if self.plant is None:
             return 0.0
         try:
-            return self.plant.model.spring.force(self.x1, self._phi_eff())
+            return self._pure(self.plant.model.spring.force, self.x1, self._phi_eff())
         except DomainError:  # outside the domain (ME may set any state): no force
             return 0.0
 
@@ -378,7 +389,7 @@ class TubularDEAModel:
         key = (self.x1, self._phi_eff())
         if self._rmin[0] != key:
             try:
-                r = self.plant.model.spring.r_min(*key)
+                r = self._pure(self.plant.model.spring.r_min, *key)
             except DomainError:  # no shape there: report the disks' radius
                 r = self.R
             self._rmin = (key, r)

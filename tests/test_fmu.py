@@ -328,3 +328,34 @@ def test_a_serialized_state_replays_bit_for_bit_in_another_process(fmus, kind, s
                        capture_output=True, cwd=Path(__file__).resolve().parents[1], timeout=300)
     assert p.returncode == 0, p.stderr[-2000:]
     assert json.loads(p.stdout.strip().splitlines()[-1]) == here
+
+
+@pytest.mark.parametrize("kind", ["fmi2", "fmi3"])
+def test_reads_and_rejected_steps_leave_no_trace_with_the_exact_shape(fmus, kind):
+    """Issue 19 item 8: outputs are pure functions of the state, and a Discarded step is as if never asked."""
+    def run(read):
+        xs = []
+        with CoSimFMU(fmus[kind], {"shape_model": "exact"}, {"u": 0.0}) as f:
+            for k in range(25):
+                f.set(u=4000.0 + 2000.0 * math.sin(0.4 * k))
+                f.step(1e-3)
+                if read:
+                    a = f.get("F_el", "r_min")
+                    assert f.get("F_el", "r_min") == a  # a second read at the same state: the same bits
+                xs.append(f.get("x1"))
+            if read:  # a step the physics cannot take (pull-in on the way to 25 kV), then one valid step twice
+                saved = f.get_state()
+                f.set(u=25000.0)
+                with pytest.raises(StepDiscarded):
+                    f.step(2.0)
+                f.set(u=4000.0)
+                f.step(1e-3)
+                after_discard = f.get("x1", "v")
+                f.set_state(saved)  # (the state holds the inputs too)
+                f.set(u=4000.0)
+                f.step(1e-3)
+                assert f.get("x1", "v") == after_discard
+                f.free_state(saved)
+        return xs
+
+    assert run(read=True) == run(read=False)

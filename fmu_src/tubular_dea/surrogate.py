@@ -92,6 +92,8 @@ def _slice(table, aspect_ratio):
 class SurrogateSpring:
     """F_el(x1, phi) from a :class:`~tubular_dea.surrogate_table.SurrogateTable`; the exact solver outside it.
 
+    ``solves_shapes`` is True: outside the table a call moves the exact solver's warm start.
+
     Parameters
     ----------
     params : Parameters
@@ -100,6 +102,8 @@ class SurrogateSpring:
     rtol : float
         Tolerance of the exact solver used outside the table.
     """
+
+    solves_shapes = True
 
     name = "surrogate"
 
