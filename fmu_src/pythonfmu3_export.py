@@ -33,6 +33,10 @@ The fixes (measured causes, issue 14):
    missing in the host's Python) went on as a NULL pointer: a segfault instead
    of a refused instantiation with the message in the host's log.
 
+5. **A foreign instantiation token was accepted, and an FMU unpacked
+   without its resources folder crashed or hung** ("Empty module name").
+   Both now give NULL from instantiation with a message.
+
 Also: the ``sys.path`` entry's string was leaked on every instantiation.
 """
 from __future__ import annotations
@@ -72,6 +76,31 @@ PATCHES = [
     ("src/pythonfmu/PySlaveInstance.cpp",
      "        if (f == nullptr) {\n            PyErr_Print();\n",
      "        if (f == nullptr) {\n"),
+    # 5. a foreign instantiation token, an FMU unpacked without its resources: NULL with a message
+    ("src/pythonfmu/PySlaveInstance.cpp",
+     "    cppfmu::FMIString instanceName,\n    cppfmu::FMIString,\n    cppfmu::FMIString fmuResourceLocation,\n",
+     "    cppfmu::FMIString instanceName,\n    cppfmu::FMIString instantiationToken,\n"
+     "    cppfmu::FMIString fmuResourceLocation,\n"),
+    ("src/pythonfmu/PySlaveInstance.cpp",
+     "    {\n        auto const ensurePyStateAlive = [&]() {\n",
+     "    {  // tubular-dea patch: the token and the resources checked before Python is touched\n"
+     "        std::ifstream md(resources + \"/../modelDescription.xml\");\n"
+     "        std::stringstream text;\n"
+     "        text << md.rdbuf();\n"
+     "        const std::string xml = text.str();\n"
+     "        std::smatch m;\n"
+     "        if (std::regex_search(xml, m, std::regex(\"instantiationToken=\\\"([^\\\"]*)\\\"\")) &&\n"
+     "            (instantiationToken == nullptr || m[1].str() != instantiationToken)) {\n"
+     "            throw cppfmu::FatalError((\"wrong instantiation token \" +\n"
+     "                std::string(instantiationToken ? instantiationToken : \"(null)\") + \": this FMU is \" +\n"
+     "                m[1].str()).c_str());\n"
+     "        }\n"
+     "        if (!std::ifstream(resources + \"/slavemodule.txt\").good()) {\n"
+     "            throw cppfmu::FatalError((\"no slavemodule.txt in the resources folder '\" + resources +\n"
+     "                \"': the FMU was unpacked without its resources\").c_str());\n"
+     "        }\n"
+     "    }\n"
+     "    {\n        auto const ensurePyStateAlive = [&]() {\n"),
     # the leaked sys.path string
     ("src/pythonfmu/PySlaveInstance.cpp",
      "        int success = PyList_Insert(sys_path, 0, PyUnicode_FromString(resources_.c_str()));\n",

@@ -359,3 +359,25 @@ def test_reads_and_rejected_steps_leave_no_trace_with_the_exact_shape(fmus, kind
         return xs
 
     assert run(read=True) == run(read=False)
+
+
+def test_fmi3_refuses_a_foreign_token_and_missing_resources_with_a_message(fmus, tmp_path):
+    """Issue 19 items 7 and 11 in the Python FMI 3.0 FMU (its rebuilt wrapper): NULL from instantiation, a
+    logged message, no crash or hang. (pythonfmu's FMI 2.0 wrapper checks neither: use the native FMU.)"""
+    import shutil
+
+    from fmpy import extract, read_model_description
+    from fmpy.fmi3 import FMU3Slave
+
+    md = read_model_description(str(fmus["fmi3"]))
+    d = extract(str(fmus["fmi3"]), str(tmp_path / "fmu"))
+    for token, drop_resources, want in (("{00000000-0000-0000-0000-000000000000}", False, "wrong instantiation token"),
+                                        (md.guid, True, "without its resources")):
+        if drop_resources:
+            shutil.rmtree(Path(d) / "resources")
+            (Path(d) / "resources").mkdir()
+        messages = []
+        f = FMU3Slave(guid=token, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier)
+        with pytest.raises(Exception):
+            f.instantiate(logMessage=lambda env, status, category, message: messages.append(message.decode()))
+        assert any(want in m for m in messages), messages
