@@ -31,7 +31,8 @@ The fixes (measured causes, issue 14):
 4. **A failed import crashed instantiation.** ``PyErr_Print`` cleared the
    error before it was reported, so a module that could not be imported (numpy
    missing in the host's Python) went on as a NULL pointer: a segfault instead
-   of a refused instantiation with the message in the host's log.
+   of a refused instantiation with the message in the host's log; and the
+   class pointer, which the clean-up then releases, had no initializer.
 
 5. **A foreign instantiation token was accepted, and an FMU unpacked
    without its resources folder crashed or hung** ("Empty module name").
@@ -101,6 +102,10 @@ PATCHES = [
      "        }\n"
      "    }\n"
      "    {\n        auto const ensurePyStateAlive = [&]() {\n"),
+    # 4b. pClass_ had no initializer: a failed import released garbage in cleanPyObject
+    ("src/pythonfmu/PySlaveInstance.hpp",
+     "    PyObject* pClass_;\n",
+     "    PyObject* pClass_{};  // tubular-dea patch: released by cleanPyObject even when the import failed\n"),
     # the leaked sys.path string
     ("src/pythonfmu/PySlaveInstance.cpp",
      "        int success = PyList_Insert(sys_path, 0, PyUnicode_FromString(resources_.c_str()));\n",

@@ -381,3 +381,46 @@ def test_fmi3_refuses_a_foreign_token_and_missing_resources_with_a_message(fmus,
         with pytest.raises(Exception):
             f.instantiate(logMessage=lambda env, status, category, message: messages.append(message.decode()))
         assert any(want in m for m in messages), messages
+
+
+@pytest.mark.parametrize("kind", ["fmi2", "fmi3"])
+def test_calls_in_the_wrong_state_change_nothing(fmus, kind):
+    """Issue 19 item 4: a fixed parameter after initialization, a set or a doStep after terminate: refused
+    (fmi3Error; pythonfmu's FMI 2 wrapper cannot return fmi2Error for a set: a logged Error), nothing changes."""
+    from fmpy.fmi1 import FMICallException
+
+    refused = pytest.raises(FMICallException) if kind == "fmi3" else contextlib.nullcontext()
+    with CoSimFMU(fmus[kind], {"shape_model": "cylinder"}, {"u": 2000.0}) as f:
+        f.step(1e-3)
+        stretch = f.get("stretch")
+        with refused:
+            f.set(L=0.12)
+        assert f.get("stretch") == stretch
+        with refused:
+            f.set(electrical_model="ideal")
+        f.set(u=3000.0)
+        f.step(1e-3)
+        assert f.get("phi") != 3000.0  # still the RC circuit
+        assert any("fixed parameter" in m for _, m in f.messages)
+        f.fmu.terminate()
+        x = f.get("x1", "v", "phi")
+        with refused:
+            f.set(u=5000.0)
+        with pytest.raises(StepDiscarded):
+            f.step(1e-3)
+        assert f.get("x1", "v", "phi") == x
+
+
+def test_fmi3_misuse_is_an_error_and_the_instance_stays_usable(fmus):
+    """Issue 19 item 5 in the Python FMI 3.0 FMU (the rebuilt wrapper): Error, then the instance steps on."""
+    from fmpy.fmi1 import FMICallException
+
+    with CoSimFMU(fmus["fmi3"], {"shape_model": "cylinder"}, {"u": 2000.0}) as f:
+        vr = {n: f._vr(n) for n in ("x1", "n_shape_solves")}
+        for call in (lambda: f.fmu.getFloat64([987654]), lambda: f.fmu.getFloat64([vr["n_shape_solves"]]),
+                     lambda: f.fmu.setFloat64([vr["x1"]], [float("nan")]), lambda: f.fmu.setFMUState(None)):
+            with pytest.raises(FMICallException) as err:
+                call()
+            assert err.value.status == 3
+            f.step(1e-3)
+            assert math.isfinite(f.get("x1"))

@@ -9,7 +9,8 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 from tubular_dea import TABLE3, DynamicModel, ShapeSolver
-from tubular_dea.errors import DomainError
+from tubular_dea.errors import ConvergenceError, DomainError, StepInputError
+from tubular_dea.stepping import Plant
 
 from harness import scenes as S
 from harness.runner import CoSimFMU, StepDiscarded
@@ -258,3 +259,18 @@ def test_fmu_steps_are_finite_or_discarded_bounded_in_time_and_roll_back_exactly
     f.set_state(start)
     assert f.get("x1", "v", "phi") == x_start
     f.set(u=2000.0, F_ext=0.0)
+
+
+@settings(max_examples=40, deadline=None, derandomize=True)
+@given(seq=st.lists(st.tuples(st.sampled_from([0.0, 2000.0, 6000.0, 11000.0, 13360.0, 25000.0, -3000.0]),
+                              st.sampled_from([1e-3, 0.02, 10.0, 1e-12])), min_size=1, max_size=25),
+       electrical=st.sampled_from(["rc", "ideal"]))
+def test_after_a_discard_a_valid_input_steps_on_uniaxial(seq, electrical):
+    """Issue 19 item 10: from the state a Discard kept, a valid input steps on (no setFMUstate needed)."""
+    dm = DynamicModel(TABLE3, "uniaxial", electrical)
+    p = Plant(dm, dm.equilibrium(0.0), 0.0, 0.0)
+    for u, h in seq:
+        try:
+            p.step(h, u)
+        except (DomainError, ConvergenceError, StepInputError):
+            p.step(1e-3, 0.0)  # must not raise: 0 V from the kept state is a step the physics can take
