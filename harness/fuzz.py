@@ -336,14 +336,12 @@ def run(minutes=5.0, kinds=None):
         tally = Counter()
         share = (end - time.monotonic()) / (len(kinds) - i)
         t0, examples, failed = time.monotonic(), 0, None
-        batch = 0
         while time.monotonic() - t0 < share and failed is None:
             try:
                 fuzz(kind, max_examples=3, seed=None, tally=tally)
             except AssertionError as exc:
                 failed = str(exc)[:2000]
             examples += 3
-            batch += 1
         totals[kind] = tally
         print(f"{kind}: about {examples} examples in {time.monotonic() - t0:.0f} s"
               + (f"; FAILED: {failed}" if failed else "; no problem"))
