@@ -127,6 +127,7 @@ def run(as_json=False, quick=False, fmu=None):
     res["fmi3_cs_us_per_step"] = _per_step(fmi3, {}, n=n)
     for shape, nn in (("uniaxial", n), ("exact", 50 if quick else 200)):
         res[f"{shape}_us_per_step"] = _per_step(fmi2, {"shape_model": shape}, n=nn, repeats=1 if shape == "exact" else 3)
+    res["exact_ratio_to_floor"] = res["exact_us_per_step"] / res["floor_us_per_step"]  # issue 16's figure
     res["ideal_source_us_per_step"] = _per_step(fmi2, {"electrical_model": "ideal"}, n=n)
     res["surrogate_us_per_step"] = res["default_us_per_step"]
     # shape solver
