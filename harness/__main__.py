@@ -42,6 +42,11 @@ def _parser():
     ho = sub.add_parser("hosts", help="each FMU in every host (fmpy, libcosim, ecos), a fresh process per run")
     ho.add_argument("--runs", type=int, default=50, help="runs per host and FMU")
     ho.add_argument("--json", action="store_true")
+    de = sub.add_parser("design", help="linearize an FMU at a voltage and design the H-infinity controller")
+    de.add_argument("--fmu", help="native (default where it has the shape model), python, or an FMU's path")
+    de.add_argument("--voltage", type=float, default=2000.0, help="operating point u (V)")
+    de.add_argument("--shape-model", default="cylinder", choices=SHAPE_MODELS)
+    de.add_argument("--json", action="store_true")
     fz = sub.add_parser("fuzz", help="stateful fuzzer of the FMI call sequence, each example in its own process")
     fz.add_argument("--minutes", type=float, default=5.0)
     fz.add_argument("--fmu", action="append", choices=["python_fmi2", "python_fmi3", "native_fmi2", "native_fmi3"],
@@ -106,6 +111,11 @@ def main(argv=None):
 
         ensure_fmus()
         hosts.run(runs=args.runs, as_json=args.json)
+    elif args.cmd == "design":
+        from . import design_fmu
+
+        ensure_fmus(quiet=args.json)
+        return design_fmu.run(args.fmu, args.voltage, args.shape_model, as_json=args.json)
     elif args.cmd == "fuzz":
         from . import fuzz
 
