@@ -155,8 +155,19 @@ def one_run(host, kind):
     return rc, x1, err[-400:]
 
 
+def _ecos_runs():
+    """ecos is there and starts (it needs Debian's libtbb12, which make's set-up installs where it can)."""
+    exe = ecos_binary()
+    if exe is None:
+        return False
+    try:
+        return subprocess.run([str(exe), "--version"], capture_output=True, timeout=30).returncode == 0
+    except (OSError, subprocess.TimeoutExpired):
+        return False
+
+
 def available_hosts():
-    hosts = [h for h in HOSTS if HOSTS[h][1] != "ecos" or ecos_binary() is not None]
+    hosts = [h for h in HOSTS if HOSTS[h][1] != "ecos" or _ecos_runs()]
     try:
         import libcosimpy  # noqa: F401
     except ImportError:

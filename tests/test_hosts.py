@@ -11,7 +11,7 @@ def host_table(built_fmus):
 
 def test_the_native_fmus_run_agree_and_exit_cleanly_in_every_host(host_table):
     assert {"fmpy FMI 2 CS", "fmpy FMI 3 ME", "libcosim FMI 2"} <= set(host_table)
-    if hosts.ecos_binary() is not None:
+    if hosts._ecos_runs():
         assert {"ecos FMI 2", "ecos FMI 3"} <= set(host_table)
     for host, by_kind in host_table.items():
         r = by_kind["native"]
