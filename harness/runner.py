@@ -76,26 +76,30 @@ class CoSimFMU:
         """The closed loop's calls (set Reals, doStep, get Reals) straight on the FMU's C functions.
 
         fmpy's wrappers build ctypes arrays and check logging on every call (about 3 us each, as much as
-        the native FMU's whole step): here the value-reference arrays and buffers are made once per tuple
-        of names. Statuses are checked as fmpy would (Warning passes, Discard and Error raise)."""
+        the native FMU's whole step): here the arguments of each call are made once per tuple of names
+        (FMI 3's get/set take the number of values again, its doStep four outputs). Statuses are checked
+        as fmpy would (Warning passes, Discard and Error raise)."""
         dll, self._c = self.fmu.dll, self.fmu.component
         prefix = "fmi3" if self.fmi3 else "fmi2"
         self._raw_set = getattr(dll, prefix + ("SetFloat64" if self.fmi3 else "SetReal"))
         self._raw_get = getattr(dll, prefix + ("GetFloat64" if self.fmi3 else "GetReal"))
         self._raw_step = getattr(dll, prefix + "DoStep")
-        if self.fmi3:
-            self._step_out = (byref(c_bool()), byref(c_bool()), byref(c_bool()), byref(c_double()))
+        # after (instance, time, h): noSetFMUStatePriorToCurrentPoint, and FMI 3's four outputs
+        self._step_tail = ((True, byref(c_bool()), byref(c_bool()), byref(c_bool()), byref(c_double()))
+                           if self.fmi3 else (True,))
         self._buffers = {}
 
     def _buffer(self, names):
-        """(value references, values, n) for a tuple of Real names; False if one is not Real or not bound."""
+        """(arguments of the get/set call, values buffer) for a tuple of Real names; False if one is not Real
+        or the hot path is not bound yet."""
         b = self._buffers.get(names) if self._buffers is not None else False
         if b is None:
             if any(self.vars[n].type not in ("Real", "Float64") for n in names):
                 b = False
             else:
                 n = len(names)
-                b = ((c_uint * n)(*[self._vr(x) for x in names]), (c_double * n)(), n)
+                vr, buf = (c_uint * n)(*[self._vr(x) for x in names]), (c_double * n)()
+                b = ((self._c, vr, n, buf, n) if self.fmi3 else (self._c, vr, n, buf), buf)
             self._buffers[names] = b
         return b
 
@@ -133,10 +137,9 @@ class CoSimFMU:
     def set(self, **values):
         b = self._buffer(tuple(values))
         if b:
-            vr, buf, n = b
+            args, buf = b
             buf[:] = list(values.values())
-            self._check(self._raw_set(self._c, vr, n, buf, n) if self.fmi3 else self._raw_set(self._c, vr, n, buf),
-                        "set")
+            self._check(self._raw_set(*args), "set")
             return
         for name, value in values.items():
             v = self.vars[name]
@@ -158,10 +161,9 @@ class CoSimFMU:
         """Real outputs by name (an Integer such as n_shape_solves is returned as a float)."""
         b = self._buffer(names)
         if b:
-            vr, buf, n = b
-            self._check(self._raw_get(self._c, vr, n, buf, n) if self.fmi3 else self._raw_get(self._c, vr, n, buf),
-                        "get")
-            return buf[0] if n == 1 else buf[:]
+            args, buf = b
+            self._check(self._raw_get(*args), "get")
+            return buf[0] if len(buf) == 1 else buf[:]
         if any(self.vars[n].type not in ("Real", "Float64") for n in names):
             vals = [float(self.get_int(n)) if self.vars[n].type in ("Integer", "Int32") else self.get(n)
                     for n in names]
@@ -177,31 +179,24 @@ class CoSimFMU:
     # -- stepping ------------------------------------------------------------------
     def step(self, h):
         """doStep from the current time by h; raises StepDiscarded on Discard or Error."""
-        if self.fmi3:
-            status = self._raw_step(self._c, self.time, h, True, *self._step_out)
-        else:
-            status = self._raw_step(self._c, self.time, h, True)
+        status = self._raw_step(self._c, self.time, h, *self._step_tail)
         if status > 1:
             raise StepDiscarded(status, self.time)
         self.time += h
 
     def advance(self, h, u, F_ext):
         """The closed loop's sample in one call: set u and F_ext, doStep by h, return x1 (plain float)."""
-        vr, buf, _ = self._buffers.get(("u", "F_ext")) or self._buffer(("u", "F_ext"))
-        out_vr, out, _ = self._buffers.get(("x1",)) or self._buffer(("x1",))
+        b = self._buffers
+        set_args, buf = b.get(("u", "F_ext")) or self._buffer(("u", "F_ext"))
+        get_args, out = b.get(("x1",)) or self._buffer(("x1",))
         buf[0] = u
         buf[1] = F_ext
-        c = self._c
-        if self.fmi3:
-            self._check(self._raw_set(c, vr, 2, buf, 2), "set")
-            status = self._raw_step(c, self.time, h, True, *self._step_out)
-        else:
-            self._check(self._raw_set(c, vr, 2, buf), "set")
-            status = self._raw_step(c, self.time, h, True)
+        self._check(self._raw_set(*set_args), "set")
+        status = self._raw_step(self._c, self.time, h, *self._step_tail)
         if status > 1:
             raise StepDiscarded(status, self.time)
         self.time += h
-        self._check(self._raw_get(c, out_vr, 1, out, 1) if self.fmi3 else self._raw_get(c, out_vr, 1, out), "get")
+        self._check(self._raw_get(*get_args), "get")
         return out[0]
 
     def get_state(self):
