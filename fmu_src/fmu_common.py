@@ -355,7 +355,7 @@ class TubularDEAModel:
     def _pure(self, fn, *args):
         """fn(*args) with the shape solver's warm start put back: reading an output leaves no trace."""
         spring = self.plant.model.spring
-        if not spring.solves_shapes:
+        if not spring.has_warm_start:
             return fn(*args)
         warm = spring.warm_start()
         try:

@@ -46,7 +46,7 @@ class _ClosedForm:
     """Common constants of the closed-form springs (they keep no state between calls)."""
 
     n_solves = 0
-    solves_shapes = False  # no warm start to keep out of reads and rejected steps
+    has_warm_start = False  # nothing to keep out of reads and rejected steps
 
     def __init__(self, params: Parameters):
         self.p = params
@@ -165,7 +165,7 @@ class ExactSpring:
     """Full shape of eqs 21-24 at every call (displacement-controlled problem)."""
 
     name = "exact"
-    solves_shapes = True  # each call moves the solver's warm start
+    has_warm_start = True  # each call moves the solver's warm start
 
     def __init__(self, params: Parameters, rtol: float = 1e-10):
         self.p = params

@@ -98,7 +98,7 @@ class Plant:
         if not (math.isfinite(h) and h > 0.0):
             raise StepInputError(f"communication step must be finite and > 0, got {h!r}")
         spring = self.model.spring
-        warm = spring.warm_start() if spring.solves_shapes else None
+        warm = spring.warm_start() if spring.has_warm_start else None
         try:
             x, v, phi, substep, fsal = integrate(self.model, self.x1, self.v, self.phi, h, u, F_ext,
                                                  self.tolerance, self._substep, self._fsal)
@@ -108,7 +108,7 @@ class Plant:
                 raise ContactError(f"the step by {h:.3g} s would take the bottom disk to x1 = {x:.6g} m, "
                                    "through the top disk (x1 <= 0): the model has no contact")
         except BaseException:
-            if spring.solves_shapes:  # a rejected step leaves no trace, in the solver's warm start neither
+            if spring.has_warm_start:  # a rejected step leaves no trace, in the solver's warm start neither
                 spring.set_warm_start(warm)
             raise
         self.x1, self.v, self.phi, self._substep, self._fsal = x, v, phi, substep, fsal

@@ -92,7 +92,7 @@ def _slice(table, aspect_ratio):
 class SurrogateSpring:
     """F_el(x1, phi) from a :class:`~tubular_dea.surrogate_table.SurrogateTable`; the exact solver outside it.
 
-    ``solves_shapes`` is True: outside the table a call moves the exact solver's warm start.
+    ``has_warm_start`` is True: outside the table a call moves the exact solver's warm start.
 
     Parameters
     ----------
@@ -103,7 +103,7 @@ class SurrogateSpring:
         Tolerance of the exact solver used outside the table.
     """
 
-    solves_shapes = True
+    has_warm_start = True
 
     name = "surrogate"
 
