@@ -106,8 +106,8 @@ def surrogate_table() -> Path:
 
 def _ship_patched_export_library(fmu: Path) -> None:
     """Replace the FMI 3.0 FMU's Linux binary by pythonfmu3's export library rebuilt with the project's fixes
-    (fmu_src/pythonfmu3_export.py: no write into a freed block at exit, no Py_Finalize at unload, Error
-    instead of Fatal for a bad call)."""
+    (fmu_src/pythonfmu3_export.py lists them: a clean exit, Error instead of Fatal for a bad call, a refused
+    instantiation instead of a crash)."""
     import zipfile
 
     import pythonfmu3_export

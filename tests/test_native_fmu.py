@@ -346,3 +346,34 @@ def _rss_kib():
         if line.startswith("VmRSS:"):
             return int(line.split()[1])
     return 0
+
+
+def test_model_exchange_refuses_states_outside_the_model(native):
+    """A NaN state, x1 <= 0 (through the top disk) or x1 past 100 L: Error, and the states are kept."""
+    from ctypes import c_double
+
+    from fmpy import extract, read_model_description
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import FMU2Model
+    from fmpy.fmi3 import FMU3Model
+
+    md = read_model_description(str(native))
+    fmu = (FMU3Model if _version(native) == 3 else FMU2Model)(
+        guid=md.guid, unzipDirectory=extract(str(native)), modelIdentifier=md.modelExchange.modelIdentifier)
+    fmu.instantiate()
+    if _version(native) == 2:
+        fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    fmu.enterContinuousTimeMode()
+    x, kept = (c_double * 3)(), (c_double * 3)()
+    fmu.getContinuousStates(kept, 3)
+    for bad in ([float("nan"), 0.0, 0.0], [0.0, 0.0, 0.0], [-0.01, 0.0, 0.0], [1e308, 0.0, 0.0]):
+        x[:] = bad
+        with pytest.raises(FMICallException) as err:
+            fmu.setContinuousStates(x, 3)
+        assert err.value.status == 3
+        fmu.getContinuousStates(x, 3)
+        assert x[:] == kept[:]
+    fmu.terminate()
+    fmu.freeInstance()

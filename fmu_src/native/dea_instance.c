@@ -13,12 +13,9 @@
 
 #include "dea_variables.h"
 
-#define VR_time 0u  /* FMI 3's independent variable */
-#define X1_MAX_IN_L 100.0  /* the largest x1 a model-exchange importer may set, in lengths L */
 
-static const char *category(DiStatus s) {
+static const char *category(DiStatus s) {  /* the modelDescription's LogCategories */
     switch (s) {
-    case DI_OK: return "logEvents";
     case DI_WARNING: return "logStatusWarning";
     case DI_DISCARD: return "logStatusDiscard";
     default: return "logStatusError";
@@ -349,9 +346,9 @@ DiStatus di_set_states(DeaInstance *c, const double x[], size_t nx, const char *
     if (three(c, x, nx, fn) != DI_OK) return DI_ERROR;
     if (!isfinite(x[0]) || !isfinite(x[1]) || !isfinite(x[2]))
         return di_error(c, "%s: non-finite state (%g, %g, %g) refused, state kept", fn, x[0], x[1], x[2]);
-    if (!(x[0] > 0.0 && x[0] <= X1_MAX_IN_L * c->m.L))  /* as fmu_common.X1_MAX_IN_L */
+    if (!(x[0] > 0.0 && x[0] <= DEA_X1_MAX_IN_L * c->m.L))
         return di_error(c, "%s: x1 = %g m is outside (0, %g L]: the disk would be at or above the top disk, or "
-                        "the tube no tube; refused, state kept", fn, x[0], X1_MAX_IN_L);
+                        "the tube no tube; refused, state kept", fn, x[0], DEA_X1_MAX_IN_L);
     c->m.x1 = x[0]; c->m.v = x[1]; c->m.phi = x[2];
     return DI_OK;
 }
