@@ -26,10 +26,10 @@ import time
 from pathlib import Path
 
 from .common import FMU_PATHS, ROOT, U_BIAS, ensure_fmus
+from .runner import CoSimFMU
 
 #: The Table 1 tube (L/R = 3.78) through the FMU's parameters: the surrogate serves it from the shipped table.
 TABLE1_PARAMS = dict(shape_model="surrogate", R=20.66e-3, H=1.0e-3, L=78e-3, mu=13209.0)
-from .runner import CoSimFMU
 
 
 def _floor_fmu(dest):
@@ -38,11 +38,11 @@ def _floor_fmu(dest):
     import sys
 
     script = Path(__file__).parent / "floor" / "EmptyFloor.py"
-    exit_fix = ROOT / "fmu_src" / "pythonfmu_host.py"
+    host = ROOT / "fmu_src" / "pythonfmu_host.py"  # the clean exit, as in the tubular DEA FMU
     subprocess.run([sys.executable, "-c", "import sys; sys.path.insert(0, sys.argv[3]); "
                     "from pythonfmu.builder import FmuBuilder; "
-                    "FmuBuilder.build_FMU(sys.argv[1], dest=sys.argv[2], project_files=[sys.argv[3] + '/pythonfmu_host.py'])",
-                    str(script), str(dest), str(exit_fix.parent)], check=True, stdout=subprocess.DEVNULL)
+                    "FmuBuilder.build_FMU(sys.argv[1], dest=sys.argv[2], project_files=[sys.argv[4]])",
+                    str(script), str(dest), str(host.parent), str(host)], check=True, stdout=subprocess.DEVNULL)
     return Path(dest) / "EmptyFloor.fmu"
 
 
@@ -149,7 +149,8 @@ def run(as_json=False, quick=False, fmu=None):
     res.update(_model_exchange(fmi3, quick))
     if "native_paper_300s_wall_s" in res:  # the same loop through the Python FMU over the native one
         for tag in ("", "_surrogate"):
-            res[f"native_speedup_paper_300s{tag}"] = res[f"paper_300s_wall_s{tag}"] / res[f"native_paper_300s_wall_s{tag}"]
+            res[f"native_speedup_paper_300s{tag}"] = (res[f"paper_300s_wall_s{tag}"]
+                                                      / res[f"native_paper_300s_wall_s{tag}"])
     return _report(res, as_json)
 
 
@@ -174,8 +175,9 @@ def _surrogate_table():
 
 
 def _paper_experiment(fmi2, quick, shape="cylinder"):
-    """The paper's longest experiment (0.003 Hz, 300 s, closed loop with the PI of eq 40 designed on the
-    cylinder) through an FMU at a shape model: wall time and real-time factor."""
+    """The paper's longest experiment (0.003 Hz, 300 s, closed loop with the PI tuned to the 2 s specification
+    on the cylinder's linearization, "PI spec FMU") through an FMU at a shape model: wall time and
+    real-time factor."""
     from .closed_loop import run as close_loop
     from .design import design
     from .scenes import SCENES_DIR, load

@@ -19,7 +19,7 @@ import control as ct
 import numpy as np
 
 from . import controllers as C
-from .common import FMU_PATHS, NATIVE_SHAPES, OUT
+from .common import FMU_PATHS, NATIVE_SHAPES, OUT, fmu_for
 
 
 class DesignError(ValueError):
@@ -27,7 +27,9 @@ class DesignError(ValueError):
 
 
 def _fmu_path(fmu, shape_model):
-    if fmu in (None, "native"):
+    if fmu is None:  # native where it has the shape model, else the Python FMI 2.0
+        return fmu_for(shape_model)
+    if fmu == "native":
         if shape_model not in NATIVE_SHAPES:
             raise DesignError(f"the native FMU has no {shape_model!r} shape model: use --fmu python")
         return FMU_PATHS["native"]
