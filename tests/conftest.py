@@ -25,3 +25,16 @@ def built_fmus():
     subprocess.run([sys.executable, str(ROOT / "build_fmu.py")], check=True, cwd=ROOT,
                    stdout=subprocess.DEVNULL)
     return ROOT / "dist" / "TubularDEA.fmu", ROOT / "dist" / "TubularDEA_fmi3.fmu"
+
+
+def _rss_kib():
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1])
+    return 0
+
+
+@pytest.fixture
+def rss_kib():
+    """The test process's resident memory (KiB), read from /proc: for the instantiate/free cycle tests."""
+    return _rss_kib

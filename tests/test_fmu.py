@@ -168,27 +168,20 @@ def test_two_instances_stay_independent(fmus):
     assert xb[-1] == pytest.approx(DynamicModel(TABLE3.with_(m=0.05), "cylinder").equilibrium(0.0), abs=1e-12)
 
 
-def _rss_kib():
-    for line in Path("/proc/self/status").read_text().splitlines():
-        if line.startswith("VmRSS:"):
-            return int(line.split()[1])
-    return 0
-
-
-def test_instantiate_and_free_100_times(fmus):
+def test_instantiate_and_free_100_times(fmus, rss_kib):
     from fmpy import extract
 
     d = extract(str(fmus["fmi2"]))
     for _ in range(10):
         CoSimFMU(fmus["fmi2"], unzipdir=d).close()
     gc.collect()
-    before = _rss_kib()
+    before = rss_kib()
     for _ in range(100):
         f = CoSimFMU(fmus["fmi2"], unzipdir=d)
         f.step(1e-3)
         f.close()
     gc.collect()
-    assert _rss_kib() - before < 20 * 1024  # no growth beyond noise (20 MiB over 100 cycles)
+    assert rss_kib() - before < 20 * 1024  # no growth beyond noise (20 MiB over 100 cycles)
 
 
 @pytest.mark.parametrize("kind", ["fmi2", "fmi3"])

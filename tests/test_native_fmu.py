@@ -311,7 +311,7 @@ def test_directional_derivatives_agree_with_central_differences(native, shape):
     fmu.freeInstance()
 
 
-def test_1000_instantiate_free_cycles_do_not_grow_memory(native):
+def test_1000_instantiate_free_cycles_do_not_grow_memory(native, rss_kib):
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
     from fmpy.fmi3 import FMU3Slave
@@ -333,19 +333,12 @@ def test_1000_instantiate_free_cycles_do_not_grow_memory(native):
 
     for _ in range(200):
         cycle()
-    before = _rss_kib()
+    before = rss_kib()
     for _ in range(800):
         cycle()
     # an instance's surrogate patches are about 0.5 MB: a leak of them would be 400 MB here; what the
     # Python side of the loop (fmpy's wrappers) leaves in the heap stays well under 20 KiB a cycle
-    assert _rss_kib() - before < 16 * 1024
-
-
-def _rss_kib():
-    for line in Path("/proc/self/status").read_text().splitlines():
-        if line.startswith("VmRSS:"):
-            return int(line.split()[1])
-    return 0
+    assert rss_kib() - before < 16 * 1024
 
 
 def test_model_exchange_refuses_states_outside_the_model(native):
