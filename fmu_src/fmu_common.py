@@ -155,23 +155,33 @@ class _OneBlasThread:
 
     The FMU's own choice, not the host's environment: OpenBLAS's threads spin while
     they wait, and on a busy 2-core machine a warm exact solve took 4.2 ms on the
-    default two threads against 1.9 ms on one (1.4 ms either way when idle). Entering
-    costs about 30 us, so only the models that solve shapes at every step use it.
-    Without threadpoolctl in the host's Python it does nothing.
+    default two threads against 1.9 ms on one (1.4 ms either way when idle); the
+    solver's matrices (124 x 124) are too small to gain from threads. It sets each
+    loaded BLAS's thread count through threadpoolctl's library controllers, found
+    once, and puts the counts back on exit: about 4 us a step, where
+    ``ThreadpoolController.limit`` costs 35 us (it looks the libraries up again
+    each time). Without threadpoolctl in the host's Python it does nothing.
     """
 
     def __init__(self):
         try:
             from threadpoolctl import ThreadpoolController
 
-            self._controller = ThreadpoolController()
+            self._libs = [c for c in ThreadpoolController().lib_controllers if c.user_api == "blas"]
         except ImportError:
-            self._controller = None
+            self._libs = []
+        self._saved = []
 
-    def __call__(self):
-        if self._controller is None:
-            return contextlib.nullcontext()
-        return self._controller.limit(limits=1)
+    def __enter__(self):
+        self._saved = [c.get_num_threads() for c in self._libs]
+        for c in self._libs:
+            c.set_num_threads(1)
+        return self
+
+    def __exit__(self, *exc):
+        for c, n in zip(self._libs, self._saved):
+            c.set_num_threads(n)
+        return False
 
 
 def _internal(exc):
@@ -268,7 +278,7 @@ class TubularDEAModel:
         """
         self.error = None
         try:
-            with _OneBlasThread()() if self.shape_model == "exact" else contextlib.nullcontext():
+            with _OneBlasThread() if self.shape_model == "exact" else contextlib.nullcontext():
                 self.initialize()
         except (ValueError, ConvergenceError) as exc:
             self.error = f"initialization failed: {exc}"
@@ -409,7 +419,7 @@ class TubularDEAModel:
         try:
             if self._blas is None:
                 return list(plant.derivatives(self.u, self.F_ext))
-            with self._blas():
+            with self._blas:
                 return list(plant.derivatives(self.u, self.F_ext))
         except DomainError as exc:
             self.domain_message = (f"t = {self.time:.6g} s: x1 = {self.x1!r} m, phi = {self._phi_eff()!r} V "
@@ -432,7 +442,7 @@ class TubularDEAModel:
             if self._blas is None:
                 self.plant.step(h, self.u, self.F_ext)
             else:
-                with self._blas():
+                with self._blas:
                     self.plant.step(h, self.u, self.F_ext)
         except StepInputError as exc:
             raise StepRejected(f"step at t = {t:.6g} s refused: {exc}") from None

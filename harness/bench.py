@@ -7,6 +7,8 @@ All ratios are measured side by side in one process:
 * floor: an empty FMU built with the same wrapper (pythonfmu; one input, one
   output, a do_step that does nothing), stepped by fmpy at 1 ms with the same
   loop (set u, doStep, get x1) as the tubular DEA FMU at each shape model;
+* the exact shape model on the 2 kV step, the 0.5 Hz sine 6 +- 5 kV and the
+  0.003 Hz loop (``exact_*``, :mod:`harness.exact_scenes`), against the floor;
 * the native FMU against its own floor: the same C sources built with a
   doStep that only advances time (``native_*`` keys);
 * the shape solver: median warm-started displacement-controlled solve, and
@@ -67,6 +69,20 @@ def _per_step(path, params=None, n=2000, inputs=("u",), output="x1", repeats=3):
     return statistics.median(costs)
 
 
+def _exact_scenes(fmi2, quick):
+    """The exact shape model on issue 16's scenes (:mod:`harness.exact_scenes`, each from its start, shortened):
+    us per 1 ms step of each; ``exact_us_per_step`` the slowest of the three."""
+    from .exact_scenes import run_case
+
+    out = {}
+    for name, key, duration in (("step_2kV", "step", 0.3 if quick else 1.0), ("sine_0.5Hz", "sine", 0.5 if quick else 2.0),
+                                ("loop_0.003Hz", "loop", 2.0 if quick else 5.0)):
+        x, wall = run_case(name, fmi2, duration)
+        out[f"exact_{key}_us_per_step"] = wall / len(x) * 1e6
+    out["exact_us_per_step"] = max(out.values())
+    return out
+
+
 def _startup(path, params=None, repeats=3, first=False):
     """Median instantiate + initialize time; with first=True the first one's (the surrogate's slice for a
     new L/R is computed once per process, later instances of that geometry share it)."""
@@ -125,8 +141,8 @@ def run(as_json=False, quick=False, fmu=None):
     res["cylinder_us_per_step"] = pair["cylinder"]
     res["cylinder_ratio_to_floor"] = pair["cylinder"] / pair["floor"]
     res["fmi3_cs_us_per_step"] = _per_step(fmi3, {}, n=n)
-    for shape, nn in (("uniaxial", n), ("exact", 50 if quick else 200)):
-        res[f"{shape}_us_per_step"] = _per_step(fmi2, {"shape_model": shape}, n=nn, repeats=1 if shape == "exact" else 3)
+    res["uniaxial_us_per_step"] = _per_step(fmi2, {"shape_model": "uniaxial"}, n=n)
+    res.update(_exact_scenes(fmi2, quick))
     res["exact_ratio_to_floor"] = res["exact_us_per_step"] / res["floor_us_per_step"]  # issue 16's figure
     res["ideal_source_us_per_step"] = _per_step(fmi2, {"electrical_model": "ideal"}, n=n)
     res["surrogate_us_per_step"] = res["default_us_per_step"]

@@ -170,5 +170,9 @@ def test_the_fmus_shape_solves_run_on_one_blas_thread():
 
     from fmu_common import _OneBlasThread
 
-    with _OneBlasThread()():
-        assert all(lib["num_threads"] == 1 for lib in ThreadpoolController().info())
+    before = [lib["num_threads"] for lib in ThreadpoolController().info()]
+    one = _OneBlasThread()
+    for _ in range(2):  # the context is made once and entered at every step
+        with one:
+            assert all(lib["num_threads"] == 1 for lib in ThreadpoolController().info() if lib["user_api"] == "blas")
+        assert [lib["num_threads"] for lib in ThreadpoolController().info()] == before  # the host's counts put back

@@ -13,7 +13,7 @@ whose derivatives are the stresses of eqs 18-19 with D = eps l1^2 l2^2 E
     s1/mu = w1 - e l1 l2^2,    s2/mu = w2 - e l2 l1^2,
 
 where w = W_s/mu and w1, w2 are its partial derivatives. A material is thus
-any object with ``w``, ``dw`` and ``d2w`` (dimensionless, divided by mu);
+any :class:`Material` with ``w``, ``dw`` and ``d2w`` (dimensionless, divided by mu);
 the electrostatic part is common to all ideal dielectrics and lives in
 :func:`stresses`. Adding Gent or Yeoh means writing those three methods.
 """
@@ -24,7 +24,16 @@ import numpy as np
 from .errors import NoPositiveRootError
 
 
-class NeoHookean:
+class Material:
+    """What a material provides beyond ``w``, ``dw`` and ``d2w``: the stresses alone, for the hot path."""
+
+    def stresses_only(self, l1, l2, e):
+        """(s1, s2)/mu at fixed voltage: the first two of :func:`stresses`."""
+        w1, w2 = self.dw(l1, l2)
+        return w1 - e * l1 * l2 * l2, w2 - e * l2 * l1 * l1
+
+
+class NeoHookean(Material):
     """Neo-Hookean elastic energy, eq 17: w = (l1^2 + l2^2 + l1^-2 l2^-2 - 3)/2."""
 
     name = "neo-hookean"
@@ -44,6 +53,14 @@ class NeoHookean:
         """(w11, w12, w22)."""
         j = 1.0 / (l1 * l1 * l2 * l2)
         return 1.0 + 3.0 * j / (l1 * l1), 2.0 * j / (l1 * l2), 1.0 + 3.0 * j / (l2 * l2)
+
+    @staticmethod
+    def stresses_only(l1, l2, e):
+        """(s1, s2)/mu in few array operations (the chord iteration evaluates them thousands of times a second)."""
+        p = l1 * l2
+        j = 1.0 / (p * p)
+        ep = e * p
+        return l1 - j / l1 - ep * l2, l2 - j / l2 - ep * l1
 
 
 NEO_HOOKEAN = NeoHookean()

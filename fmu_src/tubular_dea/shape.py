@@ -56,7 +56,6 @@ so the 'Hamiltonian' of the membrane energy is conserved along X).
 """
 from __future__ import annotations
 
-import copy
 import math
 from dataclasses import dataclass, field
 
@@ -76,6 +75,7 @@ N_MIN = 24  # smallest degree kept as a warm start
 N_MAX = 240  # beyond it the shape is taken as singular
 N_GROWTH = 1.5  # degree growth while the tail is above the tolerance
 DEFAULT_RTOL = 1e-10
+STAGE_REFRESH_SWEEPS = 3
 
 
 @dataclass
@@ -132,10 +132,13 @@ class ShapeSolution:
 class ShapeSolver:
     """Solve the shape of one tube (fixed geometry and material).
 
-    Keeps the last solution as a warm start, so repeated solves at nearby
-    end positions or voltages cost one or two Newton iterations;
-    :meth:`warm_start` and :meth:`set_warm_start` hand it over (an FMU's
-    saved state carries it, so that a restored run replays bit for bit).
+    Keeps the last solution as a warm start, with the Jacobian factorized
+    at an earlier point, so repeated solves at nearby end positions or
+    voltages cost two chord iterations (one residual and one triangular
+    solve each, :func:`tubular_dea.collocation.chord`), and Newton only
+    where the chord stops contracting fast; :meth:`warm_start` and
+    :meth:`set_warm_start` hand it over (an FMU's saved state carries it,
+    so that a restored run replays bit for bit).
 
     Parameters
     ----------
@@ -158,22 +161,28 @@ class ShapeSolver:
         self.material = material
         self.half = 0.5 * params.L / params.R
         self.n_max = int(n_max)
+        self._fs = params.force_scale
         self._last: CollocationState | None = None
         self.n_solves = 0
 
     # -- warm start ---------------------------------------------------------
     @property
     def last(self) -> CollocationState | None:
-        """The last converged state (the warm start), not a copy: read it, do not change it."""
+        """The last converged state (the warm start)."""
         return self._last
 
     def warm_start(self):
-        """A copy of the warm start (None before the first solve), for :meth:`set_warm_start`."""
-        return copy.deepcopy(self._last)
+        """The warm start (None before the first solve), for :meth:`set_warm_start`.
+
+        Not a copy: the solver never changes a state once made (each solve
+        makes a new one), so a saved warm start stays valid however the
+        solver goes on; a time step that saves and restores it costs nothing.
+        """
+        return self._last
 
     def set_warm_start(self, state) -> None:
         """Continue from a warm start returned by :meth:`warm_start` (None: cold)."""
-        self._last = copy.deepcopy(state)
+        self._last = state
 
     # -- public API ---------------------------------------------------------
     def solve_displacement(self, x1: float, phi: float, warm: bool = True) -> ShapeSolution:
@@ -186,9 +195,9 @@ class ShapeSolver:
         return self.solution(st, phi)
 
     def force(self, x1: float, phi: float, warm: bool = True) -> float:
-        """Membrane axial force F_el(x1, phi) in N (displacement-controlled)."""
-        st = self._displacement_state(x1, phi, warm)
-        return st.t * self.p.force_scale
+        """Membrane axial force F_el(x1, phi) in N (displacement-controlled; the sensitivities not refreshed)."""
+        st = self._displacement_state(x1, phi, warm, False)
+        return st.t * self._fs
 
     def force_and_gradient(self, x1: float, phi: float, warm: bool = True):
         """(F_el, dF_el/dx1, dF_el/dphi) in N, N/m, N/V."""
@@ -235,8 +244,16 @@ class ShapeSolver:
         """Yield (F, phi_pull, x1_fold) for each load in turn (:func:`tubular_dea.pull_in.trace`)."""
         return pull_in.trace(self, loads, max_halvings)
 
+    def stage_batch(self):
+        """Solves of several points at once from the warm start (a time step's stages), or None while the
+        warm start has no factorization (:class:`StageSolves`)."""
+        st = self._last
+        if st is None or st.chord is None or len(st.chord.rho) != len(st.rho):
+            return None
+        return StageSolves(self, col.ChordBatch(self.half, self.material, st, self.rtol))
+
     # -- displacement control (dimensionless) ----------------------------------
-    def _displacement_state(self, x1, phi, warm):
+    def _displacement_state(self, x1, phi, warm, sensitivities=True):
         if not math.isfinite(x1) or x1 <= 0.0:
             raise ValueError(f"end position x1 must be finite and > 0, got {x1!r}")
         if not math.isfinite(phi):
@@ -247,16 +264,29 @@ class ShapeSolver:
             raise NoPositiveRootError(
                 f"phi = {phi:.6g} V: A = 1 - (Phi* r/R)^2 <= 0 at the disks, eq 24 has no positive root"
             )
-        return self.solve_zeta(zeta, e, warm)
+        return self.solve_zeta(zeta, e, warm, sensitivities)
 
-    def solve_zeta(self, zeta, e, warm=True) -> CollocationState:
+    def solve_zeta(self, zeta, e, warm=True, sensitivities=True) -> CollocationState:
         """Displacement-controlled solve at zeta = x1/(2R), e = Phi*^2, with fallbacks.
 
-        Raises SlackMembraneError, ShapeFamilyEndError or NoPositiveRootError
-        at the domain's limits and ConvergenceError if the shape needs more
-        than N_MAX points; keeps the result as the next warm start.
+        Warm: chord iterations with the warm start's factorization first,
+        Newton if they do not converge fast. sensitivities=False leaves
+        dt_dzeta, dt_de (and the tangent) those of the factorization's
+        point, which is all the next predictor needs; True makes them exact
+        at the solution. Raises SlackMembraneError, ShapeFamilyEndError or
+        NoPositiveRootError at the domain's limits and ConvergenceError if
+        the shape needs more than N_MAX points; keeps the result as the
+        next warm start.
         """
         start = self._last if (warm and self._last is not None) else None
+        if start is not None and start.chord is not None:
+            st = col.chord(self.half, self.material, zeta, e, start, self.rtol)
+            if st is not None:
+                if sensitivities or st.rate > col.CHORD_REFRESH_RATE:
+                    st = col.refresh(self.half, self.material, st)
+                self.n_solves += 1
+                self._last = st
+                return st
         try:
             try:
                 st = self._solve_from(zeta, e, start)
@@ -392,6 +422,47 @@ class ShapeSolver:
             newton_iterations=st.iterations, state=st,
         )
 
+
+
+class StageSolves:
+    """The forces at a time step's stages, solved together by chord sweeps (:class:`~tubular_dea.collocation.ChordBatch`).
+
+    In SI units for :func:`tubular_dea.stepping.integrate`: ``force0`` is the
+    warm start's force (N), :meth:`sweep` takes the stages' end positions (m)
+    and voltages (V) and returns True (converged), False (go on) or None
+    (the integrator then takes the stages in turn, with their full error
+    handling), ``forces`` the stages' forces (N) after the last sweep.
+    :meth:`commit` makes the last point's shape the solver's warm start
+    (factorized again there when the chord contracted slowly).
+    """
+
+    def __init__(self, solver, batch):
+        p = solver.p
+        self.solver, self.batch = solver, batch
+        self._to_zeta = 0.5 / p.R
+        self._k_e = p.eps / (p.mu * p.H * p.H)
+        self._fs = solver._fs
+        self.force0 = batch.start.t * self._fs
+        self.forces = None
+
+    def sweep(self, x1s, phis):
+        zeta = np.array(x1s) * self._to_zeta
+        phi = np.array(phis)
+        e = self._k_e * phi * phi
+        if not (zeta.min() > 0.0 and e.max() < 1.0):
+            return None
+        done = self.batch.sweep(zeta, e)
+        if done is not None:
+            self.forces = (self.batch.t * self._fs).tolist()
+        return done
+
+    def commit(self):
+        solver, batch = self.solver, self.batch
+        st = batch.state(batch.Y.shape[1] - 1)
+        if batch.sweeps >= STAGE_REFRESH_SWEEPS and st.rate > col.CHORD_REFRESH_RATE:
+            st = col.refresh(solver.half, solver.material, st)
+        solver.n_solves += batch.Y.shape[1]
+        solver._last = st
 
 
 def track_lambda1_eq26(sol: ShapeSolution, params: Parameters, n_out: int = 400):

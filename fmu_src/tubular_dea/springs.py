@@ -181,6 +181,10 @@ class ExactSpring:
     def set_warm_start(self, state) -> None:
         self.solver.set_warm_start(state)
 
+    def stage_batch(self):
+        """A time step's stage forces solved together (:meth:`ShapeSolver.stage_batch`), or None."""
+        return self.solver.stage_batch()
+
     def force(self, x1: float, phi: float) -> float:
         try:
             return self.solver.force(x1, phi)

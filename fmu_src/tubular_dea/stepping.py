@@ -50,6 +50,8 @@ MAX_SUBSTEPS = 20_000  # in one communication step (about 1000 s of simulated ti
 FIRST_SUBSTEP = 1e-3  # s, when no sub-step size has been carried over yet
 MIN_SUBSTEP = 1e-14  # relative to max(1 s, h): accepted whatever its error
 VELOCITY_SCALE = 100.0  # 1/s: absolute velocity tolerance = tolerance * L * VELOCITY_SCALE (L per 10 ms)
+STAGE_SWEEPS = 8  # solving a sub-step's stages together: at most this many sweeps, then one at a time
+STAGE_X_TOL = 1e-13  # relative to L: the stages have settled when the last sweep moved them by less
 
 
 class PlantState(NamedTuple):
@@ -153,43 +155,60 @@ def integrate(model, x, v, phi0, h, u, F_ext, rtol, substep=None, fsal=None):
     else:
         k1v = acc(force(x, u + d0), v, F_ext)
     k1x = v
+    stages = getattr(model.spring, "stage_batch", None)  # the spring can solve a sub-step's stages at once
+    x_tol = STAGE_X_TOL * p.L
     n_reject = n_sub = 0
     while s < h:
         last = s + hs >= h * (1.0 - 1e-12)
         proposed = hs
         if last:
             hs = h - s
-        x2 = x + hs * _A21 * k1x
-        v2 = v + hs * _A21 * k1v
-        k2x = v2
-        k2v = acc(force(x2, u + d0 * exp(-(s + _C2 * hs) * inv_tau)), v2, F_ext)
-        x3 = x + hs * (_A31 * k1x + _A32 * k2x)
-        v3 = v + hs * (_A31 * k1v + _A32 * k2v)
-        k3x = v3
-        k3v = acc(force(x3, u + d0 * exp(-(s + _C3 * hs) * inv_tau)), v3, F_ext)
-        x4 = x + hs * (_A41 * k1x + _A42 * k2x + _A43 * k3x)
-        v4 = v + hs * (_A41 * k1v + _A42 * k2v + _A43 * k3v)
-        k4x = v4
-        k4v = acc(force(x4, u + d0 * exp(-(s + _C4 * hs) * inv_tau)), v4, F_ext)
-        x5 = x + hs * (_A51 * k1x + _A52 * k2x + _A53 * k3x + _A54 * k4x)
-        v5 = v + hs * (_A51 * k1v + _A52 * k2v + _A53 * k3v + _A54 * k4v)
-        k5x = v5
-        k5v = acc(force(x5, u + d0 * exp(-(s + _C5 * hs) * inv_tau)), v5, F_ext)
-        ph_end = u + d0 * exp(-(s + hs) * inv_tau)
-        x6 = x + hs * (_A61 * k1x + _A62 * k2x + _A63 * k3x + _A64 * k4x + _A65 * k5x)
-        v6 = v + hs * (_A61 * k1v + _A62 * k2v + _A63 * k3v + _A64 * k4v + _A65 * k5v)
-        k6x = v6
-        k6v = acc(force(x6, ph_end), v6, F_ext)
-        xn = x + hs * (_B1 * k1x + _B3 * k3x + _B4 * k4x + _B5 * k5x + _B6 * k6x)
-        vn = v + hs * (_B1 * k1v + _B3 * k3v + _B4 * k4v + _B5 * k5v + _B6 * k6v)
-        k7x = vn
-        k7v = acc(force(xn, ph_end), vn, F_ext)
-        ex = hs * (_E1 * k1x + _E3 * k3x + _E4 * k4x + _E5 * k5x + _E6 * k6x + _E7 * k7x)
-        ev = hs * (_E1 * k1v + _E3 * k3v + _E4 * k4v + _E5 * k5v + _E6 * k6v + _E7 * k7v)
+        out = None
+        if stages is not None:
+            batch = stages()  # None when the solver has no factorization to iterate with yet
+            if batch is not None:
+                ph_end = u + d0 * exp(-(s + hs) * inv_tau)
+                ph = (u + d0 * exp(-(s + _C2 * hs) * inv_tau), u + d0 * exp(-(s + _C3 * hs) * inv_tau),
+                      u + d0 * exp(-(s + _C4 * hs) * inv_tau), u + d0 * exp(-(s + _C5 * hs) * inv_tau),
+                      ph_end, ph_end)
+                out = _stages_together(batch, acc, x, v, k1v, hs, ph, F_ext, x_tol)
+        if out is not None:
+            xn, vn, k7v, ex, ev = out
+            k7x = vn
+        else:
+            x2 = x + hs * _A21 * k1x
+            v2 = v + hs * _A21 * k1v
+            k2x = v2
+            k2v = acc(force(x2, u + d0 * exp(-(s + _C2 * hs) * inv_tau)), v2, F_ext)
+            x3 = x + hs * (_A31 * k1x + _A32 * k2x)
+            v3 = v + hs * (_A31 * k1v + _A32 * k2v)
+            k3x = v3
+            k3v = acc(force(x3, u + d0 * exp(-(s + _C3 * hs) * inv_tau)), v3, F_ext)
+            x4 = x + hs * (_A41 * k1x + _A42 * k2x + _A43 * k3x)
+            v4 = v + hs * (_A41 * k1v + _A42 * k2v + _A43 * k3v)
+            k4x = v4
+            k4v = acc(force(x4, u + d0 * exp(-(s + _C4 * hs) * inv_tau)), v4, F_ext)
+            x5 = x + hs * (_A51 * k1x + _A52 * k2x + _A53 * k3x + _A54 * k4x)
+            v5 = v + hs * (_A51 * k1v + _A52 * k2v + _A53 * k3v + _A54 * k4v)
+            k5x = v5
+            k5v = acc(force(x5, u + d0 * exp(-(s + _C5 * hs) * inv_tau)), v5, F_ext)
+            ph_end = u + d0 * exp(-(s + hs) * inv_tau)
+            x6 = x + hs * (_A61 * k1x + _A62 * k2x + _A63 * k3x + _A64 * k4x + _A65 * k5x)
+            v6 = v + hs * (_A61 * k1v + _A62 * k2v + _A63 * k3v + _A64 * k4v + _A65 * k5v)
+            k6x = v6
+            k6v = acc(force(x6, ph_end), v6, F_ext)
+            xn = x + hs * (_B1 * k1x + _B3 * k3x + _B4 * k4x + _B5 * k5x + _B6 * k6x)
+            vn = v + hs * (_B1 * k1v + _B3 * k3v + _B4 * k4v + _B5 * k5v + _B6 * k6v)
+            k7x = vn
+            k7v = acc(force(xn, ph_end), vn, F_ext)
+            ex = hs * (_E1 * k1x + _E3 * k3x + _E4 * k4x + _E5 * k5x + _E6 * k6x + _E7 * k7x)
+            ev = hs * (_E1 * k1v + _E3 * k3v + _E4 * k4v + _E5 * k5v + _E6 * k6v + _E7 * k7v)
         sx = atol_x + rtol * max(abs(x), abs(xn))
         sv = atol_v + rtol * max(abs(v), abs(vn))
         err = math.sqrt(0.5 * ((ex / sx) ** 2 + (ev / sv) ** 2))
         if err <= 1.0 or hs <= MIN_SUBSTEP * max(1.0, h):
+            if out is not None:
+                batch.commit()  # the end state becomes the solver's warm start
             s = h if last else s + hs
             x, v = xn, vn
             k1x, k1v = k7x, k7v  # FSAL
@@ -209,3 +228,50 @@ def integrate(model, x, v, phi0, h, u, F_ext, rtol, substep=None, fsal=None):
     # k7 is the derivative at the new state for this membrane voltage and F_ext: reusable while
     # none of them changes (with the ideal source the membrane voltage is the next step's u).
     return x, v, phi, substep, (x, v, phi_m(phi, u), F_ext, k1v)
+
+
+def _stages_together(batch, acc, x, v, k1v, hs, ph, F_ext, x_tol):
+    """The Dormand-Prince stages of one sub-step with all six forces solved together (``batch``).
+
+    The stage states depend on the earlier stages' forces, so the forces are
+    iterated: from the warm start's force at every stage, each sweep places
+    the stages with the current forces and takes one chord iteration of all
+    six shapes there (:class:`tubular_dea.collocation.ChordBatch`). Done when
+    the shapes have converged and the stages moved by less than x_tol (m)
+    in the last sweep: a stage moves by about hs^2/m times the change of the
+    forces, so two or three sweeps settle both. Returns (xn, vn, k7v, ex,
+    ev) as :func:`integrate` uses them, or None if the batch cannot converge
+    (the caller takes the stages in turn).
+    """
+    F = [batch.force0] * 6
+    prev = None
+    for _ in range(STAGE_SWEEPS):
+        v2 = v + hs * _A21 * k1v
+        k2v = acc(F[0], v2, F_ext)
+        v3 = v + hs * (_A31 * k1v + _A32 * k2v)
+        k3v = acc(F[1], v3, F_ext)
+        v4 = v + hs * (_A41 * k1v + _A42 * k2v + _A43 * k3v)
+        k4v = acc(F[2], v4, F_ext)
+        v5 = v + hs * (_A51 * k1v + _A52 * k2v + _A53 * k3v + _A54 * k4v)
+        k5v = acc(F[3], v5, F_ext)
+        v6 = v + hs * (_A61 * k1v + _A62 * k2v + _A63 * k3v + _A64 * k4v + _A65 * k5v)
+        k6v = acc(F[4], v6, F_ext)
+        vn = v + hs * (_B1 * k1v + _B3 * k3v + _B4 * k4v + _B5 * k5v + _B6 * k6v)
+        k7v = acc(F[5], vn, F_ext)
+        # positions (k_ix = v_i)
+        xs = (x + hs * _A21 * v,
+              x + hs * (_A31 * v + _A32 * v2),
+              x + hs * (_A41 * v + _A42 * v2 + _A43 * v3),
+              x + hs * (_A51 * v + _A52 * v2 + _A53 * v3 + _A54 * v4),
+              x + hs * (_A61 * v + _A62 * v2 + _A63 * v3 + _A64 * v4 + _A65 * v5),
+              x + hs * (_B1 * v + _B3 * v3 + _B4 * v4 + _B5 * v5 + _B6 * v6))
+        if prev is not None and done and max(abs(a - b) for a, b in zip(xs, prev)) < x_tol:
+            ex = hs * (_E1 * v + _E3 * v3 + _E4 * v4 + _E5 * v5 + _E6 * v6 + _E7 * vn)
+            ev = hs * (_E1 * k1v + _E3 * k3v + _E4 * k4v + _E5 * k5v + _E6 * k6v + _E7 * k7v)
+            return xs[5], vn, k7v, ex, ev
+        done = batch.sweep(xs, ph)
+        if done is None:
+            return None
+        F = batch.forces
+        prev = xs
+    return None
