@@ -58,6 +58,15 @@ def stretch_vs_load(p, phis=(0.0, 6000.0), loads_gf=None):
 
 
 def pull_in_vs_load(p, loads_gf):
+    """The pull-in voltage against the load by continuation; on one BLAS thread (the solver's matrices are
+    small: a second thread only spins, and on a busy host it costs three times the time)."""
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(1, user_api="blas"):
+        return _pull_in_vs_load(p, loads_gf)
+
+
+def _pull_in_vs_load(p, loads_gf):
     solver = ShapeSolver(p, rtol=1e-8)
     start = 20.04
     up = [f for f in loads_gf if f >= start]
@@ -107,7 +116,7 @@ def run(preset_name="table3", out=OUT / "curves", quick=False):
     fig.savefig(out / "stretch_vs_load.png", dpi=120)
     plt.close(fig)
 
-    loads = [3, 5, 10, 50, 100, 200] if quick else [2, 3, 5, 7.5, 10, 15, 30, 50, 75, 100, 150, 200]
+    loads = [3, 5, 10, 50, 100, 200] if quick else [2, 3, 5, 7.5, 10, 15, 30, 50, 75, 100, 150, 200, 300]
     rows = pull_in_vs_load(p, loads)
     write_csv(out / "pull_in_vs_load.csv", ["load_gf", "phi_pull_V", "stretch_at_pull_in", "phi_pull_uniaxial_V"], rows)
     a = np.array(rows, dtype=float)

@@ -76,6 +76,8 @@ N_MAX = 240  # beyond it the shape is taken as singular
 N_GROWTH = 1.5  # degree growth while the tail is above the tolerance
 DEFAULT_RTOL = 1e-10
 STAGE_REFRESH_SWEEPS = 3
+CONTINUATION_ITER = 10  # Newton iterations of one continuation step (a small step converges in a few)
+CONTINUATION_MIN_STEP = 1e-3  # of the way: a shorter step that fails marks the end of the shapes
 
 
 @dataclass
@@ -358,12 +360,12 @@ class ShapeSolver:
                 zt = z0 + s_try * (z_to - z0)
                 et = e0 + s_try * (e_to - e0)
                 try:
-                    cur = self._newton(zt, et, col.predict(cur, zt, et))
+                    cur = col.newton(self.half, self.material, zt, et, col.predict(cur, zt, et), CONTINUATION_ITER)
                     s = s_try
                     ds = min(0.5, ds * 1.5)
                 except (NewtonFailure, ConvergenceError) as exc:
                     ds *= 0.5
-                    if ds < 1e-4:
+                    if ds < CONTINUATION_MIN_STEP:
                         raise self._classify_failure(zeta, e, exc, cur) from None
         return self._newton_adaptive(zeta, e, cur)
 
