@@ -96,10 +96,12 @@ def classify(solver, z, e, rise=None):
 
     A shape that needs more Chebyshev points than allowed is singular:
     below a known rising state that is the slack end, above it the end
-    of the family.
+    of the family. Once a rising state is known (the solver's warm start is
+    next to z) a failed Newton solve is taken as the end without the
+    continuation's walk towards it, which would cost twenty solves to say the same.
     """
     try:
-        st = solver.solve_zeta(z, e)
+        st = solver.solve_zeta(z, e, walk=rise is None)
     except SlackMembraneError:
         return "slack", None
     except ConvergenceError:

@@ -268,14 +268,16 @@ class ShapeSolver:
             )
         return self.solve_zeta(zeta, e, warm, sensitivities)
 
-    def solve_zeta(self, zeta, e, warm=True, sensitivities=True) -> CollocationState:
+    def solve_zeta(self, zeta, e, warm=True, sensitivities=True, walk=True) -> CollocationState:
         """Displacement-controlled solve at zeta = x1/(2R), e = Phi*^2, with fallbacks.
 
         Warm: chord iterations with the warm start's factorization first,
         Newton if they do not converge fast. sensitivities=False leaves
         dt_dzeta, dt_de (and the tangent) those of the factorization's
         point, which is all the next predictor needs; True makes them exact
-        at the solution. Raises SlackMembraneError, ShapeFamilyEndError or
+        at the solution. walk=False: no continuation (nor cold retry) when
+        Newton from the warm start fails, for searches that probe next to a
+        known shape, where a failure means the family has ended there. Raises SlackMembraneError, ShapeFamilyEndError or
         NoPositiveRootError at the domain's limits and ConvergenceError if
         the shape needs more than N_MAX points; keeps the result as the
         next warm start.
@@ -291,9 +293,9 @@ class ShapeSolver:
                 return st
         try:
             try:
-                st = self._solve_from(zeta, e, start)
+                st = self._solve_from(zeta, e, start) if walk or start is None else self._newton_adaptive(zeta, e, start)
             except (ConvergenceError, ShapeFamilyEndError, SlackMembraneError, NewtonFailure):
-                far = start is not None and (abs(start.e - e) > 0.02 or abs(start.zeta / zeta - 1.0) > 0.05)
+                far = walk and start is not None and (abs(start.e - e) > 0.02 or abs(start.zeta / zeta - 1.0) > 0.05)
                 if not far:
                     raise
                 # A distant warm start can lead Newton or the path to another branch
