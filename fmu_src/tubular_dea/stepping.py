@@ -12,7 +12,10 @@ hold, as in co-simulation):
   mixed absolute/relative error (tolerance ``tolerance``), as many sub-steps
   as the step needs; the last accepted sub-step size is carried over to the
   next step, and the last stage is reused as the next step's first while
-  the state and the force input are unchanged (FSAL).
+  the state and the force input are unchanged (FSAL). A spring that can
+  solve several shapes at once (the exact shape, ``stage_batch``) gets a
+  sub-step's six stages together (:func:`_stages_together`); the stages in
+  turn, one force call each, stay the fallback and every other spring's path.
 
 A step the physics cannot take raises (DomainError, ConvergenceError, or
 StepInputError for a bad input) and leaves the state as it was.
