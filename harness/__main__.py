@@ -32,13 +32,20 @@ def _parser():
     sc.add_argument("--duration", type=float, help="override the scene's duration (s)")
     sb = sub.add_parser("scene-bench", help="wall time per simulated second of each shipped scene and effect")
     sb.add_argument("--quick", action="store_true")
+    _sweep_args(sb, default="serial")
     bb = sub.add_parser("bench", help="performance: cost per step against an empty FMU, start-up, real-time factor")
     bb.add_argument("--json", action="store_true")
     bb.add_argument("--quick", action="store_true")
     bb.add_argument("--fmu", choices=["native", "python"], help="measure only that FMU's keys (default: both)")
     ac = sub.add_parser("accuracy", help="work-precision study: error against wall time per simulated second")
     ac.add_argument("--quick", action="store_true", help="reduced sweep (under two minutes)")
-    ac.add_argument("--jobs", type=int, default=2, help="parallel processes")
+    _sweep_args(ac)
+    mc = sub.add_parser("montecarlo", help="robustness of the demo's controllers over the parameters' spread")
+    mc.add_argument("--samples", type=int, help="parameter sets (default: harness/montecarlo.toml)")
+    mc.add_argument("--seed", type=int, help="random seed (default: harness/montecarlo.toml)")
+    mc.add_argument("--quick", action="store_true", help="8 samples, 2 s step and 10 s sine loops")
+    mc.add_argument("--config", help="settings file (default harness/montecarlo.toml)")
+    _sweep_args(mc)
     ho = sub.add_parser("hosts", help="each FMU in every host (fmpy, libcosim, ecos), a fresh process per run")
     ho.add_argument("--runs", type=int, default=50, help="runs per host and FMU")
     ho.add_argument("--json", action="store_true")
@@ -56,6 +63,13 @@ def _parser():
     d.add_argument("--fmu", choices=["native", "python"], default="native",
                    help="the FMU of the loops: native where it has the shape model (default), or the Python FMI 2.0")
     return ap
+
+
+def _sweep_args(p, default=None):
+    p.add_argument("--scheduler", default=default,
+                   help="dask scheduler address tcp://HOST:PORT, or 'serial' (this process); default: "
+                        + ("serial" if default == "serial" else "a LocalCluster on this machine"))
+    p.add_argument("--workers", type=int, help="LocalCluster worker processes (default: one per core)")
 
 
 def main(argv=None):
@@ -97,7 +111,7 @@ def main(argv=None):
         from . import scenes
 
         ensure_fmus()
-        scenes.print_bench(scenes.bench(quick=args.quick))
+        scenes.print_bench(scenes.bench(quick=args.quick, scheduler=args.scheduler, workers=args.workers))
     elif args.cmd == "bench":
         from . import bench
 
@@ -105,7 +119,17 @@ def main(argv=None):
     elif args.cmd == "accuracy":
         from . import accuracy
 
-        accuracy.run(quick=args.quick, jobs=args.jobs)
+        accuracy.run(quick=args.quick, scheduler=args.scheduler, workers=args.workers)
+    elif args.cmd == "montecarlo":
+        from . import montecarlo, sweep
+
+        try:
+            _, summary = montecarlo.run(args.samples, args.seed, args.scheduler, args.workers, args.quick,
+                                        config=args.config or montecarlo.CONFIG)
+        except (sweep.SweepError, ValueError) as exc:
+            print(f"montecarlo: {exc}", file=sys.stderr)
+            return 2
+        montecarlo.print_summary(summary)
     elif args.cmd == "hosts":
         from . import hosts
 

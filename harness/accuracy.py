@@ -1,6 +1,6 @@
 """What accuracy costs in time: a work-precision study of the FMU (issue 7).
 
-    python -m harness accuracy [--quick] [--jobs 2]
+    python -m harness accuracy [--quick] [--scheduler ADDR|serial] [--workers K]
 
 Scenes (each through the FMUs, x1 sampled at 1 ms where the step allows):
 
@@ -20,21 +20,19 @@ sample time is part of the controller), and model exchange with fmpy's CVode
 at several tolerances (open loop). Errors are against the reference on the
 common samples: the maximum, the RMS and the final value of |x1 - x1_ref|;
 the cost is the wall time per simulated second (median of repeated runs in
-one process). Writes out/accuracy/points.csv and one log-log plot per scene
-with the Pareto front marked.
+one process). The runs are cases of :func:`harness.sweep.run` (a LocalCluster
+by default, one worker per core). Writes out/accuracy/points.csv and one
+log-log plot per scene with the Pareto front marked.
 """
 from __future__ import annotations
 
 import math
 import statistics
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
-
 import numpy as np
 
 from .common import FMU_PATHS, OUT, U_BIAS, ensure_fmus, pyplot, write_csv
 
-FMI2, FMI3 = FMU_PATHS["fmi2"], FMU_PATHS["fmi3"]
 REF = dict(shape_model="exact", shape_rtol=1e-12, cs_tolerance=1e-12)
 REF_CHECK = dict(shape_model="exact", shape_rtol=1e-11, cs_tolerance=1e-11)
 
@@ -65,7 +63,7 @@ def settings(quick):
     return out
 
 
-def _run_cs(scene, params, h):
+def _run_cs(scene, params, h, fmi2):
     from .runner import CoSimFMU
 
     n = int(round(scene["duration"] / h))
@@ -73,7 +71,7 @@ def _run_cs(scene, params, h):
     if scene["kind"] == "open":
         u = scene["u"]
         xs = []
-        with CoSimFMU(FMI2, params, {"u": u(0.0)}) as f:
+        with CoSimFMU(fmi2, params, {"u": u(0.0)}) as f:
             t0 = time.perf_counter()
             for k in range(n):
                 if k % every == 0 or h > 1e-3:
@@ -89,14 +87,14 @@ def _run_cs(scene, params, h):
 
     make, info = design("cylinder")  # the same controller for every setting
     exp = Experiment("closed 1 Hz", "sine", scene["duration"], 1e-4, 1.0, noise_std=0.0)
-    with CoSimFMU(FMI2, params, {"u": U_BIAS}) as f:
+    with CoSimFMU(fmi2, params, {"u": U_BIAS}) as f:
         t0 = time.perf_counter()
         res = run(f, make("fast")["PI spec FMU"], exp, info["x_op_m"], U_BIAS)
         wall = time.perf_counter() - t0
     return res.t, res.y, wall
 
 
-def _run_me(scene, params):
+def _run_me(scene, params, fmi3):
     from fmpy import simulate_fmu
 
     if scene["kind"] != "open":
@@ -106,23 +104,20 @@ def _run_me(scene, params):
     sig = np.array([(t, scene["u"](t)) for t in ts], dtype=[("time", float), ("u", float)])
     p = {k: v for k, v in params.items() if k != "me_rtol"}
     t0 = time.perf_counter()
-    res = simulate_fmu(str(FMI3), fmi_type="ModelExchange", solver="CVode", stop_time=d, output_interval=1e-3,
+    res = simulate_fmu(str(fmi3), fmi_type="ModelExchange", solver="CVode", stop_time=d, output_interval=1e-3,
                        relative_tolerance=params["me_rtol"], input=sig, start_values={**p, "u": sig["u"][0]},
                        output=["x1"])
     wall = time.perf_counter() - t0
     return res["time"], res["x1"], wall
 
 
-def evaluate(job):
-    """One (scene, setting) in a worker: (scene, setting, t, x1, median wall per simulated second)."""
-    import warnings
-
-    warnings.simplefilter("ignore")  # python-control's deprecation and conditioning notes, per run
+def evaluate(job, fmus):
+    """One (scene, setting), a sweep task: (scene, setting, t, x1, median wall per simulated second)."""
     scene_name, setting_name, params, h, mode, quick, repeats = job
     scene = scenes(quick)[scene_name]
     walls = []
     for _ in range(repeats):
-        out = _run_me(scene, params) if mode == "me" else _run_cs(scene, params, h)
+        out = _run_me(scene, params, fmus["fmi3"]) if mode == "me" else _run_cs(scene, params, h, fmus["fmi2"])
         if out is None:
             return None
         t, x, wall = out
@@ -147,8 +142,8 @@ def pareto(points):
     return front
 
 
-def run(quick=False, jobs=2, out=OUT / "accuracy"):
-    from tqdm import tqdm
+def run(quick=False, scheduler=None, workers=None, out=OUT / "accuracy"):
+    from . import sweep
 
     ensure_fmus()
     out.mkdir(parents=True, exist_ok=True)
@@ -158,12 +153,11 @@ def run(quick=False, jobs=2, out=OUT / "accuracy"):
                  for s in names for name, params, h, mode in settings(quick)
                  if not (scenes(quick)[s]["kind"] == "closed" and (mode == "me" or h != 1e-3))]
     results = {}
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
-        futures = [pool.submit(evaluate, j) for j in ref_jobs + jobs_list]
-        for fut in tqdm(as_completed(futures), total=len(futures), desc="accuracy sweep"):
-            r = fut.result()
-            if r is not None:
-                results[(r[0], r[1])] = r
+    fmus = {"fmi2": FMU_PATHS["fmi2"], "fmi3": FMU_PATHS["fmi3"]}
+    for r in sweep.run(evaluate, ref_jobs + jobs_list, scheduler=scheduler, files=fmus, desc="accuracy sweep",
+                       workers=workers):
+        if r is not None:
+            results[(r[0], r[1])] = r
     rows = []
     for s in names:
         _, _, _, t_ref, x_ref, cost_ref = results[(s, "reference")]

@@ -126,13 +126,16 @@ class Scene:
     def closed_loop(self) -> bool:
         return self.values["control"]["controllers"] is not None
 
-    def fmu_path(self):
+    def fmu_path(self, fmus=None):
         """auto (the default): the native FMU where it has what the scene needs (its shape model; r_min
         and the exact solver's continuation past the surrogate's table are the Python FMUs'), else the
-        Python FMI 2.0 FMU."""
+        Python FMI 2.0 FMU. ``fmus``: where the FMUs are, by FMU_PATHS's names (a sweep's worker)."""
         if self["fmu"] == "auto":
-            return fmu_for(self["plant.shape_model"], "python" if "r_min" in self["record.outputs"] else "native")
-        return FMU_PATHS[self["fmu"]]
+            path = fmu_for(self["plant.shape_model"], "python" if "r_min" in self["record.outputs"] else "native")
+            key = next(k for k, v in FMU_PATHS.items() if v == path)
+        else:
+            key = self["fmu"]
+        return (fmus or FMU_PATHS)[key]
 
     def experiment(self) -> Experiment:
         """The closed-loop experiment this scene describes (reference, taps, sensor noise)."""
@@ -237,7 +240,7 @@ def paper_experiments(quick=False):
     return out
 
 
-def run_open_loop(scene: Scene, out=None, progress=None):
+def run_open_loop(scene: Scene, out=None, progress=None, fmus=None):
     """Run an open-loop scene; returns (summary dict, recorded arrays)."""
     from .runner import CoSimFMU, StepDiscarded
 
@@ -250,7 +253,7 @@ def run_open_loop(scene: Scene, out=None, progress=None):
     rows = np.full((n + 1, len(outputs) + 3), np.nan)
     status = "ok"
     t0 = time.perf_counter()
-    with CoSimFMU(scene.fmu_path(), scene.fmu_parameters(), {"u": drive(0.0)}) as fmu:
+    with CoSimFMU(scene.fmu_path(fmus), scene.fmu_parameters(), {"u": drive(0.0)}) as fmu:
         k_end = n
         for k in range(n + 1):
             t = k * h
@@ -279,7 +282,7 @@ def run_open_loop(scene: Scene, out=None, progress=None):
     return summary, rows
 
 
-def run_closed_loop(scene: Scene, out=None):
+def run_closed_loop(scene: Scene, out=None, fmus=None):
     """Run a closed-loop scene for each of its controllers; returns a list of summaries."""
     from .closed_loop import run
     from .runner import CoSimFMU
@@ -294,7 +297,7 @@ def run_closed_loop(scene: Scene, out=None):
     summaries = []
     for name in scene["control.controllers"]:
         t0 = time.perf_counter()
-        with CoSimFMU(scene.fmu_path(), scene.fmu_parameters(), {"u": u0}) as fmu:
+        with CoSimFMU(scene.fmu_path(fmus), scene.fmu_parameters(), {"u": u0}) as fmu:
             res = run(fmu, ctrls[name], exp, info["x_op_m"], u0, ts=scene["step"])
             n_solves = fmu.get_int("n_shape_solves")
         wall = time.perf_counter() - t0
@@ -308,11 +311,11 @@ def run_closed_loop(scene: Scene, out=None):
     return summaries
 
 
-def run_scene(scene: Scene, out=OUT / "scenes"):
+def run_scene(scene: Scene, out=OUT / "scenes", fmus=None):
     out.mkdir(parents=True, exist_ok=True)
     if scene.closed_loop:
-        return run_closed_loop(scene, out)
-    return [run_open_loop(scene, out)[0]]
+        return run_closed_loop(scene, out, fmus)
+    return [run_open_loop(scene, out, fmus=fmus)[0]]
 
 
 def _fname(name):
@@ -330,25 +333,46 @@ EFFECT_OFF = {
 }
 
 
-def bench(quick=False, scenes=None):
-    """Wall time per simulated second of each scene, and of the same scene with one effect off."""
-    rows = []
+def bench(quick=False, scenes=None, scheduler="serial", workers=None):
+    """Wall time per simulated second of each scene, and of the same scene with one effect off.
+
+    Every (scene, effect) run is a case of :func:`harness.sweep.run` (``scheduler``: "serial", the
+    default, times them one after the other in this process, where they do not compete for the cores).
+    """
+    from . import sweep
+
+    cases = []
     for scene in scenes or shipped():
         limit = 2.0 if quick else 10.0
         sc = scene.with_changes(duration=min(scene["duration"], limit))
         if sc.closed_loop:
             sc = sc.with_changes(**{"control.controllers": sc["control.controllers"][:1]})
-        base = run_scene(sc, out=OUT / "scenes" / "bench")[0]["seconds_per_simulated_second"]
-        row = {"scene": scene.name, "s_per_s": base}
+        cases.append((scene.name, None, sc))
         for effect, change in EFFECT_OFF.items():
             key, value = next(iter(change.items()))
-            if sc[key] == value:
-                row[effect] = None  # already off in this scene
-                continue
-            off = run_scene(sc.with_changes(**change), out=OUT / "scenes" / "bench")[0]
-            row[effect] = base - off["seconds_per_simulated_second"]
-        rows.append(row)
-    return rows
+            if sc[key] != value:  # else already off in this scene
+                cases.append((scene.name, effect, sc.with_changes(**change)))
+    costs = sweep.run(_bench_case, cases, scheduler=scheduler, files=FMU_PATHS, desc="scene bench", workers=workers)
+    rows = {}
+    for (name, effect, _), cost in zip(cases, costs):
+        row = rows.setdefault(name, {"scene": name, **{e: None for e in EFFECT_OFF}})
+        if effect is None:
+            row["s_per_s"] = cost
+        else:
+            row[effect] = cost
+    for row in rows.values():
+        for e in EFFECT_OFF:
+            if row[e] is not None:
+                row[e] = row["s_per_s"] - row[e]  # what the effect costs: s/s saved when it is off
+    return list(rows.values())
+
+
+def _bench_case(case, fmus):
+    """One scene of the benchmark (a sweep task): its wall seconds per simulated second."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        return run_scene(case[2], out=Path(tmp), fmus=fmus)[0]["seconds_per_simulated_second"]
 
 
 def print_bench(rows):
