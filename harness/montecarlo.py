@@ -138,6 +138,14 @@ def _freq(sys):
 
 def small_gain_columns(rows, samples, nominal, cfg):
     """Section 4.2 for every row: ||M dG||inf and whether |dG| <= |dG_b| (dG_b of the paper) everywhere."""
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # python-control's deprecation and conditioning notes
+        _small_gain_columns(rows, samples, nominal, cfg)
+
+
+def _small_gain_columns(rows, samples, nominal, cfg):
     import control as ct
 
     from . import controllers as C

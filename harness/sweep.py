@@ -34,20 +34,20 @@ class SweepError(RuntimeError):
 
 
 def _blobs(files):
-    """{name: (sha256, bytes)} of the files a task needs."""
+    """{name: (sha256, file name, bytes)} of the files a task needs."""
     out = {}
     for name, path in (files or {}).items():
         data = Path(path).read_bytes()
-        out[name] = (hashlib.sha256(data).hexdigest(), data)
+        out[name] = (hashlib.sha256(data).hexdigest(), Path(path).name, data)
     return out
 
 
 def _materialize(blobs):
-    """The files of ``blobs`` on this worker's disk, written once per content: {name: Path}."""
+    """The files of ``blobs`` on this worker's disk (their own names), written once per content: {name: Path}."""
     root = Path(tempfile.gettempdir()) / f"tubular_dea_sweep_{os.getuid()}"
     paths = {}
-    for name, (sha, data) in blobs.items():
-        path = root / sha / name
+    for name, (sha, fname, data) in blobs.items():
+        path = root / sha / fname
         if not path.exists():
             path.parent.mkdir(parents=True, exist_ok=True)
             tmp = path.with_suffix(f".{os.getpid()}.part")
