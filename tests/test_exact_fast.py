@@ -136,3 +136,19 @@ def test_a_restored_warm_start_rebuilds_the_factorization_to_the_bit():
     b = [other.force(x1 * (1.0 + 1e-4 * k), 3000.0 + k) for k in range(4)]
     assert a == b
     assert not math.isnan(a[-1])
+
+
+def test_a_stage_through_the_top_disk_is_contact_not_a_bad_argument():
+    """The disk thrown up through the slack membrane: a Dormand-Prince stage reaches x1 <= 0. The exact
+    spring says ContactError (the FMU's Discard, state kept), as the final-state check does, not
+    ValueError (which the FMU reported as an internal error)."""
+    from tubular_dea.dynamics import DynamicModel
+    from tubular_dea.errors import ContactError
+    from tubular_dea.stepping import Plant
+
+    model = DynamicModel(P, "exact")
+    plant = Plant(model, 0.3 * P.L, v=-50.0, phi=0.0)
+    before = plant.snapshot()
+    with pytest.raises(ContactError, match="top disk"):
+        plant.step(1e-3, 0.0)
+    assert plant.snapshot() == before

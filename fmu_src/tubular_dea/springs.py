@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 
 from .closed_form import cylinder_stretch_dimensionless, uniaxial_force_dimensionless, uniaxial_limit
-from .errors import NoPositiveRootError, PullInError, SlackMembraneError
+from .errors import ContactError, NoPositiveRootError, PullInError, SlackMembraneError
 from .params import Parameters
 from .shape import ShapeSolver
 
@@ -31,6 +31,13 @@ def _check_static(e: float, F: float, phi: float) -> None:
         raise NoPositiveRootError(f"phi = {phi:.6g} V: A = 1 - Phi*^2 <= 0, eq 24 has no positive root")
     if F <= 0.0:
         raise SlackMembraneError(f"load {F:.6g} N is not positive: the membrane would be slack")
+
+
+def _check_contact(x1: float) -> None:
+    """A state with the bottom disk at or through the top disk: the model's domain ends (not a bad argument)."""
+    if x1 <= 0.0:
+        raise ContactError(f"x1 = {x1:.6g} m: the bottom disk would reach the top disk (x1 <= 0), "
+                           "the model has no contact")
 
 
 def central_gradient(force, x1, phi, voltage_scale, h=1e-7):
@@ -186,12 +193,14 @@ class ExactSpring:
         return self.solver.stage_batch()
 
     def force(self, x1: float, phi: float) -> float:
+        _check_contact(x1)
         try:
             return self.solver.force(x1, phi)
         except SlackMembraneError:
             return 0.0
 
     def force_and_gradient(self, x1: float, phi: float):
+        _check_contact(x1)
         try:
             return self.solver.force_and_gradient(x1, phi)
         except SlackMembraneError:
