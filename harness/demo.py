@@ -12,6 +12,7 @@ import numpy as np
 from . import controllers as C
 from . import experiments as E
 from .common import FMU_PATHS, OUT, ROOT, fmu_for
+from .design import FF_NAMES
 
 
 def hinf_on_paper_plant():
@@ -50,6 +51,15 @@ def run(quick=False, fmu="native"):
                             controllers=["PID eq40", "Hinf FMU", "PI spec FMU"])
     records += rs
     results += ress
+    # Two-degree-of-freedom tracking (issue 17): the feedforward from the FMU's own static equilibria and
+    # linearization, plus eq 40 or the H-infinity feedback, on the same full-shape experiments.
+    rf, resf, _ = E.run_all(fmu_for("surrogate", fmu), "surrogate", quick=True, controllers=list(FF_NAMES))
+    records += rf
+    results += resf
+    # Large strokes: the PI tuned at 2 kV against the PI scheduled over voltages (scene files stroke_*.toml).
+    from . import schedule
+
+    records += schedule.run_scenes()
     # The full shape on the step (the exact solver at every call: slow, so one short experiment).
     rx, resx, info_x = E.run_all(FMU_PATHS["fmi2"], "exact", quick=True, controllers=["PI spec FMU", "Hinf FMU"],
                                  only=lambda e: e.name == "step")

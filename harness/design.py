@@ -16,6 +16,28 @@ from .common import U_BIAS, U_MAX, U_MIN, core_model
 
 #: The demo's controllers (see harness.experiments for what each is).
 CONTROLLER_NAMES = ("PID eq40", "PID eq40 x perf", "Hinf eq44", "Hinf eq44 x perf", "Hinf FMU", "PI spec FMU")
+#: Two-degree-of-freedom variants (issue 17): a feedforward from the FMU's own model plus eq 40 / Hinf FMU.
+FF_NAMES = ("PID eq40 + FF", "Hinf FMU + FF")
+#: Large strokes (issue 17): the PI tuned to the specification at 2 kV, and the one scheduled over voltages.
+SCHEDULE_NAMES = ("PI spec 2 kV (fixed)", "PI spec scheduled")
+ALL_CONTROLLERS = CONTROLLER_NAMES + FF_NAMES + SCHEDULE_NAMES
+
+
+def controllers_for(make, speed, info, fmu_path, params=None, names=None, bias=U_BIAS):
+    """{name: controller} for ``names`` (default: the six of CONTROLLER_NAMES). The FF_NAMES ones are built
+    from the FMU at ``fmu_path`` (its static equilibria) and ``info``'s linearization, the SCHEDULE_NAMES
+    ones from the FMU's shape model at several voltages, biased at ``bias`` (the run's initial voltage)."""
+    names = list(names or CONTROLLER_NAMES)
+    out = {k: v for k, v in make(speed).items() if k in names}
+    if any(n in FF_NAMES for n in names):
+        from . import feedforward
+
+        out.update({k: v for k, v in feedforward.for_design(fmu_path, info, params).items() if k in names})
+    if any(n in SCHEDULE_NAMES for n in names):
+        from . import schedule
+
+        out.update(schedule.controllers(fmu_path, params, bias))
+    return {n: out[n] for n in names}
 
 
 def design(shape_model="cylinder", params=TABLE3):

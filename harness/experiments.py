@@ -22,6 +22,7 @@ the summary records (also written to out/summary.json by the demo).
 from __future__ import annotations
 
 import json
+import math
 import time
 from pathlib import Path
 
@@ -34,7 +35,7 @@ from tubular_dea import Linearization
 from . import controllers as C
 from .closed_loop import run
 from .common import OUT, U_BIAS, pyplot, write_csv
-from .design import design
+from .design import controllers_for, design
 from .runner import CoSimFMU
 from .scenes import paper_experiments
 
@@ -78,8 +79,8 @@ def run_all(fmu_path, shape_model="cylinder", quick=False, out=OUT / "experiment
     total = sum(int(round(e.t_end / 1e-3)) for e, _ in exps) * len(controllers or make("fast"))
     with tqdm(total=total, desc=f"closed loops ({shape_model})", unit="step", unit_scale=True) as bar:
         for exp, speed in exps:
-            ctrls = make(speed)
-            for cname in controllers or ctrls:
+            ctrls = controllers_for(make, speed, info, fmu_path, {"shape_model": shape_model}, controllers)
+            for cname in ctrls:
                 ctrl = ctrls[cname]
                 with CoSimFMU(fmu_path, {"shape_model": shape_model}, {"u": U_BIAS}) as plant:
                     t0 = time.perf_counter()
@@ -91,11 +92,27 @@ def run_all(fmu_path, shape_model="cylinder", quick=False, out=OUT / "experiment
                            reference_amplitude_m=exp.amplitude, disturbance=bool(exp.taps),
                            noise_std_m=exp.noise_std, status=res.status, duration_s=float(res.t[-1] + 1e-3),
                            wall_s=wall, fmu=Path(fmu_path).name, **res.metrics())
+                if exp.kind == "step":
+                    rec.update(step_metrics(res, exp, x_op))
+                if getattr(ctrl, "inverse", None) is not None:  # a 2-DOF run says what it clipped
+                    rec.update(reference_clipped=ctrl.inverse.clipped, amplifier_saturated=ctrl.saturated)
                 records.append(rec)
                 fname = f"{exp.name}__{cname}__{shape_model}".replace(" ", "_").replace("+", "_")
                 write_csv(out / "signals" / f"{fname}.csv", ["t_s", "r_m", "y_m", "u_V", "F_ext_N"],
                           zip(res.t, res.r, res.y, res.u, res.F_ext))
     return records, results, info
+
+
+def step_metrics(res, exp, x_op, band=0.02):
+    """Settling time (s after the step, to within ``band`` of the step's size, for good) and overshoot
+    (fraction of the step's size) of a step experiment's true position."""
+    t, y = res.t, res.y
+    after = t >= exp.step_time
+    dev = (y[after] - x_op) / exp.amplitude  # 0 before the step, 1 at the target
+    outside = np.nonzero(np.abs(dev - 1.0) > band)[0]
+    settled = len(outside) == 0 or outside[-1] < len(dev) - 1
+    settling = (t[after][outside[-1] + 1] - exp.step_time if len(outside) else 0.0) if settled else math.nan
+    return dict(settling_s=float(settling), overshoot=float(max(0.0, dev.max() - 1.0)))
 
 
 def plot(results, records, out=OUT / "experiments"):

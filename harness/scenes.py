@@ -36,7 +36,7 @@ from tubular_dea import ELECTRICAL_MODELS, SHAPE_MODELS
 
 from .closed_loop import Experiment
 from .common import FMU_PATHS, OUT, U_BIAS, fmu_for, write_csv
-from .design import CONTROLLER_NAMES, design
+from .design import ALL_CONTROLLERS, SCHEDULE_NAMES, controllers_for, design
 
 SCENES_DIR = Path(__file__).resolve().parent / "scenes"
 OUTPUTS = ("x1", "v", "phi", "F_el", "stretch", "r_min", "n_shape_solves")
@@ -87,8 +87,8 @@ SCHEMA = {
         "rate": (0.0, _finite, "a finite ramp rate in V/s"),
     },
     "control": {
-        "controllers": (None, lambda x: isinstance(x, list) and x and all(c in CONTROLLER_NAMES for c in x),
-                        "a non-empty list from " + ", ".join(CONTROLLER_NAMES)),
+        "controllers": (None, lambda x: isinstance(x, list) and x and all(c in ALL_CONTROLLERS for c in x),
+                        "a non-empty list from " + ", ".join(ALL_CONTROLLERS)),
         "speed": ("fast", lambda x: x in ("slow", "fast"), "slow or fast"),
         "reference": ("step", lambda x: x in ("sine", "step"), "sine or step"),
         "amplitude": (1e-4, _finite, "a finite amplitude in m"),
@@ -287,24 +287,37 @@ def run_closed_loop(scene: Scene, out=None, fmus=None):
     from .closed_loop import run
     from .runner import CoSimFMU
 
+    from .experiments import step_metrics
+
     shape = scene["plant.shape_model"]
     make, info = design(shape)
-    ctrls = make(scene["control.speed"])
-    exp = scene.experiment()
+    names = scene["control.controllers"]
     u0 = scene["input.u0"]
-    if u0 != U_BIAS:
-        raise SceneError(f"input.u0 = {u0!r}: closed-loop scenes use the designs' bias {U_BIAS} V")
+    scheduled_only = all(n in SCHEDULE_NAMES for n in names)
+    if u0 != U_BIAS and not scheduled_only:
+        raise SceneError(f"input.u0 = {u0!r}: closed-loop scenes use the designs' bias {U_BIAS} V (only the "
+                         f"controllers {', '.join(SCHEDULE_NAMES)} take another)")
+    ctrls = controllers_for(make, scene["control.speed"], info, scene.fmu_path(fmus), scene.fmu_parameters(),
+                            names, bias=u0)
+    exp = scene.experiment()
     summaries = []
-    for name in scene["control.controllers"]:
+    for name in names:
         t0 = time.perf_counter()
         with CoSimFMU(scene.fmu_path(fmus), scene.fmu_parameters(), {"u": u0}) as fmu:
-            res = run(fmu, ctrls[name], exp, info["x_op_m"], u0, ts=scene["step"])
+            # the reference about the design's operating point, or, biased elsewhere, the rest position there
+            x_op = fmu.get("x1") if scheduled_only else info["x_op_m"]
+            res = run(fmu, ctrls[name], exp, x_op, u0, ts=scene["step"])
             n_solves = fmu.get_int("n_shape_solves")
         wall = time.perf_counter() - t0
+        extra = step_metrics(res, exp, x_op) if exp.kind == "step" else {}
+        inverse = getattr(ctrls[name], "inverse", None)
+        if inverse is not None:  # a controller with the static inverse says how often it clipped the reference
+            extra["reference_clipped"] = inverse.clipped
         summaries.append(dict(scene=scene.name, mode="closed loop", controller=name, status=res.status,
                               simulated_s=float(res.t[-1] + scene["step"]), wall_s=wall,
                               seconds_per_simulated_second=wall / float(res.t[-1] + scene["step"]),
-                              n_shape_solves=n_solves, shape_model=shape, **res.metrics()))
+                              n_shape_solves=n_solves, shape_model=shape, reference_amplitude_m=exp.amplitude,
+                              **res.metrics(), **extra))
         if out is not None:
             write_csv(Path(out) / f"{_fname(scene.name + '__' + name)}.csv", ["t_s", "r_m", "y_m", "u_V", "F_ext_N"],
                       zip(res.t, res.r, res.y, res.u, res.F_ext))
