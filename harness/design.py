@@ -40,11 +40,22 @@ def controllers_for(make, speed, info, fmu_path, params=None, names=None, bias=U
     return {n: out[n] for n in names}
 
 
-def design(shape_model="cylinder", params=TABLE3):
-    """Controllers for the operating point; returns (controllers dict factory, info dict)."""
-    dm = core_model(shape_model, params)
-    x_op = dm.equilibrium(U_BIAS)
-    lin = dm.jacobian(x_op, U_BIAS)
+def design(shape_model="cylinder", params=TABLE3, fmu=None):
+    """Controllers for the operating point; returns (controllers dict factory, info dict).
+
+    ``fmu``: linearize that FMU itself at the operating point (pulse responses through its
+    co-simulation interface, as ``python -m harness design`` does: the demo's designs), else the
+    physics core (the same to 1e-7).
+    """
+    if fmu is not None:
+        from .linearize import linearize_co_simulation
+
+        lin, x0, _ = linearize_co_simulation(fmu, U_BIAS, shape_model=shape_model)
+        x_op = float(x0[0])
+    else:
+        dm = core_model(shape_model, params)
+        x_op = dm.equilibrium(U_BIAS)
+        lin = dm.jacobian(x_op, U_BIAS)
     G_fmu = C.plant_from_linearization(lin)  # mm/V
     G_paper = C.paper_plant()
     _, K_red, g_opt, g_used = C.hinf_mixsyn(G_fmu)

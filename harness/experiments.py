@@ -70,7 +70,7 @@ def run_all(fmu_path, shape_model="cylinder", quick=False, out=OUT / "experiment
             only=None):
     out.mkdir(parents=True, exist_ok=True)
     (out / "signals").mkdir(exist_ok=True)
-    make, info = design(shape_model)
+    make, info = design(shape_model, fmu=fmu_path)  # designed on the FMU itself (harness design's method)
     x_op = info["x_op_m"]
     records, results = [], []
     exps = paper_experiments(quick)
