@@ -97,10 +97,10 @@ def run(plant, controller, exp: Experiment, x_op, u_bias, ts=1e-3, progress=None
     noise = (rng.normal(0.0, exp.noise_std, n) if exp.noise_std > 0 else np.zeros(n)).tolist()
     t = (np.arange(n) * ts).tolist()
     r, y, u, F = [], [], [], []
-    if hasattr(controller, "track"):  # a 2-DOF controller: the reference ahead, the measurement
+    track = getattr(controller, "track", None)  # a reference-aware controller: (t, measured position) -> u
+    if track is not None:
         controller.prepare(lambda t: exp.reference(t, x_op), x_op)
     controller.reset()
-    track = getattr(controller, "track", None)
     status = "ok"
     limit = 50.0 * max(exp.amplitude, 1e-6)
     ref, force = exp.reference, exp.force

@@ -15,9 +15,14 @@ FMU_PATHS = {"fmi2": DIST / "TubularDEA.fmu", "fmi3": DIST / "TubularDEA_fmi3.fm
 NATIVE_SHAPES = ("cylinder", "uniaxial", "surrogate")
 
 
+def fmu_key(shape_model, choice="native"):
+    """The FMU_PATHS name to run a shape model through: ``native`` where the native FMU has it, else ``fmi2``."""
+    return "native" if choice == "native" and shape_model in NATIVE_SHAPES else "fmi2"
+
+
 def fmu_for(shape_model, choice="native"):
-    """The FMU to run a shape model through: ``native`` where the native FMU has it, else the Python FMI 2.0."""
-    return FMU_PATHS["native" if choice == "native" and shape_model in NATIVE_SHAPES else "fmi2"]
+    """The FMU to run a shape model through (:func:`fmu_key`)."""
+    return FMU_PATHS[fmu_key(shape_model, choice)]
 
 GF = 9.80665e-3  # N per gram-force
 OUT = Path("out")

@@ -29,7 +29,7 @@ import math
 import control as ct
 import numpy as np
 
-from .common import U_BIAS, U_MAX, U_MIN
+from .common import U_MAX, U_MIN
 
 FILTER_T = 2e-3  # s
 N_TABLE = 121
@@ -126,20 +126,22 @@ class TwoDOF:
 
 
 def for_design(fmu_path, info, params=None):
-    """The 2-DOF controllers at a design record's operating point, designed from the FMU itself: its
-    linearization there by pulse responses (as ``python -m harness design`` does), the H-infinity
-    controller on it, its static equilibria for the inverse."""
+    """The 2-DOF controllers for a design record of :func:`harness.design.design`: the H-infinity controller
+    and the dynamic inverse on its linearization (the FMU's own when the design linearized it), the static
+    inverse from the FMU's equilibria. Made once per FMU, parameters and linearization (the loop resets them)."""
+    from tubular_dea import Linearization
+
     from . import controllers as C
-    from .linearize import linearize_co_simulation
 
-    params = dict(params or {})
-    shape = params.pop("shape_model", "surrogate")
-    params.pop("electrical_model", None)
-    lin, _, _ = linearize_co_simulation(fmu_path, U_BIAS, shape_model=shape, params=params)
-    _, K_red, _, _ = C.hinf_mixsyn(C.plant_from_linearization(lin))
-    return make(fmu_path, lin, K_red, C.pid_eq40(), {"shape_model": shape, **params})
+    lin = Linearization(**info["linearization"])
+    key = (str(fmu_path), tuple(sorted((params or {}).items())), tuple(sorted(info["linearization"].items())))
+    if key not in _DESIGNS:
+        _, K_red, _, _ = C.hinf_mixsyn(C.plant_from_linearization(lin))
+        _DESIGNS[key] = make(fmu_path, lin, K_red, C.pid_eq40(), params)
+    return _DESIGNS[key]
 
 
+_DESIGNS = {}
 _INVERSES = {}
 
 

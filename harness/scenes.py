@@ -35,7 +35,7 @@ import numpy as np
 from tubular_dea import ELECTRICAL_MODELS, SHAPE_MODELS
 
 from .closed_loop import Experiment
-from .common import FMU_PATHS, OUT, U_BIAS, fmu_for, write_csv
+from .common import FMU_PATHS, OUT, U_BIAS, fmu_key, write_csv
 from .design import ALL_CONTROLLERS, SCHEDULE_NAMES, controllers_for, design
 
 SCENES_DIR = Path(__file__).resolve().parent / "scenes"
@@ -131,8 +131,7 @@ class Scene:
         and the exact solver's continuation past the surrogate's table are the Python FMUs'), else the
         Python FMI 2.0 FMU. ``fmus``: where the FMUs are, by FMU_PATHS's names (a sweep's worker)."""
         if self["fmu"] == "auto":
-            path = fmu_for(self["plant.shape_model"], "python" if "r_min" in self["record.outputs"] else "native")
-            key = next(k for k, v in FMU_PATHS.items() if v == path)
+            key = fmu_key(self["plant.shape_model"], "python" if "r_min" in self["record.outputs"] else "native")
         else:
             key = self["fmu"]
         return (fmus or FMU_PATHS)[key]

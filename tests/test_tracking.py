@@ -71,17 +71,21 @@ def test_a_reference_past_the_amplifiers_strokes_is_clipped_and_the_run_says_so(
     assert ctrl.inverse.clipped > 0
 
 
-def test_the_scheduled_design_keeps_its_margins_and_the_specification_at_every_point():
+def test_the_scheduled_design_keeps_its_margins_and_the_specification_at_every_point(fmu):
+    """Designed on the FMU's pulse-response linearizations (as the demo does), checked on the physics core's."""
     import control as ct
 
     from harness import controllers as C
 
-    points = schedule.design_points("surrogate")
+    points = schedule.design_points("surrogate", fmu_path=fmu)
     assert len(points) >= 5
     dm = core_model("surrogate")
-    for V, x, gains, margins in points:
-        assert margins["gain_margin"] > 3.0 and margins["phase_margin_deg"] > 60.0, (V, margins)
-        G = C.plant_from_linearization(dm.jacobian(x, V))
+    for V, x, gains, _ in points:
+        x_core = dm.equilibrium(V)
+        assert x == pytest.approx(x_core, rel=1e-9)
+        G = C.plant_from_linearization(dm.jacobian(x_core, V))
+        gm, pm, _, _, _, _ = ct.stability_margins(gains.tf() * G)
+        assert gm > 3.0 and pm > 60.0, (V, gm, pm)
         info = ct.step_info(ct.feedback(gains.tf() * G, 1), SettlingTimeThreshold=0.02)
         assert info["SettlingTime"] < 2.0 and info["Overshoot"] < 0.5, (V, info)
 

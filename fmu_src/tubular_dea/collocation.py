@@ -18,9 +18,10 @@ volts in phi, so :func:`chord` solves them with the Jacobian factorized at
 an earlier point (:class:`Chord`, kept with the state as part of the warm
 start): from the tangent predictor, each iteration is one residual and one
 triangular solve. It runs while it contracts by CHORD_RATE an iteration, and
-stops only when the last correction is below NEWTON_TOL, the same test as
-:func:`newton`; otherwise the caller falls back to Newton, which factorizes
-again. The chord's solution satisfies the same equations to the same
+stops when the error left after its last correction is below NEWTON_TOL (the
+correction itself, as :func:`newton` tests it, or its contraction bound, see
+:class:`ChordBatch`); otherwise the caller falls back to Newton, which
+factorizes again. The chord's solution satisfies the same equations to the same
 tolerance; only the sensitivities are then those of the factorization's
 point (``exact_sensitivities`` False), until :func:`refresh` makes them exact.
 """
@@ -85,6 +86,11 @@ class CollocationState:
     @property
     def n(self) -> int:
         return len(self.rho) - 1
+
+    @property
+    def can_chord(self) -> bool:
+        """A factorization of this state's size to iterate with (a resampled state has none yet)."""
+        return self.chord is not None and self.chord.n == self.n
 
     def to_plain(self) -> dict:
         """Lists and floats only (JSON: an FMU state serialized in one process restores bit for bit in another,
@@ -497,8 +503,7 @@ class ChordBatch:
 
 def chord(half, material, zeta, e, start, rtol):
     """The state at (zeta, e) by chord iterations from ``start`` (:class:`ChordBatch`), or None if they do not serve."""
-    c = start.chord
-    if c is None or len(c.rho) != len(start.rho):
+    if not start.can_chord:
         return None
     batch = ChordBatch(half, material, start, rtol)
     z, ee = np.array((zeta,)), np.array((e,))

@@ -250,7 +250,7 @@ class ShapeSolver:
         """Solves of several points at once from the warm start (a time step's stages), or None while the
         warm start has no factorization (:class:`StageSolves`)."""
         st = self._last
-        if st is None or st.chord is None or len(st.chord.rho) != len(st.rho):
+        if st is None or not st.can_chord:
             return None
         return StageSolves(self, col.ChordBatch(self.half, self.material, st, self.rtol))
 
@@ -283,7 +283,7 @@ class ShapeSolver:
         next warm start.
         """
         start = self._last if (warm and self._last is not None) else None
-        if start is not None and start.chord is not None:
+        if start is not None and start.can_chord:
             st = col.chord(self.half, self.material, zeta, e, start, self.rtol)
             if st is not None:
                 if sensitivities or st.rate > col.CHORD_REFRESH_RATE:
@@ -444,7 +444,7 @@ class StageSolves:
         p = solver.p
         self.solver, self.batch = solver, batch
         self._to_zeta = 0.5 / p.R
-        self._k_e = p.eps / (p.mu * p.H * p.H)
+        self._k_e = p.eps / (p.mu * p.H * p.H)  # e = Phi*^2 as the stored trajectories were made (p.e rounds otherwise)
         self._fs = solver._fs
         self.force0 = batch.start.t * self._fs
         self.forces = None
