@@ -154,9 +154,10 @@ class _OneBlasThread:
     """A context that runs the shape solver's linear algebra on one BLAS thread.
 
     The FMU's own choice, not the host's environment: OpenBLAS's threads spin while
-    they wait, and on a busy 2-core machine a warm exact solve took 4.2 ms on the
-    default two threads against 1.9 ms on one (1.4 ms either way when idle); the
-    solver's matrices (124 x 124) are too small to gain from threads. It sets each
+    they wait, and the shape solver's matrices (124 x 124) are too small to gain
+    from threads: with the Newton solver, on a busy 2-core machine, a warm exact
+    solve took 4.2 ms on the default two threads against 1.9 ms on one; the chord
+    solver still factorizes now and then, as sensitive to it. It sets each
     loaded BLAS's thread count through threadpoolctl's library controllers, found
     once, and puts the counts back on exit: about 4 us a step, where
     ``ThreadpoolController.limit`` costs 35 us (it looks the libraries up again
