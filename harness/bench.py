@@ -24,8 +24,11 @@ from __future__ import annotations
 import json
 import statistics
 import tempfile
+import shutil
 import time
 from pathlib import Path
+
+import tubular_dea_fmu
 
 from .common import FMU_PATHS, ROOT, U_BIAS, ensure_fmus
 from .runner import CoSimFMU
@@ -40,11 +43,13 @@ def _floor_fmu(dest):
     import sys
 
     script = Path(__file__).parent / "floor" / "EmptyFloor.py"
-    host = ROOT / "fmu_src" / "pythonfmu_host.py"  # the clean exit, as in the tubular DEA FMU
-    subprocess.run([sys.executable, "-c", "import sys; sys.path.insert(0, sys.argv[3]); "
-                    "from pythonfmu.builder import FmuBuilder; "
-                    "FmuBuilder.build_FMU(sys.argv[1], dest=sys.argv[2], project_files=[sys.argv[4]])",
-                    str(script), str(dest), str(host.parent), str(host)], check=True, stdout=subprocess.DEVNULL)
+    shipped = Path(dest) / "floor_res" / "tubular_dea_fmu"  # the clean exit, as in the tubular DEA FMU
+    shipped.mkdir(parents=True, exist_ok=True)
+    for f in ("__init__.py", "host.py"):
+        shutil.copy(Path(tubular_dea_fmu.__file__).parent / f, shipped / f)
+    subprocess.run([sys.executable, "-c", "import sys; from pythonfmu.builder import FmuBuilder; "
+                    "FmuBuilder.build_FMU(sys.argv[1], dest=sys.argv[2], project_files=[sys.argv[3]])",
+                    str(script), str(dest), str(shipped)], check=True, stdout=subprocess.DEVNULL)
     return Path(dest) / "EmptyFloor.fmu"
 
 
@@ -98,9 +103,8 @@ def _startup(path, params=None, repeats=3, first=False):
 def _native(n, quick):
     """The native FMU (surrogate, the default) against an empty native FMU built the same way, interleaved;
     the paper's 300 s loop through it."""
-    from fmu_build import surrogate_table
-
-    import native_build
+    from tubular_dea_build import native as native_build
+    from tubular_dea_build.fmus import surrogate_table
 
     with tempfile.TemporaryDirectory() as tmp:
         floor = native_build.build(2, Path(tmp), surrogate_table(), floor=True)
@@ -181,7 +185,7 @@ def _report(res, as_json):
 
 def _surrogate_table():
     """The shipped table's build time and accuracy, as build_fmu.py measured and wrote them."""
-    from fmu_build import surrogate_table
+    from tubular_dea_build.fmus import surrogate_table
 
     info = json.loads(surrogate_table().with_suffix(".json").read_text())
     return {"surrogate_build_s": info["build_s"], "surrogate_build_nodes": " x ".join(map(str, info["nodes"])),

@@ -12,7 +12,7 @@ ROOT = Path(__file__).resolve().parents[1]
 TREE = ROOT if (ROOT / "pyproject.toml").exists() else None
 #: Where the FMUs are: dist/ of the source tree; installed, $TUBULAR_DEA_DIST or ./dist (``tubular-dea fmus``).
 DIST = Path(os.environ.get("TUBULAR_DEA_DIST") or (TREE / "dist" if TREE else Path("dist")))
-#: The FMUs that the build (fmu_build, ``python build_fmu.py``) writes, by kind.
+#: The FMUs that the build (tubular_dea_build, ``python build_fmu.py``) writes, by kind.
 FMU_PATHS = {"fmi2": DIST / "TubularDEA.fmu", "fmi3": DIST / "TubularDEA_fmi3.fmu",
              "native": DIST / "TubularDEA_native_fmi2.fmu", "native_fmi3": DIST / "TubularDEA_native_fmi3.fmu"}
 #: The shape models the native FMU has (the exact shape solver is Python's only).
@@ -37,7 +37,7 @@ U_MIN, U_MAX = 0.0, 10000.0
 
 
 def ensure_fmus(quiet=False):
-    """Build the FMUs (fmu_build, in a separate process) unless they are all in DIST."""
+    """Build the FMUs (tubular_dea_build, in a separate process) unless they are all in DIST."""
     if not all(p.exists() for p in FMU_PATHS.values()):
         build_fmus(DIST, quiet=quiet)
     return FMU_PATHS
@@ -46,7 +46,7 @@ def ensure_fmus(quiet=False):
 def build_fmus(dest=None, quiet=False):
     """Build and validate every FMU into ``dest`` (default DIST) in a separate process: pythonfmu's builder
     imports the model module, which stays out of this one."""
-    subprocess.run([sys.executable, "-m", "fmu_build", "--dest", str(dest or DIST)], check=True,
+    subprocess.run([sys.executable, "-m", "tubular_dea_build", "--dest", str(dest or DIST)], check=True,
                    stdout=subprocess.DEVNULL if quiet else None)
 
 
@@ -56,7 +56,7 @@ def core_model(shape_model="cylinder", params=None, electrical_model="rc"):
 
     kwargs = {}
     if shape_model == "surrogate":
-        from fmu_build import surrogate_table
+        from tubular_dea_build.fmus import surrogate_table
 
         kwargs["path"] = surrogate_table()
     return DynamicModel(params or TABLE3, shape_model, electrical_model, **kwargs)

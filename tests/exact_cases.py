@@ -17,16 +17,13 @@ from __future__ import annotations
 
 import json
 import sys
+
 from pathlib import Path
 
+from harness.exact_scenes import CASES, EXACT, H, run_case  # noqa: F401
+
 ROOT = Path(__file__).resolve().parents[1]
-for p in (str(ROOT / "fmu_src"), str(ROOT)):
-    if p not in sys.path:
-        sys.path.insert(0, p)
-
-from harness.exact_scenes import CASES, EXACT, H, run_case  # noqa: E402,F401
-
-DATA = Path(__file__).resolve().parent / "data" / "exact_reference.json"
+DATA = ROOT / "tests" / "data" / "exact_reference.json"
 
 
 def load_reference():

@@ -46,7 +46,7 @@ def test_a_host_python_without_numpy_gets_a_message_and_a_refused_instantiation(
     from fmpy import read_model_description
 
     from harness.hosts import _python_in_native_host_env
-    from native_build import fmi_headers
+    from tubular_dea_build.native import fmi_headers
 
     cc = shutil.which("cc") or shutil.which("gcc")
     if cc is None:

@@ -27,7 +27,7 @@ def test_the_installed_project_builds_the_fmus_outside_the_source_tree(built_fmu
     names = sorted(f.name for f in (work / "fmus").iterdir())
     assert names == sorted(f.name for f in built_fmus[0].parent.glob("TubularDEA*.fmu") if "floor" not in f.name)
     assert p.stdout.count(": valid") == 4, p.stdout
-    probe = ("import json, fmu_build, harness; from fmpy import simulate_fmu; "
+    probe = ("import json, tubular_dea_build.fmus as fmu_build, harness; from fmpy import simulate_fmu; "
              "r = simulate_fmu('fmus/TubularDEA_fmi3.fmu', stop_time=0.1, start_values={'u': 2000.0}, output=['x1']); "
              "print(json.dumps([fmu_build.__file__, harness.__file__, float(r['x1'][-1])]))")
     p = subprocess.run([sys.executable, "-c", probe], cwd=work, env=env, capture_output=True, text=True, timeout=300)

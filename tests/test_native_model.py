@@ -8,7 +8,6 @@ import ctypes
 import math
 import shutil
 import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -18,7 +17,7 @@ from tubular_dea import TABLE3, Plant
 from harness.common import core_model
 
 ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
-NATIVE = ROOT / "fmu_src" / "tubular_dea_native"
+from tubular_dea_fmu import NATIVE
 
 
 class DeaModel(ctypes.Structure):  # dea_model.h
@@ -36,9 +35,8 @@ def lib(tmp_path_factory):
     cc = shutil.which("cc") or shutil.which("gcc")
     if cc is None:
         pytest.skip("no C compiler")
-    sys.path.insert(0, str(ROOT))
-    import fmu_build
-    import native_build
+    from tubular_dea_build import fmus as fmu_build
+    from tubular_dea_build import native as native_build
 
     d = tmp_path_factory.mktemp("native")
     (d / "dea_variables.h").write_text(native_build.variables_header())

@@ -162,13 +162,13 @@ def test_the_bottom_disk_never_passes_through_the_top_disk():
 
 
 def test_the_fmus_shape_solves_run_on_one_blas_thread():
-    # The FMU's own limit (fmu_common._OneBlasThread), whatever the host's BLAS threads: on a busy
+    # The FMU's own limit (tubular_dea.threads.OneBlasThread), whatever the host's BLAS threads: on a busy
     # 2-core machine two spinning OpenBLAS threads made a warm exact solve twice as slow.
     pytest.importorskip("threadpoolctl")
     import scipy.linalg  # noqa: F401 -- scipy's own OpenBLAS must be loaded to be limited
     from threadpoolctl import ThreadpoolController
 
-    from fmu_common import _OneBlasThread
+    from tubular_dea.threads import OneBlasThread as _OneBlasThread
 
     before = [lib["num_threads"] for lib in ThreadpoolController().info()]
     one = _OneBlasThread()

@@ -1,6 +1,5 @@
 """The surrogate for every geometry (issue 13): against the exact solver, in the FMUs, at its edges."""
 import math
-import sys
 
 import numpy as np
 import pytest
@@ -17,8 +16,7 @@ GRADIENT_BOUND = 1e-3  # dt/dlambda and dt/dPhi*, of max(|exact|, 1)
 
 @pytest.fixture(scope="module")
 def table(built_fmus):
-    sys.path.insert(0, str(built_fmus[0].parents[1]))
-    from fmu_build import surrogate_table
+    from tubular_dea_build.fmus import surrogate_table
 
     return SurrogateTable.load(surrogate_table())
 

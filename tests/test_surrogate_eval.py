@@ -1,6 +1,5 @@
 """The surrogate's evaluation against the interpolants it is made from (no FMU, no exact solver)."""
 import math
-import sys
 
 import numpy as np
 import pytest
@@ -39,8 +38,7 @@ def test_barycentric_interpolation_is_exact_for_polynomials():
 
 @pytest.fixture(scope="module")
 def table(built_fmus):
-    sys.path.insert(0, str(built_fmus[0].parents[1]))
-    from fmu_build import surrogate_table
+    from tubular_dea_build.fmus import surrogate_table
 
     return SurrogateTable.load(surrogate_table())
 

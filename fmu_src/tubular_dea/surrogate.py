@@ -27,7 +27,8 @@ import numpy as np
 from .errors import DomainError, NoPositiveRootError, SlackMembraneError
 from .params import TABLE3, Parameters
 from .shape import ShapeSolver
-from .surrogate_table import A_RANGE, T_FLOOR, SurrogateTable, interpolation_matrix, lobatto, one_blas_thread
+from .surrogate_table import A_RANGE, T_FLOOR, SurrogateTable, interpolation_matrix, lobatto
+from .threads import limit_process
 
 # Lobatto points per patch axis on which the hot path's piecewise polynomials are fitted to the
 # Chebyshev interpolant (clustered at the ends, where the force is steepest: near the lower end
@@ -342,7 +343,7 @@ def accuracy(table, n=2000, n_edge=200, seed=0, aspect_ratios=None, processes=2)
     if processes > 1:
         from concurrent.futures import ProcessPoolExecutor
 
-        with ProcessPoolExecutor(processes, initializer=one_blas_thread) as pool:
+        with ProcessPoolExecutor(processes, initializer=limit_process) as pool:
             rows = [r for r in pool.map(_point_errors, jobs, chunksize=16) if r is not None]
     else:
         rows = [r for r in map(_point_errors, jobs) if r is not None]

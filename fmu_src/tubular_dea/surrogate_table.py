@@ -42,6 +42,7 @@ from .errors import ConvergenceError, ShapeFamilyEndError, SlackMembraneError
 from .params import TABLE3
 from .pull_in import limit_point
 from .shape import ShapeSolver
+from .threads import limit_process
 
 A_RANGE = (2.0, 20.0)  # aspect ratios L/R the table covers
 T_FLOOR = 0.01  # dimensionless tension at the lower end (0.01 * 2 pi R H mu = 2.1 gf for Table 3)
@@ -285,18 +286,6 @@ def _column(args):
     return e_star, lam_lo, lam_hi, dt_lo, t
 
 
-def one_blas_thread():
-    """Limit every loaded BLAS (numpy's and scipy's own) to one thread: worker processes share the cores.
-
-    OpenBLAS threads spin while they wait; two processes with two threads each
-    on two cores made a column of the table 10 to 15 times slower.
-    """
-    import scipy.linalg  # noqa: F401 -- loads scipy's BLAS, so that the limit reaches it too
-    from threadpoolctl import threadpool_limits
-
-    threadpool_limits(1)
-
-
 def build_table(n_a=NODES["n_a"], n_e=NODES["n_e"], n_s=NODES["n_s"], processes=2, progress=None):
     """Tabulate the exact solver (rtol 1e-10) on the nodes; one aspect ratio per task.
 
@@ -307,7 +296,7 @@ def build_table(n_a=NODES["n_a"], n_e=NODES["n_e"], n_s=NODES["n_s"], processes=
     top = e_max()
     jobs = [(float(a), n_e, n_s, top) for a in a_nodes]
     if processes > 1:
-        with ProcessPoolExecutor(processes, initializer=one_blas_thread) as pool:
+        with ProcessPoolExecutor(processes, initializer=limit_process) as pool:
             results = []
             for r in pool.map(_column, jobs):
                 results.append(r)

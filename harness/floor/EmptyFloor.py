@@ -1,6 +1,6 @@
 """The cost floor of a Python FMU: one input, one output, a do_step that does nothing (pythonfmu)."""
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
-from pythonfmu_host import release_export_library_at_exit
+from tubular_dea_fmu.host import release_export_library_at_exit
 
 release_export_library_at_exit(__file__, "linux64", "EmptyFloor")  # as the tubular DEA FMU: a clean exit
 

@@ -30,7 +30,7 @@ typedef enum {
 #define DEA_MESSAGE 512
 
 typedef struct {
-    /* parameters (fmu_common.VARIABLES) */
+    /* parameters (tubular_dea_fmu.variables.VARIABLES) */
     double R, H, L, mu, eps, m, c, tau, g;
     int shape_model, electrical_model, init_equilibrium;
     double x1_0, v_0, phi_0, cs_tolerance, shape_rtol;

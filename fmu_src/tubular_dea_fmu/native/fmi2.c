@@ -1,7 +1,7 @@
 /* FMI 2.0 glue of the native FMU (model exchange and co-simulation in one binary): translates the
  * calls and statuses onto dea_instance, which holds the state machine and the values.
  *
- * The variables, their value references and start values come from fmu_common.VARIABLES through
+ * The variables, their value references and start values come from tubular_dea_fmu.variables.VARIABLES through
  * the generated dea_variables.h; the modelDescription.xml is generated from the same table.
  */
 #include <stdarg.h>

@@ -1,7 +1,7 @@
-"""FMI 2.0 co-simulation adapter (pythonfmu) over :mod:`fmu_common`.
+"""FMI 2.0 co-simulation adapter (pythonfmu) over :mod:`tubular_dea_fmu.instance`.
 
-Thin: the variables come from ``fmu_common.VARIABLES``, the numerics from
-``fmu_common.TubularDEAModel``. pythonfmu has no unit attributes, so
+Thin: the variables come from ``tubular_dea_fmu.variables.VARIABLES``, the numerics from
+``tubular_dea_fmu.instance.TubularDEAModel``. pythonfmu has no unit attributes, so
 :meth:`TubularDEA.to_xml` adds UnitDefinitions, the ``unit`` of every Real
 and the InitialUnknowns of the ModelStructure.
 """
@@ -9,7 +9,7 @@ import math
 import sys
 from xml.etree.ElementTree import Element, SubElement
 
-from pythonfmu_host import release_export_library_at_exit, require_packages
+from tubular_dea_fmu.host import release_export_library_at_exit, require_packages
 
 require_packages("TubularDEA.fmu")
 release_export_library_at_exit(__file__, "linux64", "TubularDEA")
@@ -18,17 +18,8 @@ from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Intege
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
-from fmu_common import (
-    DEFAULT_EXPERIMENT,
-    DEPENDENCIES,
-    DESCRIPTION,
-    INPUTS,
-    UNITS,
-    VARIABLES,
-    VERSION,
-    StepRejected,
-    TubularDEAModel,
-)
+from tubular_dea_fmu.instance import StepRejected, TubularDEAModel
+from tubular_dea_fmu.variables import (DEFAULT_EXPERIMENT, DEPENDENCIES, DESCRIPTION, INPUTS, UNITS, VARIABLES, VERSION)
 
 
 _KINDS = {"real": Real, "string": String, "boolean": Boolean, "integer": Integer}

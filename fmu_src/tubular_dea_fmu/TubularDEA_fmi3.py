@@ -1,10 +1,10 @@
 """FMI 3.0 adapter (pythonfmu3): model exchange and co-simulation in one FMU.
 
-Thin: the variables come from ``fmu_common.VARIABLES``, the numerics from
-``fmu_common.TubularDEAModel``. Model exchange exposes the states x1, v, phi
+Thin: the variables come from ``tubular_dea_fmu.variables.VARIABLES``, the numerics from
+``tubular_dea_fmu.instance.TubularDEAModel``. Model exchange exposes the states x1, v, phi
 and their derivatives; the importer integrates.
 """
-from pythonfmu_host import require_packages
+from tubular_dea_fmu.host import require_packages
 
 require_packages("TubularDEA_fmi3.fmu")
 
@@ -24,18 +24,9 @@ from pythonfmu3.enums import Fmi3Initial
 from pythonfmu3.modelexchange import ModelExchange
 from pythonfmu3.unit import Unit
 
-from fmu_common import (
-    DEFAULT_EXPERIMENT,
-    DEPENDENCIES,
-    DESCRIPTION,
-    STATES,
-    UNITS,
-    VARIABLES,
-    VERSION,
-    StepRejected,
-    state_nominals,
-    TubularDEAModel,
-)
+from tubular_dea_fmu.instance import StepRejected, TubularDEAModel
+from tubular_dea_fmu.variables import (DEFAULT_EXPERIMENT, DEPENDENCIES, DESCRIPTION, STATES, UNITS, VARIABLES, VERSION,
+                                     state_nominals)
 
 _KINDS = {"real": Float64, "string": String, "boolean": Boolean, "integer": Int32}
 _OUT_GETTERS = {"phi": "phi_out"}
@@ -94,7 +85,7 @@ class TubularDEA(Fmi3Slave, ModelExchange):
 
     def to_xml(self, model_options=dict()):
         """pythonfmu3's description, with the dependencies of outputs and derivatives (value references
-        of states and inputs, fmu_common.DEPENDENCIES): no false direct feedthrough from u to x1."""
+        of states and inputs, tubular_dea_fmu.variables.DEPENDENCIES): no false direct feedthrough from u to x1."""
         root = super().to_xml(model_options)
         vr = {v.name: v.value_reference for v in self.vars.values()}
         name = {r: n for n, r in vr.items()}
@@ -105,7 +96,7 @@ class TubularDEA(Fmi3Slave, ModelExchange):
 
     @staticmethod
     def _refuse(why):
-        """A refused call: raised, which the rebuilt wrapper (fmu_src/pythonfmu3_export.py) answers with
+        """A refused call: raised, which the rebuilt wrapper (tubular_dea_build/pythonfmu3_patch.py) answers with
         fmi3Error, the instance usable."""
         if why:
             raise ValueError(why)
@@ -148,7 +139,7 @@ class TubularDEA(Fmi3Slave, ModelExchange):
 
     def _derivatives(self):
         """The derivatives, or raised (Error for a getter, Discard with NaN for the array: the rebuilt
-        wrapper, fmu_src/pythonfmu3_export.py) where the state is outside the model's domain."""
+        wrapper, tubular_dea_build/pythonfmu3_patch.py) where the state is outside the model's domain."""
         model = self.model
         model.domain_message = None
         der = model.derivatives()

@@ -28,7 +28,7 @@ def release_export_library_at_exit(module_file: str, platform: str, model_identi
     instance still alive holds its own reference, so nothing in use is
     freed). In a native host pythonfmu embeds and finalizes the interpreter
     itself, and nothing is done. The FMI 3.0 FMU ships a rebuilt library
-    without the fault (fmu_src/pythonfmu3_export.py).
+    without the fault (tubular_dea_build/pythonfmu3_patch.py).
     """
     lib = Path(module_file).resolve().parent.parent / "binaries" / platform / f"{model_identifier}.so"
     if not getattr(sys, "orig_argv", None) or not lib.exists() or str(lib) in _REGISTERED:

@@ -7,11 +7,11 @@
 * dist/TubularDEA_fmi3.fmu         FMI 3.0 model exchange + co-simulation (pythonfmu3)
 * dist/TubularDEA_native_fmi2.fmu  FMI 2.0 model exchange + co-simulation, C99, no Python in the host
 * dist/TubularDEA_native_fmi3.fmu  FMI 3.0 model exchange + co-simulation, C99, no Python in the host
-                                   (both by fmu_src/native_build.py, with the system C compiler)
+                                   (both by tubular_dea_build/native.py, with the system C compiler)
 
-Exits non-zero if a build fails or validate_fmu reports any problem. The modules beside this one
-(``fmu_common``, the adapters, ``tubular_dea``, ``tubular_dea_native``'s C sources) are what the FMUs are
-made of, in the source tree (``fmu_src/``) and installed alike. The surrogate's table and the rebuilt
+Exits non-zero if a build fails or validate_fmu reports any problem. What the FMUs are made of is the
+core ``tubular_dea`` and ``tubular_dea_fmu`` (the variable table, the instance, the adapters, the C
+sources), in the source tree (``fmu_src/``) and installed alike; this package only runs at build time. The surrogate's table and the rebuilt
 pythonfmu3 library are cached: under ``build/`` in the source tree, else in ``$TUBULAR_DEA_CACHE`` or
 ``~/.cache/tubular-dea``.
 """
@@ -20,24 +20,35 @@ from __future__ import annotations
 import argparse
 import os
 import shutil
-import sys
 import tempfile
 import time
 from pathlib import Path
 
-SRC = Path(__file__).resolve().parent
+import tubular_dea
+import tubular_dea_fmu
+from tubular_dea.surrogate import accuracy
+from tubular_dea.surrogate_table import build_table
+from tubular_dea_fmu.variables import SURROGATE_TABLE
+
+from . import native, pythonfmu3_patch
+
+SRC = Path(__file__).resolve().parents[1]  # fmu_src/ (or site-packages, installed)
+CORE = Path(tubular_dea.__file__).resolve().parent
+SHIPPED = Path(tubular_dea_fmu.__file__).resolve().parent
 #: The source tree's root when this runs from it (fmu_src/ beside pyproject.toml), else None (installed).
 TREE = SRC.parent if (SRC.parent / "pyproject.toml").exists() and SRC.name == "fmu_src" else None
-PROJECT_FILES = [SRC / "tubular_dea", SRC / "fmu_common.py", SRC / "pythonfmu_host.py"]
+#: What the Python FMUs carry in their resources beside the adapter: the core and tubular_dea_fmu's
+#: Python modules (the C sources and the adapters stay out).
+SHIPPED_MODULES = ("__init__.py", "variables.py", "instance.py", "host.py")
 #: resources/requirements.txt of the Python FMUs: what `pythonfmu deploy` installs into a host's Python.
 REQUIREMENTS = "numpy>=1.24\nscipy>=1.11\nthreadpoolctl>=3.1\n"
 DEFAULT_DEST = TREE / "dist" if TREE else Path("dist")
 
 TARGETS = {
-    "TubularDEA.fmu": ("pythonfmu", SRC / "TubularDEA.py",
+    "TubularDEA.fmu": ("pythonfmu", SHIPPED / "TubularDEA.py",
                        dict(canGetAndSetFMUstate=True, canSerializeFMUstate=True,
                             canHandleVariableCommunicationStepSize=True)),
-    "TubularDEA_fmi3.fmu": ("pythonfmu3", SRC / "TubularDEA_fmi3.py",
+    "TubularDEA_fmi3.fmu": ("pythonfmu3", SHIPPED / "TubularDEA_fmi3.py",
                             dict(canGetAndSetFMUState=True, canSerializeFMUState=True,
                                  canHandleVariableCommunicationStepSize=True,
                                  needsCompletedIntegratorStep=False)),
@@ -60,7 +71,7 @@ def table_sources(start="surrogate_table"):
     """The core's files that produce the surrogate's table: its module and all it imports, found by parsing."""
     import ast
 
-    pkg = SRC / "tubular_dea"
+    pkg = CORE
     seen, todo = set(), [start]
     while todo:
         name = todo.pop()
@@ -83,12 +94,7 @@ def surrogate_table() -> Path:
     import hashlib
     import json
 
-    if str(SRC) not in sys.path:
-        sys.path.insert(0, str(SRC))
     from tqdm import tqdm
-
-    from tubular_dea.surrogate import accuracy
-    from tubular_dea.surrogate_table import build_table
 
     h = hashlib.sha256()
     for source in table_sources():
@@ -117,13 +123,11 @@ def surrogate_table() -> Path:
 
 def _ship_patched_export_library(fmu: Path) -> None:
     """Replace the FMI 3.0 FMU's Linux binary by pythonfmu3's export library rebuilt with the project's fixes
-    (fmu_src/pythonfmu3_export.py lists them: a clean exit, Error instead of Fatal for a bad call, a refused
+    (tubular_dea_build/pythonfmu3_patch.py lists them: a clean exit, Error instead of Fatal for a bad call, a refused
     instantiation instead of a crash)."""
     import zipfile
 
-    import pythonfmu3_export
-
-    lib = pythonfmu3_export.build(CACHE)
+    lib = pythonfmu3_patch.build(CACHE)
     tmp = fmu.with_suffix(".tmp")
     with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as out:
         names = [n for n in src.namelist() if n.startswith("binaries/x86_64-linux/") and n.endswith(".so")]
@@ -140,10 +144,6 @@ def _ship_patched_export_library(fmu: Path) -> None:
 def build(dest: Path = DEFAULT_DEST, validate: bool = True) -> list[Path]:
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
-    if str(SRC) not in sys.path:
-        sys.path.insert(0, str(SRC))
-    from fmu_common import SURROGATE_TABLE
-
     built = []
     for name, (package, script, options) in TARGETS.items():
         with tempfile.TemporaryDirectory() as tmp:
@@ -152,16 +152,18 @@ def build(dest: Path = DEFAULT_DEST, validate: bool = True) -> list[Path]:
             shutil.copy(surrogate_table(), table)
             requirements = Path(tmp) / "res" / "requirements.txt"
             requirements.write_text(REQUIREMENTS)
-            fmu = _builder(package).build_FMU(script, dest=tmp, project_files=PROJECT_FILES + [table, requirements],
+            shipped = Path(tmp) / "res" / "tubular_dea_fmu"
+            shipped.mkdir()
+            for f in SHIPPED_MODULES:
+                shutil.copy(SHIPPED / f, shipped / f)
+            fmu = _builder(package).build_FMU(script, dest=tmp, project_files=[CORE, shipped, table, requirements],
                                               **options)
             target = dest / name
             shutil.move(str(fmu), target)
         if package == "pythonfmu3":
             _ship_patched_export_library(target)
         built.append(target)
-    import native_build
-
-    built += [native_build.build(version, dest, surrogate_table()) for version in (2, 3)]
+    built += [native.build(version, dest, surrogate_table()) for version in (2, 3)]
     if validate:
         from fmpy.validation import validate_fmu
 

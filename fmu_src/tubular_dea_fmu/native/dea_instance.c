@@ -418,7 +418,7 @@ DiStatus di_get_derivatives(DeaInstance *c, double der[], size_t nx, const char 
 
 DiStatus di_get_nominals(DeaInstance *c, double nominal[], size_t nx, const char *fn) {
     if (!nominal || nx != 3) return di_error(c, "%s: the model has 3 continuous states, not %zu", fn, nx);
-    nominal[0] = c->m.L;                       /* m; fmu_common.state_nominals */
+    nominal[0] = c->m.L;                       /* m; tubular_dea_fmu.variables.state_nominals */
     nominal[1] = DEA_NOMINAL_V_IN_L * c->m.L;  /* m/s: L per 0.1 s */
     nominal[2] = DEA_NOMINAL_PHI;              /* V */
     return DI_OK;
