@@ -201,7 +201,7 @@ def test_a_stage_that_overshoots_the_domain_shrinks_the_sub_step():
 
     x0 = DynamicModel(TABLE3).equilibrium(0.0)
     fenced, free = Plant(_fenced(x0 + 1e-3), x0, 0.01, 0.0), Plant(DynamicModel(TABLE3), x0, 0.01, 0.0)
-    fenced.restore(PlantState(x0, 0.01, 0.0, 1.0, None, None))
+    fenced.restore(PlantState((x0, 0.01), 0.0, 1.0, None, None))
     fenced.step(1.0, 0.0)
     free.step(1.0, 0.0)
     assert fenced.x1 == pytest.approx(free.x1, abs=1e-9)  # the sub-steps differ, not the trajectory

@@ -33,11 +33,18 @@ def uniaxial_force_dimensionless(lam, e):
     return lam - 1.0 / (lam ** 3 * rho * rho) - e * lam * rho * rho, rho
 
 
+#: The free uniaxial state's largest force is searched below UNIAXIAL_LAM_HI / sqrt(e) (where
+#: 1 - e lambda^2 > 0), or below UNIAXIAL_LAM_FREE when e is under UNIAXIAL_E_FREE (no voltage to speak of).
+UNIAXIAL_LAM_HI = 0.999999
+UNIAXIAL_E_FREE = 1e-12
+UNIAXIAL_LAM_FREE = 50.0
+
+
 def uniaxial_limit(e):
     """Largest force of the free uniaxial state at Phi*^2 = e: (t_max, stretch at it)."""
     from scipy.optimize import minimize_scalar
 
-    lam_hi = 0.999999 / math.sqrt(e) if e > 1e-12 else 50.0
+    lam_hi = UNIAXIAL_LAM_HI / math.sqrt(e) if e > UNIAXIAL_E_FREE else UNIAXIAL_LAM_FREE
     res = minimize_scalar(lambda l: -uniaxial_force_dimensionless(l, e)[0],
                           bounds=(1.0, lam_hi), method="bounded", options={"xatol": 1e-10})
     return -res.fun, res.x

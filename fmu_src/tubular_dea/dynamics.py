@@ -18,11 +18,39 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from .models import ELECTRICAL_MODELS, make_spring
 from .params import Parameters
+
+
+class StateSpec(NamedTuple):
+    """One continuous state as the FMUs declare it (the variable table and the C header are made from these).
+
+    ``nominal = nominal_in_L * L + nominal_abs`` (model exchange: an importer's absolute tolerances scale
+    with it); ``integrated`` is False for the RC circuit's phi, which the stepper integrates exactly.
+    """
+
+    name: str
+    unit: str
+    derivative_unit: str
+    description: str
+    nominal_in_L: float
+    nominal_abs: float
+    integrated: bool = True
+
+
+#: The states of eqs 29-31, in their declared order (the FMUs' continuous states). The nominals: x1 in
+#: L, v in L per 0.1 s, phi in kV (pythonfmu3's default, 1 for all three, asked CVode for 1e-4 V on a
+#: membrane at kilovolts).
+STATES = (
+    StateSpec("x1", "m", "m/s", "Position of the bottom disk below the top disk (z(L)); state", 1.0, 0.0),
+    StateSpec("v", "m/s", "m/s2", "Velocity of the bottom disk, positive downward; state", 10.0, 0.0),
+    StateSpec("phi", "V", "V/s", "Voltage across the membrane; state with electrical_model = rc, equal to u "
+              "with ideal", 0.0, 1000.0, integrated=False),
+)
 
 
 class DynamicModel:
@@ -53,6 +81,28 @@ class DynamicModel:
         self._inv_tau = 1.0 / params.tau
         self._ideal = electrical_model == "ideal"
 
+    #: The states in their declared order (:data:`STATES`), and those the stepper's Dormand-Prince
+    #: method integrates (x1, v, then the internal states; phi is integrated exactly).
+    states = STATES
+    state_names = tuple(s.name for s in STATES)
+    integrated_states = tuple(s.name for s in STATES if s.integrated)
+    #: Internal states beyond eqs 29-31 (none in the elastic model), their absolute tolerance in L.
+    internal_states = ()
+    internal_atol_in_L = ()
+
+    def internal_rest(self, x1: float) -> tuple:
+        """The internal states at rest at x1 (none in the elastic model)."""
+        return ()
+
+    def rates(self, F_el: float, x1: float, v: float, *internal_and_F_ext):
+        """(dv/dt, d(internal)/dt ...): the integrated states' derivatives beyond dx1/dt = v.
+
+        The stepper calls :meth:`acceleration` itself when there are no internal states; a model
+        with internal states overrides this (``internal_and_F_ext`` = (z1, ..., F_ext)).
+        """
+        *z, F_ext = internal_and_F_ext
+        return (self.acceleration(F_el, v, F_ext),)
+
     def membrane_voltage(self, phi: float, u: float) -> float:
         """The voltage across the membrane: the state phi (rc), or u itself (ideal source)."""
         return u if self._ideal else phi
@@ -65,15 +115,26 @@ class DynamicModel:
         """dphi/dt of eq 31: (u - phi)/tau; 0 for the ideal source (phi = u, no state)."""
         return 0.0 if self._ideal else (u - phi) * self._inv_tau
 
-    def rhs(self, x1: float, v: float, phi: float, u: float, F_ext: float = 0.0, F_el: float | None = None):
-        """(dx1/dt, dv/dt, dphi/dt) of eqs 29-31.
+    def derivatives(self, states, u: float, F_ext: float = 0.0, F_el: float | None = None) -> tuple:
+        """The states' time derivatives in their declared order (eqs 29-31: dx1/dt, dv/dt, dphi/dt).
 
         F_el is the spring's force at (x1, membrane voltage) unless given
         (a caller outside the spring's domain may pass 0: no force).
         """
+        x1, v, phi, *z = states
         if F_el is None:
             F_el = self.spring.force(x1, self.membrane_voltage(phi, u))
-        return v, self.acceleration(F_el, v, F_ext), self.voltage_rate(phi, u)
+        rest = self.rates(F_el, x1, v, *z, F_ext)
+        return (v, rest[0], self.voltage_rate(phi, u), *rest[1:])
+
+    def rhs(self, *args, F_el: float | None = None):
+        """:meth:`derivatives` with the states and inputs in a row: ``rhs(x1, v, phi, u[, F_ext[, F_el]])``
+        (the form scipy's solve_ivp takes: ``lambda t, y: model.rhs(*y, u)``)."""
+        n = len(self.state_names)
+        states, inputs = args[:n], args[n:]
+        if len(inputs) > 2:
+            F_el = inputs[2]
+        return self.derivatives(states, inputs[0], inputs[1] if len(inputs) > 1 else 0.0, F_el)
 
     def equilibrium(self, phi: float, F_ext: float = 0.0) -> float:
         """Static x1 (m) with F_el(x1, phi) = m g + F_ext: the force-controlled problem."""

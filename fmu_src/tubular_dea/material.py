@@ -107,6 +107,11 @@ def neo_hookean_eqs_18_20(l1, l2, D, mu, eps):
     return s1, s2, E
 
 
+#: Newton on eq 24's quartic: at most this many iterations, done when a step is below QUARTIC_RTOL of the root.
+QUARTIC_ITERATIONS = 60
+QUARTIC_RTOL = 1e-15
+
+
 def positive_quartic_root(A, B, C):
     """Positive root of eq 24, A l^4 - B l^3 - C = 0, for A > 0, B >= 0, C > 0.
 
@@ -119,11 +124,11 @@ def positive_quartic_root(A, B, C):
     if np.any(A <= 0.0):
         raise NoPositiveRootError("A = 1 - (Phi* r/R)^2 <= 0: eq 24 has no positive root")
     lam = B / A + (C / A) ** 0.25
-    for _ in range(60):
+    for _ in range(QUARTIC_ITERATIONS):
         f = ((A * lam - B) * lam) * lam * lam - C
         df = (4.0 * A * lam - 3.0 * B) * lam * lam
         step = f / df
         lam = lam - step
-        if np.all(np.abs(step) <= 1e-15 * lam):
+        if np.all(np.abs(step) <= QUARTIC_RTOL * lam):
             break
     return lam

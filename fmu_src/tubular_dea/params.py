@@ -51,6 +51,16 @@ STRETCH_MAX = 6.0
 UNITS = {"R": "m", "H": "m", "L": "m", "mu": "Pa", "eps": "F/m", "m": "kg", "c": "N.s/m", "tau": "s",
          "g": "m/s2"}
 
+#: Lower bound of each physical parameter, (bound, strict): c and g may be 0, the others must be > 0.
+#: The FMUs' variable table carries them as ``min`` (tubular_dea_fmu.variables), the native FMUs' check
+#: is generated from it.
+LOWER_BOUNDS = {n: (0.0, n not in ("c", "g")) for n in UNITS}
+
+#: Ranges of the numerical parameters: the stepper's relative tolerance (below 1e-14 the error estimate
+#: is rounding; above 1e-2 the sub-steps say nothing) and the exact shape solver's (its Chebyshev tail
+#: cannot go below 1e-14; above 1e-4 the force is no longer worth a solve).
+NUMERICS_RANGES = {"cs_tolerance": (1e-14, 1e-2), "shape_rtol": (1e-14, 1e-4)}
+
 #: Values that look like another unit, for the hint a refusal gives: name -> (below, above), each None
 #: or (bound in SI, what the value then looks like, factor from it to SI). A tubular DEA's radius and
 #: length are below 0.5 m and 2 m, its wall below 20 mm, its load below 10 kg; elastomers' shear moduli
@@ -125,11 +135,10 @@ class Parameters:
                 raise ValueError(f"parameter {f.name} must be a real number, got {value!r}")
             if not math.isfinite(value):
                 raise ValueError(f"parameter {f.name} must be finite, got {value!r}")
-            if f.name in ("c", "g"):
-                if value < 0.0:
-                    raise ValueError(f"parameter {f.name} must be >= 0, got {value!r} {UNITS[f.name]}")
-            elif value <= 0.0:
-                raise ValueError(f"parameter {f.name} must be > 0, got {value!r} {UNITS[f.name]}")
+            low, strict = LOWER_BOUNDS[f.name]
+            if value < low or (strict and value == low):
+                raise ValueError(f"parameter {f.name} must be {'>' if strict else '>='} {low:g}, got {value!r} "
+                                 f"{UNITS[f.name]}")
             object.__setattr__(self, f.name, float(value))
         if self.H > H_OVER_R_MAX * self.R:
             raise ValueError(f"H/R = {self.H / self.R:.4g} (H = {self.H:g} m, R = {self.R:g} m) is above "

@@ -40,11 +40,26 @@ def _check_contact(x1: float) -> None:
                            "the model has no contact")
 
 
-def central_gradient(force, x1, phi, voltage_scale, h=1e-7):
+#: Central differences (the uniaxial and surrogate gradients, here and in the native FMUs): the relative
+#: step, and the floor of the voltage step in units of H sqrt(mu/eps).
+FD_STEP = 1e-7
+FD_PHI_FLOOR = 1e-3
+#: The free uniaxial state's slack end is searched up from this stretch (doubling).
+UNIAXIAL_SLACK_START = 1e-3
+#: Relative tolerance of the stretch of a force-controlled equilibrium (root bracketing).
+EQUILIBRIUM_RTOL = 1e-15
+#: Relative tolerance of the stretch at the free uniaxial state's largest force, where a search stops
+#: (the native FMUs' golden section; scipy's bounded search here, closed_form.uniaxial_limit).
+LIMIT_SEARCH_RTOL = 1e-12
+#: The lowest stretch a force-controlled equilibrium is bracketed from (the surrogate's, below its table).
+EQUILIBRIUM_LAM_LOW = 1e-3
+
+
+def central_gradient(force, x1, phi, voltage_scale, h=FD_STEP):
     """(F, dF/dx1, dF/dphi) of a smooth force(x1, phi) by central differences."""
     F = force(x1, phi)
     dx = h * x1
-    dp = h * max(abs(phi), voltage_scale * 1e-3)
+    dp = h * max(abs(phi), voltage_scale * FD_PHI_FLOOR)
     return (F, (force(x1 + dx, phi) - force(x1 - dx, phi)) / (2 * dx),
             (force(x1, phi + dp) - force(x1, phi - dp)) / (2 * dp))
 
@@ -157,10 +172,10 @@ class UniaxialSpring(_ClosedForm):
             )
         # Slack end: where t = 0 (equibiaxial-free stretch) or lambda = 1e-3.
         tu = uniaxial_force_dimensionless
-        lo = 1e-3
+        lo = UNIAXIAL_SLACK_START
         while tu(lo, e)[0] >= t and lo < lam_max:
             lo *= 2.0
-        lam = brentq(lambda l: tu(l, e)[0] - t, lo, lam_max, xtol=1e-15, rtol=1e-15)
+        lam = brentq(lambda l: tu(l, e)[0] - t, lo, lam_max, xtol=EQUILIBRIUM_RTOL, rtol=EQUILIBRIUM_RTOL)
         return lam * self.p.L
 
     def r_min(self, x1: float, phi: float) -> float:

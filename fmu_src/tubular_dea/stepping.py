@@ -33,17 +33,44 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from .errors import ContactError, ConvergenceError, DomainError, StepInputError
+from .errors import ContactError, ConvergenceError, DomainError, StepInputError  # noqa: F401 -- DomainError: the generated integrator
 
-# Dormand-Prince 5(4) coefficients (Hairer, Norsett, Wanner, Table II.5.2).
-_C2, _C3, _C4, _C5 = 1 / 5, 3 / 10, 4 / 5, 8 / 9
-_A21 = 1 / 5
-_A31, _A32 = 3 / 40, 9 / 40
-_A41, _A42, _A43 = 44 / 45, -56 / 15, 32 / 9
-_A51, _A52, _A53, _A54 = 19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729
-_A61, _A62, _A63, _A64, _A65 = 9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656
-_B1, _B3, _B4, _B5, _B6 = 35 / 384, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84
-_E1, _E3, _E4, _E5, _E6, _E7 = (71 / 57600, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40)
+class ButcherTableau(NamedTuple):
+    """An explicit embedded Runge-Kutta pair whose last stage is the solution (FSAL).
+
+    ``a[i]`` are the coefficients of stage i + 2 on stages 1 .. i + 1 (the
+    last row is ``b``, the 5th-order solution, evaluated as stage 7); ``c``
+    the stages' times (c1 = 0 omitted); ``e`` the error estimate's weights
+    on the 7 stages (b - b_hat). The one home of these numbers: the native
+    FMUs' C header is generated from this (``tubular_dea_build.native``).
+    """
+
+    c: tuple
+    a: tuple
+    e: tuple
+
+
+#: Dormand-Prince 5(4) (Hairer, Norsett, Wanner, Table II.5.2).
+DORMAND_PRINCE = ButcherTableau(
+    c=(1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0),
+    a=((1 / 5,),
+       (3 / 40, 9 / 40),
+       (44 / 45, -56 / 15, 32 / 9),
+       (19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729),
+       (9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656),
+       (35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84)),
+    e=(71 / 57600, 0.0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40),
+)
+_TB = DORMAND_PRINCE
+# the names the stages below use (one home: DORMAND_PRINCE)
+_C2, _C3, _C4, _C5 = _TB.c[:4]
+_A21, = _TB.a[0]
+_A31, _A32 = _TB.a[1]
+_A41, _A42, _A43 = _TB.a[2]
+_A51, _A52, _A53, _A54 = _TB.a[3]
+_A61, _A62, _A63, _A64, _A65 = _TB.a[4]
+_B1, _, _B3, _B4, _B5, _B6 = _TB.a[5]
+_E1, _, _E3, _E4, _E5, _E6, _E7 = _TB.e
 
 # Step-size control (Hairer, Norsett, Wanner II.4): h_new = h * SAFETY * err^exponent, bounded.
 SAFETY = 0.9
@@ -62,6 +89,7 @@ MIN_SUBSTEP = 1e-14  # relative to max(1 s, h): accepted whatever its error
 # reaches the edge (the disk moves by about v * 1e-9 s, a nanometre at 1 m/s): the DomainError is raised.
 # Longer sub-steps are rejected and shrunk by REJECT_SHRINK, as after a too large error.
 EDGE_SUBSTEP = 1e-9
+LAST_SLACK = 1e-12  # a sub-step that reaches within this fraction of the step's end is its last
 VELOCITY_SCALE = 100.0  # 1/s: absolute velocity tolerance = tolerance * L * VELOCITY_SCALE (L per 10 ms)
 STAGE_SWEEPS = 8  # solving a sub-step's stages together: at most this many sweeps, then one at a time
 STAGE_X_TOL = 1e-13  # relative to L: the stages have settled when the last sweep moved them by less
@@ -70,16 +98,32 @@ STAGE_X_TOL = 1e-13  # relative to L: the stages have settled when the last swee
 class PlantState(NamedTuple):
     """Everything a step depends on: restoring it replays the trajectory bit for bit."""
 
-    x1: float
-    v: float
+    y: tuple  # the integrated states (x1, v, internal states), DynamicModel.integrated_states
     phi: float
     substep: float | None  # carried-over sub-step size
-    fsal: tuple | None  # (x1, v, membrane voltage, F_ext, dv/dt) at the end of the last step
+    fsal: tuple | None  # (y, membrane voltage, F_ext, derivatives of y[1:]) at the end of the last step
     warm_start: object  # the spring's (None for the closed forms)
+
+    def to_plain(self):
+        """Lists, floats and None only (JSON); the warm start through its own ``to_plain``."""
+        fsal = None if self.fsal is None else [list(self.fsal[0]), self.fsal[1], self.fsal[2], list(self.fsal[3])]
+        warm = self.warm_start.to_plain() if self.warm_start is not None else None
+        return [list(self.y), self.phi, self.substep, fsal, warm]
+
+    @classmethod
+    def from_plain(cls, plain, warm_from_plain):
+        y, phi, substep, fsal, warm = plain
+        if fsal is not None:  # tuples again: the FSAL test compares the state tuple itself
+            fsal = (tuple(fsal[0]), fsal[1], fsal[2], tuple(fsal[3]))
+        return cls(tuple(y), phi, substep, fsal, warm_from_plain(warm) if warm is not None else None)
 
 
 class Plant:
     """States of a :class:`~tubular_dea.dynamics.DynamicModel` and their time stepping.
+
+    The states are the model's, in its declared order (``model.state_names``:
+    x1, v, phi, then any internal states); :func:`integrate` advances those
+    it integrates (``model.integrated_states``) and the RC circuit's phi.
 
     Parameters
     ----------
@@ -88,18 +132,48 @@ class Plant:
         Initial states: position (m), velocity (m/s), membrane voltage (V).
     tolerance : float
         Relative tolerance of the Dormand-Prince 5(4) integration of the mechanics.
+    internal : tuple of float
+        Initial internal states (the model's ``internal_states``), default the model's rest values.
     """
 
-    def __init__(self, model, x1: float, v: float = 0.0, phi: float = 0.0, tolerance: float = 1e-8):
+    def __init__(self, model, x1: float, v: float = 0.0, phi: float = 0.0, tolerance: float = 1e-8,
+                 internal=None):
         self.model = model
-        self.x1, self.v, self.phi = x1, v, phi
+        self.y = (x1, v, *(model.internal_rest(x1) if internal is None else internal))
+        self.phi = phi
         self.tolerance = tolerance
         self._substep = None
         self._fsal = None
 
+    @property
+    def x1(self) -> float:
+        return self.y[0]
+
+    @x1.setter
+    def x1(self, value):
+        self.y = (value, *self.y[1:])
+
+    @property
+    def v(self) -> float:
+        return self.y[1]
+
+    @v.setter
+    def v(self, value):
+        self.y = (self.y[0], value, *self.y[2:])
+
+    @property
+    def states(self) -> tuple:
+        """All states in the model's declared order (x1, v, phi, internal states)."""
+        return (self.y[0], self.y[1], self.phi, *self.y[2:])
+
+    @states.setter
+    def states(self, values):
+        x1, v, phi, *z = values
+        self.y, self.phi = (x1, v, *z), phi
+
     def derivatives(self, u: float, F_ext: float = 0.0, F_el: float | None = None):
-        """(dx1/dt, dv/dt, dphi/dt) at the current states (eqs 29-31); see DynamicModel.rhs."""
-        return self.model.rhs(self.x1, self.v, self.phi, u, F_ext, F_el)
+        """The states' time derivatives in their declared order (eqs 29-31); see DynamicModel.rhs."""
+        return self.model.derivatives(self.states, u, F_ext, F_el)
 
     def step(self, h: float, u: float, F_ext: float = 0.0) -> None:
         """Advance the states by h (s) with u (V) and F_ext (N) held.
@@ -115,143 +189,191 @@ class Plant:
         spring = self.model.spring
         warm = spring.warm_start() if spring.has_warm_start else None
         try:
-            x, v, phi, substep, fsal = integrate(self.model, self.x1, self.v, self.phi, h, u, F_ext,
-                                                 self.tolerance, self._substep, self._fsal)
-            if not (math.isfinite(x) and math.isfinite(v)):
+            y, phi, substep, fsal = integrate(self.model, self.y, self.phi, h, u, F_ext, self.tolerance,
+                                              self._substep, self._fsal)
+            if not all(map(math.isfinite, y)):
                 raise ConvergenceError(f"the step by {h:.3g} s gave a non-finite state")
-            if x <= 0.0:
-                raise ContactError(f"the step by {h:.3g} s would take the bottom disk to x1 = {x:.6g} m, "
+            if y[0] <= 0.0:
+                raise ContactError(f"the step by {h:.3g} s would take the bottom disk to x1 = {y[0]:.6g} m, "
                                    "through the top disk (x1 <= 0): the model has no contact")
         except BaseException:
             if spring.has_warm_start:  # a rejected step leaves no trace, in the solver's warm start neither
                 spring.set_warm_start(warm)
             raise
-        self.x1, self.v, self.phi, self._substep, self._fsal = x, v, phi, substep, fsal
+        self.y, self.phi, self._substep, self._fsal = y, phi, substep, fsal
 
     def snapshot(self) -> PlantState:
-        return PlantState(self.x1, self.v, self.phi, self._substep, self._fsal, self.model.spring.warm_start())
+        return PlantState(self.y, self.phi, self._substep, self._fsal, self.model.spring.warm_start())
 
     def restore(self, state: PlantState) -> None:
-        self.x1, self.v, self.phi, self._substep, self._fsal, warm = state
+        self.y, self.phi, self._substep, self._fsal, warm = state
         self.model.spring.set_warm_start(warm)
 
 
-def integrate(model, x, v, phi0, h, u, F_ext, rtol, substep=None, fsal=None):
-    """One step of h: exact RC circuit, adaptive Dormand-Prince 5(4) for the mechanics.
+def integrate(model, y, phi0, h, u, F_ext, rtol, substep=None, fsal=None):
+    """One step of h: exact RC circuit, adaptive Dormand-Prince 5(4) for the mechanical states.
 
-    Returns (x1, v, phi, substep, fsal) at the end; raises what the spring
+    ``y`` is the tuple of the states the method integrates, in the model's
+    declared order (:attr:`DynamicModel.integrated_states`: x1, v, then any
+    internal states); the RC circuit's phi is integrated exactly beside
+    them. Returns (y, phi, substep, fsal) at the end; raises what the spring
     raises, or ConvergenceError after MAX_REJECTIONS rejected sub-steps or
     when the step would need more than MAX_SUBSTEPS (the spring's
     ``max_substeps`` where it has one). The sub-step size carried
     to the next step is the one error control proposed, not a last sub-step
     the communication point cut short (a 5e-324 s step carries nothing of itself).
 
-    Hot path: plain floats, unrolled stages, no per-stage function call for
-    phi (d0 = 0 for the ideal source makes phi = u), and the first stage
-    reused (FSAL) when the state and the force input are those the last
-    step ended with.
+    The body is generated for the model's number of states from
+    :data:`DORMAND_PRINCE` (:func:`integrator_source`): plain floats, the
+    stages unrolled, no per-stage function call for phi, and the first
+    stage reused (FSAL) when the state and the force input are those the
+    last step ended with. With x1 and v only it is, operation for
+    operation, the hand-unrolled stepper it replaced (the stored
+    trajectories are unchanged to the bit).
     """
-    p = model.p
-    force = model.spring.force
-    acc = model.acceleration
-    exp = math.exp
-    phi_m = model.membrane_voltage
-    phi_start = phi_m(phi0, u)
-    d0 = phi_start - u
-    inv_tau = 1.0 / p.tau
-    atol_x = rtol * p.L
-    atol_v = rtol * p.L * VELOCITY_SCALE
+    n = len(y)
+    fn = _INTEGRATORS.get(n)
+    if fn is None:
+        fn = _INTEGRATORS[n] = _compile(n)
+    return fn(model, y, phi0, h, u, F_ext, rtol, substep, fsal)
 
-    s = 0.0
-    hs = substep if substep is not None else min(h, FIRST_SUBSTEP)  # the loop cuts it to h
-    if fsal is not None and fsal[0] == x and fsal[1] == v and fsal[2] == phi_start and fsal[3] == F_ext:
-        k1v = fsal[4]
+
+_INTEGRATORS = {}
+
+
+def _lin(coefs, names):
+    """'c1 * n1 + c2 * n2 ...' over the non-zero coefficients (None: zero), named as in this module."""
+    return " + ".join(f"{c} * {n}" for c, n in zip(coefs, names) if c is not None)
+
+
+def integrator_source(n: int) -> str:
+    """The Python source of the integrator of n states (x1, v and n - 2 internal states).
+
+    State j at stage i is ``y{j}_{i}``, its derivative ``k{j}_{i}``; x1's
+    derivative is v (eq 29); the others are the model's: eq 30's
+    acceleration alone for n = 2, ``model.rates`` otherwise.
+    """
+    if n < 2:
+        raise ValueError("the integrated states are x1, v and any internal states: n >= 2")
+    J = range(n)
+    a_names = [[f"_A{i + 2}{j + 1}" if _TB.a[i][j] != 0.0 else None for j in range(len(_TB.a[i]))]
+               for i in range(len(_TB.a))]
+    a_names[5] = [f"_B{j + 1}" if _TB.a[5][j] != 0.0 else None for j in range(6)]
+    e_names = [f"_E{j + 1}" if _TB.e[j] != 0.0 else None for j in range(7)]
+    ys = ", ".join(f"y{j}" for j in J)
+    L = ["def _integrate(model, y, phi0, h, u, F_ext, rtol, substep, fsal):",
+         f"    {ys}, = y",
+         "    p = model.p",
+         "    force = model.spring.force",
+         "    acc = model.acceleration" if n == 2 else "    rates = model.rates",
+         "    exp = math.exp",
+         "    phi_m = model.membrane_voltage",
+         "    phi_start = phi_m(phi0, u)",
+         "    d0 = phi_start - u",
+         "    inv_tau = 1.0 / p.tau",
+         "    atol0 = rtol * p.L",
+         "    atol1 = rtol * p.L * VELOCITY_SCALE"]
+    L += [f"    atol{j} = rtol * p.L * model.internal_atol_in_L[{j - 2}]" for j in range(2, n)]
+    L += ["    s = 0.0",
+          "    hs = substep if substep is not None else min(h, FIRST_SUBSTEP)  # the loop cuts it to h",
+          "    if fsal is not None and fsal[0] == y and fsal[1] == phi_start and fsal[2] == F_ext:",
+          f"        {', '.join(f'k{j}_1' for j in range(1, n))}, = fsal[3]",
+          "    else:"]
+
+    def rhs(i, ph, indent):
+        st = ", ".join(f"y{j}_{i}" if i != 1 else f"y{j}" for j in J)
+        yi = (lambda j: f"y{j}_{i}") if i != 1 else (lambda j: f"y{j}")
+        if n == 2:
+            return [f"{indent}k1_{i} = acc(force({yi(0)}, {ph}), {yi(1)}, F_ext)"]
+        return [f"{indent}{', '.join(f'k{j}_{i}' for j in range(1, n))}, = rates(force({yi(0)}, {ph}), {st}, F_ext)"]
+
+    L += rhs(1, "u + d0", "        ")
+    L += ["    k0_1 = y1",
+          # the exact shape's stage batch knows x1 and v only: with internal states the stages go in turn
+          "    stages = getattr(model.spring, 'stage_batch', None)  # the spring solves a sub-step's stages at once"
+          if n == 2 else "    stages = None",
+          "    max_substeps = getattr(model.spring, 'max_substeps', MAX_SUBSTEPS)  # fewer where a force costs a solve",
+          "    x_tol = STAGE_X_TOL * p.L",
+          "    n_reject = n_sub = 0",
+          "    while s < h:",
+          "        last = s + hs >= h * (1.0 - LAST_SLACK)",
+          "        proposed = hs",
+          "        if last:",
+          "            hs = h - s",
+          "        out = None",
+          "        try:  # free in Python 3.11 when nothing is raised"]
+    if n == 2:
+        L += ["            if stages is not None:",
+          "                batch = stages()  # None when the solver has no factorization to iterate with yet",
+          "                if batch is not None:",
+          "                    ph_end = u + d0 * exp(-(s + hs) * inv_tau)",
+          "                    ph = (u + d0 * exp(-(s + _C2 * hs) * inv_tau), u + d0 * exp(-(s + _C3 * hs) * inv_tau),",
+          "                          u + d0 * exp(-(s + _C4 * hs) * inv_tau), u + d0 * exp(-(s + _C5 * hs) * inv_tau),",
+          "                          ph_end, ph_end)",
+          "                    out = _stages_together(batch, acc, y0, y1, k1_1, hs, ph, F_ext, x_tol)",
+          "            if out is not None:",
+          "                y0_7, y1_7, k1_7, e0, e1 = out",
+          "                k0_7 = y1_7",
+          "            else:"]
+        ind = "                "
     else:
-        k1v = acc(force(x, u + d0), v, F_ext)
-    k1x = v
-    stages = getattr(model.spring, "stage_batch", None)  # the spring can solve a sub-step's stages at once
-    max_substeps = getattr(model.spring, "max_substeps", MAX_SUBSTEPS)  # fewer where a force costs a solve
-    x_tol = STAGE_X_TOL * p.L
-    n_reject = n_sub = 0
-    while s < h:
-        last = s + hs >= h * (1.0 - 1e-12)
-        proposed = hs
-        if last:
-            hs = h - s
-        out = None
-        try:  # free in Python 3.11 when nothing is raised
-            if stages is not None:
-                batch = stages()  # None when the solver has no factorization to iterate with yet
-                if batch is not None:
-                    ph_end = u + d0 * exp(-(s + hs) * inv_tau)
-                    ph = (u + d0 * exp(-(s + _C2 * hs) * inv_tau), u + d0 * exp(-(s + _C3 * hs) * inv_tau),
-                          u + d0 * exp(-(s + _C4 * hs) * inv_tau), u + d0 * exp(-(s + _C5 * hs) * inv_tau),
-                          ph_end, ph_end)
-                    out = _stages_together(batch, acc, x, v, k1v, hs, ph, F_ext, x_tol)
-            if out is not None:
-                xn, vn, k7v, ex, ev = out
-                k7x = vn
+        ind = "            "
+    for i in range(2, 8):  # stages 2..7 (7: the solution, FSAL)
+        row = a_names[i - 2]
+        if i == 6:
+            L.append(f"{ind}ph_end = u + d0 * exp(-(s + hs) * inv_tau)")
+        for j in J:
+            ks = [f"k{j}_{m + 1}" for m in range(len(row))]
+            if i == 2:
+                L.append(f"{ind}y{j}_2 = y{j} + hs * {row[0]} * k{j}_1")
             else:
-                x2 = x + hs * _A21 * k1x
-                v2 = v + hs * _A21 * k1v
-                k2x = v2
-                k2v = acc(force(x2, u + d0 * exp(-(s + _C2 * hs) * inv_tau)), v2, F_ext)
-                x3 = x + hs * (_A31 * k1x + _A32 * k2x)
-                v3 = v + hs * (_A31 * k1v + _A32 * k2v)
-                k3x = v3
-                k3v = acc(force(x3, u + d0 * exp(-(s + _C3 * hs) * inv_tau)), v3, F_ext)
-                x4 = x + hs * (_A41 * k1x + _A42 * k2x + _A43 * k3x)
-                v4 = v + hs * (_A41 * k1v + _A42 * k2v + _A43 * k3v)
-                k4x = v4
-                k4v = acc(force(x4, u + d0 * exp(-(s + _C4 * hs) * inv_tau)), v4, F_ext)
-                x5 = x + hs * (_A51 * k1x + _A52 * k2x + _A53 * k3x + _A54 * k4x)
-                v5 = v + hs * (_A51 * k1v + _A52 * k2v + _A53 * k3v + _A54 * k4v)
-                k5x = v5
-                k5v = acc(force(x5, u + d0 * exp(-(s + _C5 * hs) * inv_tau)), v5, F_ext)
-                ph_end = u + d0 * exp(-(s + hs) * inv_tau)
-                x6 = x + hs * (_A61 * k1x + _A62 * k2x + _A63 * k3x + _A64 * k4x + _A65 * k5x)
-                v6 = v + hs * (_A61 * k1v + _A62 * k2v + _A63 * k3v + _A64 * k4v + _A65 * k5v)
-                k6x = v6
-                k6v = acc(force(x6, ph_end), v6, F_ext)
-                xn = x + hs * (_B1 * k1x + _B3 * k3x + _B4 * k4x + _B5 * k5x + _B6 * k6x)
-                vn = v + hs * (_B1 * k1v + _B3 * k3v + _B4 * k4v + _B5 * k5v + _B6 * k6v)
-                k7x = vn
-                k7v = acc(force(xn, ph_end), vn, F_ext)
-                ex = hs * (_E1 * k1x + _E3 * k3x + _E4 * k4x + _E5 * k5x + _E6 * k6x + _E7 * k7x)
-                ev = hs * (_E1 * k1v + _E3 * k3v + _E4 * k4v + _E5 * k5v + _E6 * k6v + _E7 * k7v)
-        except DomainError:
-            if hs <= EDGE_SUBSTEP:  # the trajectory itself reaches the domain's edge
-                raise
-            n_reject += 1  # a stage overshot into where the spring has no force: a smaller sub-step
-            if n_reject > MAX_REJECTIONS:
-                raise ConvergenceError("internal integration: too many rejected sub-steps") from None
-            hs *= REJECT_SHRINK
-            continue
-        sx = atol_x + rtol * max(abs(x), abs(xn))
-        sv = atol_v + rtol * max(abs(v), abs(vn))
-        err = math.sqrt(0.5 * ((ex / sx) ** 2 + (ev / sv) ** 2))
-        if err <= 1.0 or hs <= MIN_SUBSTEP * max(1.0, h):
-            if out is not None:
-                batch.commit()  # the end state becomes the solver's warm start
-            s = h if last else s + hs
-            x, v = xn, vn
-            k1x, k1v = k7x, k7v  # FSAL
-            fac = SAFETY * err ** ACCEPT_EXPONENT if err > ERROR_FLOOR else MAX_GROWTH
-            hs = hs * min(MAX_GROWTH, max(MAX_SHRINK, fac))
-            substep = hs if hs >= proposed or not last else proposed
-            n_sub += 1
-            if n_sub >= max_substeps and s < h:
-                raise ConvergenceError(f"a communication step of {h:.6g} s needs more than {max_substeps} internal "
-                                       "sub-steps: take shorter steps")
-        else:
-            n_reject += 1
-            if n_reject > MAX_REJECTIONS:
-                raise ConvergenceError("internal integration: too many rejected sub-steps")
-            hs *= max(REJECT_SHRINK, SAFETY * err ** REJECT_EXPONENT)
-    phi = u + d0 * exp(-h * inv_tau)
-    # k7 is the derivative at the new state for this membrane voltage and F_ext: reusable while
-    # none of them changes (with the ideal source the membrane voltage is the next step's u).
-    return x, v, phi, substep, (x, v, phi_m(phi, u), F_ext, k1v)
+                L.append(f"{ind}y{j}_{i} = y{j} + hs * ({_lin(row, ks)})")
+        L.append(f"{ind}k0_{i} = y1_{i}")
+        ph = "ph_end" if i >= 6 else f"u + d0 * exp(-(s + _C{i} * hs) * inv_tau)"
+        L += rhs(i, ph, ind)
+    for j in J:
+        L.append(f"{ind}e{j} = hs * ({_lin(e_names, [f'k{j}_{m + 1}' for m in range(7)])})")
+    L += ["        except DomainError:",
+          "            if hs <= EDGE_SUBSTEP:  # the trajectory itself reaches the domain's edge",
+          "                raise",
+          "            n_reject += 1  # a stage overshot into where the spring has no force: a smaller sub-step",
+          "            if n_reject > MAX_REJECTIONS:",
+          "                raise ConvergenceError('internal integration: too many rejected sub-steps') from None",
+          "            hs *= REJECT_SHRINK",
+          "            continue"]
+    for j in J:
+        L.append(f"        sc{j} = atol{j} + rtol * max(abs(y{j}), abs(y{j}_7))")
+    L.append(f"        err = math.sqrt({1.0 / n!r} * ({' + '.join(f'(e{j} / sc{j}) ** 2' for j in J)}))")
+    L += ["        if err <= 1.0 or hs <= MIN_SUBSTEP * max(1.0, h):",
+          "            if out is not None:",
+          "                batch.commit()  # the end state becomes the solver's warm start",
+          "            s = h if last else s + hs",
+          f"            {ys} = {', '.join(f'y{j}_7' for j in J)}",
+          f"            {', '.join(f'k{j}_1' for j in J)} = {', '.join(f'k{j}_7' for j in J)}  # FSAL",
+          "            fac = SAFETY * err ** ACCEPT_EXPONENT if err > ERROR_FLOOR else MAX_GROWTH",
+          "            hs = hs * min(MAX_GROWTH, max(MAX_SHRINK, fac))",
+          "            substep = hs if hs >= proposed or not last else proposed",
+          "            n_sub += 1",
+          "            if n_sub >= max_substeps and s < h:",
+          "                raise ConvergenceError(f'a communication step of {h:.6g} s needs more than {max_substeps} '",
+          "                                       'internal sub-steps: take shorter steps')",
+          "        else:",
+          "            n_reject += 1",
+          "            if n_reject > MAX_REJECTIONS:",
+          "                raise ConvergenceError('internal integration: too many rejected sub-steps')",
+          "            hs *= max(REJECT_SHRINK, SAFETY * err ** REJECT_EXPONENT)",
+          "    phi = u + d0 * exp(-h * inv_tau)",
+          "    # k_7 is the derivative at the new state for this membrane voltage and F_ext: reusable while",
+          "    # none of them changes (with the ideal source the membrane voltage is the next step's u).",
+          f"    y = ({ys},)",
+          f"    return y, phi, substep, (y, phi_m(phi, u), F_ext, ({', '.join(f'k{j}_1' for j in range(1, n))},))"]
+    return "\n".join(L) + "\n"
+
+
+def _compile(n):
+    namespace = dict(globals())
+    exec(compile(integrator_source(n), f"<tubular_dea.stepping integrator of {n} states>", "exec"), namespace)
+    return namespace["_integrate"]
 
 
 def _stages_together(batch, acc, x, v, k1v, hs, ph, F_ext, x_tol):

@@ -27,6 +27,7 @@ import numpy as np
 from .errors import DomainError, NoPositiveRootError, SlackMembraneError
 from .params import TABLE3, Parameters
 from .shape import ShapeSolver
+from .springs import EQUILIBRIUM_LAM_LOW, FD_PHI_FLOOR, FD_STEP
 from .surrogate_table import A_RANGE, T_FLOOR, SurrogateTable, interpolation_matrix, lobatto
 from .threads import limit_process
 
@@ -192,8 +193,8 @@ class SurrogateSpring:
             except SlackMembraneError:
                 return 0.0, 0.0, 0.0
         F = self.force(x1, phi)
-        dx = 1e-7 * x1
-        dp = 1e-7 * max(abs(phi), 1e-3 * self.p.voltage_scale)
+        dx = FD_STEP * x1
+        dp = FD_STEP * max(abs(phi), FD_PHI_FLOOR * self.p.voltage_scale)
         return (F, _one_sided(lambda h: self.force(x1 + h, phi), lambda h: self._region(x1 + h, phi), F, dx, region),
                 _one_sided(lambda h: self.force(x1, phi + h), lambda h: self._region(x1, phi + h), F, dp, region))
 
@@ -216,7 +217,7 @@ class SurrogateSpring:
         g = lambda lam: self.force(lam * self.p.L, phi) - F  # noqa: E731
         if g(hi) < 0.0:
             return self.solver.solve_force(F, phi).x1  # above the table: pull-in or stretch > 2
-        return self.p.L * brentq(g, max(1e-3, lo - 1.0), hi, xtol=1e-14, rtol=1e-14)
+        return self.p.L * brentq(g, max(EQUILIBRIUM_LAM_LOW, lo - 1.0), hi, xtol=1e-14, rtol=1e-14)
 
     def r_min(self, x1: float, phi: float) -> float:
         try:

@@ -14,7 +14,7 @@ from pathlib import Path
 from tubular_dea import DynamicModel, Parameters, Plant
 from tubular_dea.collocation import CollocationState
 from tubular_dea.errors import ConvergenceError, DomainError, StepInputError
-from tubular_dea.params import STRETCH_MAX, unit_hints
+from tubular_dea.params import NUMERICS_RANGES, STRETCH_MAX, unit_hints
 from tubular_dea.stepping import PlantState
 from tubular_dea.surrogate_table import A_RANGE
 from tubular_dea.threads import OneBlasThread
@@ -56,7 +56,7 @@ class TubularDEAModel:
         for v in VARIABLES:
             if v.start is not None and v.name not in STATES:
                 setattr(self, v.name, v.start)
-        self._pending = {"x1": P.L, "v": 0.0, "phi": 0.0}  # states before initialization
+        self._pending = {n: P.L if n == "x1" else 0.0 for n in STATES}  # states before initialization
         self.time = 0.0
         self.plant: Plant | None = None
         self._rmin = (None, None)  # (key, r_min)
@@ -93,36 +93,22 @@ class TubularDEAModel:
         return why
 
     def set_states(self, values):
-        """Model exchange: x1, v, phi from the importer; returns the refusal or None (nothing changed)."""
+        """Model exchange: the continuous states (:data:`STATES`' order) from the importer; returns the
+        refusal or None (nothing changed)."""
         if self.phase != "running":
             return "continuous states set outside the running phase: refused"
-        if len(values) != 3:
-            return f"the model has 3 continuous states (x1, v, phi), got {len(values)} values: refused"
-        x1, v, phi = (float(x) for x in values)
-        if not all(math.isfinite(x) for x in (x1, v, phi)):
-            return f"non-finite continuous states ({x1!r}, {v!r}, {phi!r}): refused, state kept"
+        if len(values) != len(STATES):
+            return (f"the model has {len(STATES)} continuous states ({', '.join(STATES)}), got {len(values)} "
+                    "values: refused")
+        values = [float(x) for x in values]
+        if not all(math.isfinite(x) for x in values):
+            return f"non-finite continuous states ({', '.join(map(repr, values))}): refused, state kept"
+        x1 = values[0]
         if not 0.0 < x1 <= X1_MAX_IN_L * self.L:
             return (f"x1 = {x1!r} m is outside (0, {X1_MAX_IN_L:g} L]: the disk would be at or above the top "
                     f"disk, or the tube no tube; refused, state kept")
-        self.x1, self.v, self.phi = x1, v, phi
+        self.plant.states = values
         return None
-
-    # -- states ---------------------------------------------------------------
-    def _state(name):  # noqa: N805 -- a property factory, used in the class body only
-        def get(self):
-            plant = self.plant
-            return getattr(plant, name) if plant is not None else self._pending[name]
-
-        def set_(self, value):
-            if self.plant is not None:
-                setattr(self.plant, name, value)
-            else:
-                self._pending[name] = value
-
-        return property(get, set_, doc=f"State {name}: the plant's once initialized")
-
-    x1, v, phi = _state("x1"), _state("v"), _state("phi")
-    del _state
 
     # -- initialization -------------------------------------------------------
     def try_initialize(self):
@@ -151,13 +137,13 @@ class TubularDEAModel:
         return "".join(f"; {h}" for h in unit_hints({k: getattr(self, k) for k in PHYSICAL}))
 
     def _check_numerics(self):
-        if not (isinstance(self.cs_tolerance, float) and 1e-14 <= self.cs_tolerance <= 1e-2):
-            raise ValueError(f"parameter cs_tolerance must be in [1e-14, 1e-2], got {self.cs_tolerance!r}")
+        for name, (low, high) in NUMERICS_RANGES.items():  # the variable table's min and max
+            value = getattr(self, name)
+            if not (isinstance(value, float) and low <= value <= high):
+                raise ValueError(f"parameter {name} must be in [{low:g}, {high:g}], got {value!r}")
         for name in ("u", "F_ext"):
             if not math.isfinite(getattr(self, name)):
                 raise ValueError(f"input {name} must be finite, got {getattr(self, name)!r}")
-        if not (isinstance(self.shape_rtol, float) and 1e-14 <= self.shape_rtol <= 1e-4):
-            raise ValueError(f"parameter shape_rtol must be in [1e-14, 1e-4], got {self.shape_rtol!r}")
 
     def _spring_options(self, params):
         if self.shape_model == "exact":
@@ -285,7 +271,7 @@ class TubularDEAModel:
         plant = self.plant
         if plant is None:
             self.domain_message = self.error or "derivatives requested before initialization"
-            return [0.0, 0.0, 0.0]
+            return [0.0] * len(STATES)
         try:
             if self._blas is None:
                 return list(plant.derivatives(self.u, self.F_ext))
@@ -294,10 +280,10 @@ class TubularDEAModel:
         except DomainError as exc:
             self.domain_message = (f"t = {self.time:.6g} s: x1 = {self.x1!r} m, phi = {self._phi_eff()!r} V "
                                    f"is outside the model's domain ({exc}): no derivatives there")
-            return [math.nan] * 3
+            return [math.nan] * len(STATES)
         except Exception as exc:  # noqa: BLE001 -- a getter cannot return a status; never fmiFatal
             self.report(f"t = {self.time:.6g} s: derivatives: {_internal(exc)}")
-            return [math.nan] * 3
+            return [math.nan] * len(STATES)
 
     # -- co-simulation --------------------------------------------------------------
     def step(self, t, h):
@@ -342,11 +328,7 @@ class TubularDEAModel:
     def get_state(self):
         """The FMU state as lists, floats and strings only: the wrappers serialize it as JSON (the exact shape
         model's warm start included), and the same plain form is restored in this process or another."""
-        plant = None
-        if self.plant is not None:
-            s = self.plant.snapshot()
-            warm = s.warm_start.to_plain() if s.warm_start is not None else None
-            plant = [s.x1, s.v, s.phi, s.substep, list(s.fsal) if s.fsal is not None else None, warm]
+        plant = self.plant.snapshot().to_plain() if self.plant is not None else None
         return [self.time, self.u, self.F_ext, plant, dict(self._pending), self.phase]
 
     def set_state(self, state):
@@ -359,9 +341,36 @@ class TubularDEAModel:
         self.time, self.u, self.F_ext, plant, pending, _ = state
         self._pending = dict(pending)
         if plant is not None and self.plant is not None:
-            x1, v, phi, substep, fsal, warm = plant
-            warm = CollocationState.from_plain(warm) if warm is not None else None
-            self.plant.restore(PlantState(x1, v, phi, substep, tuple(fsal) if fsal is not None else None, warm))
+            self.plant.restore(PlantState.from_plain(plant, CollocationState.from_plain))
         self._rmin = (None, None)
         self._retry = None  # a restored state's carried sub-step may differ: a retry is a new call
         return None
+
+
+def _state(index, name):
+    """The property of a state: the plant's once initialized (x1, v, phi by attribute: the hot path)."""
+    direct = name in ("x1", "v", "phi")
+
+    def get(self):
+        plant = self.plant
+        if plant is None:
+            return self._pending[name]
+        return getattr(plant, name) if direct else plant.states[index]
+
+    def set_(self, value):
+        plant = self.plant
+        if plant is None:
+            self._pending[name] = value
+        elif direct:
+            setattr(plant, name, value)
+        else:
+            states = list(plant.states)
+            states[index] = value
+            plant.states = states
+
+    return property(get, set_, doc=f"State {name}: the plant's once initialized")
+
+
+for _i, _name in enumerate(STATES):  # the declared states (tubular_dea.dynamics.STATES)
+    setattr(TubularDEAModel, _name, _state(_i, _name))
+del _i, _name

@@ -12,7 +12,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from tubular_dea import SHAPE_MODELS, __version__
-from tubular_dea.params import TABLE3
+from tubular_dea.dynamics import STATES as STATE_SPECS
+from tubular_dea.params import LOWER_BOUNDS, NUMERICS_RANGES, TABLE3
 from tubular_dea.params import UNITS as PARAMETER_UNITS
 
 UNITS = {
@@ -45,6 +46,31 @@ class Var:
     description: str
     derivative_of: str | None = None  # model exchange: the state this is the derivative of
     me_only: bool = False
+    min: float | None = None  # the modelDescription's min; min_strict: the value itself is refused too
+    max: float | None = None
+    min_strict: bool = False
+
+
+def _state_vars():
+    """The continuous states' output variables, from the core's declaration (tubular_dea.dynamics.STATES)."""
+    return tuple(Var(s.name, "real", "output", "continuous", None, s.unit, s.description) for s in STATE_SPECS)
+
+
+def _derivative_vars():
+    """Model exchange: the derivative of each declared state."""
+    return tuple(Var(f"der_{s.name}", "real", "local", "continuous", None, s.derivative_unit,
+                     f"Derivative of {s.name}", derivative_of=s.name, me_only=True) for s in STATE_SPECS)
+
+
+def _physical(name, description):
+    low, strict = LOWER_BOUNDS[name]
+    return Var(name, "real", "parameter", "fixed", getattr(TABLE3, name), PARAMETER_UNITS[name], description,
+               min=low, min_strict=strict)
+
+
+def _numerics(name, start, description):
+    low, high = NUMERICS_RANGES[name]
+    return Var(name, "real", "parameter", "fixed", start, "1", description, min=low, max=high)
 
 
 P = TABLE3
@@ -53,12 +79,8 @@ VARIABLES = (
     Var("u", "real", "input", "continuous", 0.0, "V", "Amplifier voltage command (the RC circuit's input, eq 31)"),
     Var("F_ext", "real", "input", "continuous", 0.0, "N",
         "External force on the bottom disk, positive downward (taps, disturbances)"),
-    # outputs (x1, v, phi are the continuous states)
-    Var("x1", "real", "output", "continuous", None, "m",
-        "Position of the bottom disk below the top disk (z(L)); state"),
-    Var("v", "real", "output", "continuous", None, "m/s", "Velocity of the bottom disk, positive downward; state"),
-    Var("phi", "real", "output", "continuous", None, "V",
-        "Voltage across the membrane; state with electrical_model = rc, equal to u with ideal"),
+    # outputs: the continuous states (declared in the core), then what is computed from them
+    *_state_vars(),
     Var("F_el", "real", "output", "continuous", None, "N",
         "Axial force of the membrane on the bottom disk, upward (0 when the membrane is slack)"),
     Var("stretch", "real", "output", "continuous", None, "1", "End-to-end stretch x1/L"),
@@ -67,15 +89,15 @@ VARIABLES = (
     Var("n_shape_solves", "integer", "output", "discrete", None, None,
         "Number of shape solves (eqs 21-24) so far: 0 when no effect needs the shape"),
     # physical parameters (Table 3 preset)
-    Var("R", "real", "parameter", "fixed", P.R, PARAMETER_UNITS["R"], "Undeformed tube radius (and the disks' radius)"),
-    Var("H", "real", "parameter", "fixed", P.H, PARAMETER_UNITS["H"], "Undeformed membrane thickness"),
-    Var("L", "real", "parameter", "fixed", P.L, PARAMETER_UNITS["L"], "Undeformed membrane length between the disks"),
-    Var("mu", "real", "parameter", "fixed", P.mu, PARAMETER_UNITS["mu"], "Shear modulus (neo-Hookean, eq 17)"),
-    Var("eps", "real", "parameter", "fixed", P.eps, PARAMETER_UNITS["eps"], "Permittivity of the membrane"),
-    Var("m", "real", "parameter", "fixed", P.m, PARAMETER_UNITS["m"], "Moving mass: the load on the bottom disk"),
-    Var("c", "real", "parameter", "fixed", P.c, PARAMETER_UNITS["c"], "Lumped viscous damping of the disk (eq 30)"),
-    Var("tau", "real", "parameter", "fixed", P.tau, PARAMETER_UNITS["tau"], "RC time constant of the circuit (eq 31)"),
-    Var("g", "real", "parameter", "fixed", P.g, PARAMETER_UNITS["g"], "Gravitational acceleration"),
+    _physical("R", "Undeformed tube radius (and the disks' radius)"),
+    _physical("H", "Undeformed membrane thickness"),
+    _physical("L", "Undeformed membrane length between the disks"),
+    _physical("mu", "Shear modulus (neo-Hookean, eq 17)"),
+    _physical("eps", "Permittivity of the membrane"),
+    _physical("m", "Moving mass: the load on the bottom disk"),
+    _physical("c", "Lumped viscous damping of the disk (eq 30)"),
+    _physical("tau", "RC time constant of the circuit (eq 31)"),
+    _physical("g", "Gravitational acceleration"),
     # structural parameters
     Var("shape_model", "string", "parameter", "fixed", "surrogate", None,
         "Membrane spring: " + ", ".join(SHAPE_MODELS) + " (cylinder: eq 34, the paper's linearization; uniaxial: "
@@ -89,14 +111,10 @@ VARIABLES = (
     Var("x1_0", "real", "parameter", "fixed", P.L, "m", "Initial x1 when init_equilibrium is false"),
     Var("v_0", "real", "parameter", "fixed", 0.0, "m/s", "Initial v when init_equilibrium is false"),
     Var("phi_0", "real", "parameter", "fixed", 0.0, "V", "Initial phi when init_equilibrium is false"),
-    Var("cs_tolerance", "real", "parameter", "fixed", 1e-8, "1",
-        "Co-simulation: relative tolerance of the internal Dormand-Prince 5(4) integration"),
-    Var("shape_rtol", "real", "parameter", "fixed", 1e-10, "1",
-        "Exact shape model: tolerance of the shape solver (Chebyshev coefficient tail)"),
+    _numerics("cs_tolerance", 1e-8, "Co-simulation: relative tolerance of the internal Dormand-Prince 5(4) integration"),
+    _numerics("shape_rtol", 1e-10, "Exact shape model: tolerance of the shape solver (Chebyshev coefficient tail)"),
     # model exchange derivatives
-    Var("der_x1", "real", "local", "continuous", None, "m/s", "Derivative of x1", derivative_of="x1", me_only=True),
-    Var("der_v", "real", "local", "continuous", None, "m/s2", "Derivative of v", derivative_of="v", me_only=True),
-    Var("der_phi", "real", "local", "continuous", None, "V/s", "Derivative of phi", derivative_of="phi", me_only=True),
+    *_derivative_vars(),
 )
 
 PHYSICAL = ("R", "H", "L", "mu", "eps", "m", "c", "tau", "g")
@@ -111,20 +129,19 @@ DEPENDENCIES = {
     "der_x1": ("v",), "der_v": ("x1", "v", "phi", "u", "F_ext"), "der_phi": ("phi", "u"),
 }
 INPUTS = tuple(v.name for v in VARIABLES if v.causality == "input")
-STATES = ("x1", "v", "phi")
+STATES = tuple(s.name for s in STATE_SPECS)
 COMPUTED = ("phi_out", "F_el", "stretch", "r_min", "n_shape_solves")  # outputs computed when read
 PARAMETERS = tuple(v.name for v in VARIABLES if v.causality == "parameter")
 #: The largest x1 a model-exchange importer may set, in lengths L: beyond it the tube is no tube.
 X1_MAX_IN_L = 100.0
-#: Nominal values of the states (model exchange: an integrator's absolute tolerances scale with them):
-#: x1 in L, v in L per 0.1 s, phi in V. pythonfmu3's default, 1 for all three, asked CVode for 1e-4 V
-#: on a membrane at kilovolts.
-NOMINAL_V_IN_L, NOMINAL_PHI = 10.0, 1000.0
 
 
 def state_nominals(L):
-    """Nominal x1 (m), v (m/s), phi (V) for a tube of length L."""
-    return [L, NOMINAL_V_IN_L * L, NOMINAL_PHI]
+    """The states' nominal values for a tube of length L (tubular_dea.dynamics.STATES: x1 in L, v in L per
+    0.1 s, phi 1 kV): model exchange, an integrator's absolute tolerances scale with them."""
+    return [s.nominal_in_L * L + s.nominal_abs for s in STATE_SPECS]
+
+
 SURROGATE_TABLE = "surrogate_table.npz"  # in the FMU's resources, built by build_fmu.py
 VERSION = __version__
 

@@ -125,14 +125,16 @@ void di_reset(DeaInstance *c) {
 static double spring_force(DeaInstance *c) {  /* F_el: no force outside the domain (as the Python FMUs) */
     double F;
     if (c->phase != DI_RUNNING) return 0.0;
-    return dea_force(&c->m, c->m.x1, dea_membrane_voltage(&c->m, c->m.phi, c->m.u), &F) == DEA_OK ? F : 0.0;
+    return dea_force(&c->m, c->m.x[DEA_S_x1], dea_membrane_voltage(&c->m, c->m.x[DEA_S_phi], c->m.u), &F) == DEA_OK ? F
+                                                                                                          : 0.0;
 }
 
 static double r_min(DeaInstance *c) {
     DeaModel *m = &c->m;
     if (c->phase != DI_RUNNING || m->shape_model == DEA_CYLINDER) return m->R;
     if (m->shape_model == DEA_UNIAXIAL) {
-        double lam = m->x1 * m->inv_L, phi = dea_membrane_voltage(m, m->phi, m->u), e = m->k_e * phi * phi;
+        double lam = m->x[DEA_S_x1] * m->inv_L, phi = dea_membrane_voltage(m, m->x[DEA_S_phi], m->u);
+        double e = m->k_e * phi * phi;
         double a = 1.0 - e * lam * lam;
         return a > 0.0 ? m->R * fmin(1.0, sqrt(1.0 / sqrt(lam * lam * a))) : m->R;
     }
@@ -144,51 +146,55 @@ static double r_min(DeaInstance *c) {
     return NAN;
 }
 
-static double *real_ref(DeaInstance *c, unsigned vr) {
-    DeaModel *m = &c->m;
-    switch (vr) {
-    case VR_u: return &m->u; case VR_F_ext: return &m->F_ext;
-    case VR_x1: return &m->x1; case VR_v: return &m->v; case VR_phi: return &m->phi;
-    case VR_R: return &m->R; case VR_H: return &m->H; case VR_L: return &m->L; case VR_mu: return &m->mu;
-    case VR_eps: return &m->eps; case VR_m: return &m->m; case VR_c: return &m->c; case VR_tau: return &m->tau;
-    case VR_g: return &m->g; case VR_x1_0: return &m->x1_0; case VR_v_0: return &m->v_0;
-    case VR_phi_0: return &m->phi_0; case VR_cs_tolerance: return &m->cs_tolerance;
-    case VR_shape_rtol: return &m->shape_rtol;
-    default: return NULL;
-    }
+static int state_index(unsigned vr, const unsigned vrs[DEA_N_STATES]) {
+    for (int j = 0; j < DEA_N_STATES; j++)
+        if (vr == vrs[j]) return j;
+    return -1;
+}
+
+/* The model's field of a real parameter or input (generated from the table), or NULL. */
+static double *field_ref(DeaInstance *c, unsigned vr) {
+#define DEA_REF(name) if (vr == VR_##name) return &c->m.name;
+    DEA_REAL_FIELDS(DEA_REF)
+#undef DEA_REF
+    return NULL;
 }
 
 DiStatus di_get_reals(DeaInstance *c, const unsigned vr[], size_t n, double value[], const char *fn) {
     if (n && (!vr || !value)) return di_error(c, "%s: NULL array", fn);
-    double der[3] = {0.0, 0.0, 0.0};
+    double der[DEA_N_STATES] = {0.0};
     int have_der = 0, no_der = 0;
     for (size_t i = 0; i < n; i++) {
-        double *p = real_ref(c, vr[i]);
-        if (vr[i] == VR_phi) value[i] = dea_membrane_voltage(&c->m, c->m.phi, c->m.u);
+        double *p = field_ref(c, vr[i]);
+        int js = state_index(vr[i], DEA_STATE_VRS), jd = state_index(vr[i], DEA_DER_VRS);
+        if (vr[i] == VR_phi) value[i] = dea_membrane_voltage(&c->m, c->m.x[DEA_S_phi], c->m.u);
+        else if (js >= 0) value[i] = c->m.x[js];
         else if (p) value[i] = *p;
         else if (vr[i] == VR_F_el) value[i] = spring_force(c);
-        else if (vr[i] == VR_stretch) value[i] = c->m.x1 / c->m.L;
+        else if (vr[i] == VR_stretch) value[i] = c->m.x[DEA_S_x1] / c->m.L;
         else if (vr[i] == VR_r_min) value[i] = r_min(c);
         else if (vr[i] == VR_time && c->has_time_variable) value[i] = c->time;
-        else if (vr[i] == VR_der_x1 || vr[i] == VR_der_v || vr[i] == VR_der_phi) {
+        else if (jd >= 0) {
             if (!have_der) {
                 no_der = c->phase == DI_RUNNING && dea_derivatives(&c->m, der) != DEA_OK;  /* NaN there */
                 have_der = 1;
             }
-            value[i] = der[vr[i] - VR_der_x1];
+            value[i] = der[jd];
         } else return di_error(c, "%s: %u is not the value reference of a Real / Float64", fn, vr[i]);
     }
     if (no_der) {
         di_log(c, DI_DISCARD, "%s at t = %g s: x1 = %.9g m, phi = %.9g V is outside the model's domain (%s): no "
-               "derivatives there (NaN)", fn, c->time, c->m.x1, c->m.phi, c->m.message);
+               "derivatives there (NaN)", fn, c->time, c->m.x[DEA_S_x1], c->m.x[DEA_S_phi], c->m.message);
         return DI_DISCARD;
     }
     return DI_OK;
 }
 
-static int is_parameter(unsigned vr) {
-    return (vr >= VR_R && vr <= VR_g) || (vr >= VR_x1_0 && vr <= VR_shape_rtol) || vr == VR_shape_model ||
-           vr == VR_electrical_model || vr == VR_init_equilibrium;
+static int is_parameter(unsigned vr) {  /* the table's parameters (generated) */
+#define DEA_IS(name) if (vr == VR_##name) return 1;
+    DEA_PARAMETERS(DEA_IS)
+#undef DEA_IS
+    return 0;
 }
 
 static DiStatus settable(DeaInstance *c, unsigned vr, const char *fn) {
@@ -203,12 +209,12 @@ static DiStatus settable(DeaInstance *c, unsigned vr, const char *fn) {
 DiStatus di_set_reals(DeaInstance *c, const unsigned vr[], size_t n, const double value[], const char *fn) {
     if (n && (!vr || !value)) return di_error(c, "%s: NULL array", fn);
     for (size_t i = 0; i < n; i++) {  /* check all first: a refused call changes nothing */
-        if (!real_ref(c, vr[i]) || vr[i] == VR_x1 || vr[i] == VR_v || vr[i] == VR_phi)
+        if (!field_ref(c, vr[i]))
             return di_error(c, "%s: %u is not an input or parameter Real (outputs and the independent variable "
                             "cannot be set; states are set with SetContinuousStates)", fn, vr[i]);
         if (settable(c, vr[i], fn) != DI_OK) return DI_ERROR;
     }
-    for (size_t i = 0; i < n; i++) *real_ref(c, vr[i]) = value[i];
+    for (size_t i = 0; i < n; i++) *field_ref(c, vr[i]) = value[i];
     return DI_OK;
 }
 
@@ -345,34 +351,29 @@ DiStatus di_directional_derivative(DeaInstance *c, const unsigned unknown[], siz
                                    size_t nk, const double seed[], double sensitivity[], const char *fn) {
     if (c->phase != DI_RUNNING) return di_error(c, "%s before initialization", fn);
     if ((nu && (!unknown || !sensitivity)) || (nk && (!known || !seed))) return di_error(c, "%s: NULL array", fn);
-    DeaModel *m = &c->m;
-    int ideal = m->electrical_model == DEA_IDEAL;
-    double F, Fx, Fp;
-    if (dea_force_gradient(m, m->x1, dea_membrane_voltage(m, m->phi, m->u), &F, &Fx, &Fp) != DEA_OK) F = Fx = Fp = 0.0;
-    double dx = 0, dv = 0, dphi = 0, du = 0, dF = 0;  /* seeds of the states x1, v, phi and the inputs u, F_ext */
+    /* the seed over the states (declared order) and the inputs u, F_ext; rows of the model's Jacobian */
+    enum { NS = DEA_N_STATES, NK = DEA_N_STATES + 2 };
+    double dz[NK] = {0.0}, J[NS][NK], row[NK];
     for (size_t j = 0; j < nk; j++) {
-        switch (known[j]) {
-        case VR_x1: dx = seed[j]; break;
-        case VR_v: dv = seed[j]; break;
-        case VR_phi: dphi = seed[j]; break;
-        case VR_u: du = seed[j]; break;
-        case VR_F_ext: dF = seed[j]; break;
-        default: return di_error(c, "%s: known %u is not a state or an input", fn, known[j]);
-        }
+        int js = state_index(known[j], DEA_STATE_VRS);
+        if (js >= 0) dz[js] = seed[j];
+        else if (known[j] == VR_u) dz[NS] = seed[j];
+        else if (known[j] == VR_F_ext) dz[NS + 1] = seed[j];
+        else return di_error(c, "%s: known %u is not a state or an input", fn, known[j]);
     }
-    double dphi_m = ideal ? du : dphi, dFel = Fx * dx + Fp * dphi_m;
+    int have_j = 0;
     for (size_t i = 0; i < nu; i++) {
-        switch (unknown[i]) {
-        case VR_der_x1: sensitivity[i] = dv; break;
-        case VR_der_v: sensitivity[i] = (dF - dFel - m->c * dv) * m->inv_m; break;
-        case VR_der_phi: sensitivity[i] = ideal ? 0.0 : (du - dphi) * m->inv_tau; break;
-        case VR_x1: sensitivity[i] = dx; break;
-        case VR_v: sensitivity[i] = dv; break;
-        case VR_phi: sensitivity[i] = dphi_m; break;
-        case VR_F_el: sensitivity[i] = F > 0.0 ? dFel : 0.0; break;
-        case VR_stretch: sensitivity[i] = dx / m->L; break;
-        default: return di_error(c, "%s: unknown %u is not a derivative or an output", fn, unknown[i]);
+        int jd = state_index(unknown[i], DEA_DER_VRS);
+        const double *w = row;
+        if (jd >= 0) {
+            if (!have_j) { dea_jacobian(&c->m, J); have_j = 1; }
+            w = J[jd];
+        } else if (!dea_output_gradient(&c->m, unknown[i], row)) {
+            return di_error(c, "%s: unknown %u is not a derivative or an output", fn, unknown[i]);
         }
+        double sum = 0.0;
+        for (int k = 0; k < NK; k++) sum += w[k] * dz[k];
+        sensitivity[i] = sum;
     }
     return DI_OK;
 }
@@ -383,44 +384,46 @@ DiStatus di_running(DeaInstance *c, const char *fn) {
                                                      "after terminate or a failed initialization)", fn);
 }
 
-static DiStatus three(DeaInstance *c, const double x[], size_t nx, const char *fn) {
+static DiStatus n_states(DeaInstance *c, const double x[], size_t nx, const char *fn) {
     if (di_running(c, fn) != DI_OK) return DI_ERROR;
-    return nx == 3 && x ? DI_OK : di_error(c, "%s: the model has 3 continuous states (x1, v, phi), not %zu", fn, nx);
+    return nx == DEA_N_STATES && x ? DI_OK : di_error(c, "%s: the model has %d continuous states, not %zu", fn,
+                                                      DEA_N_STATES, nx);
 }
 
 DiStatus di_set_states(DeaInstance *c, const double x[], size_t nx, const char *fn) {
-    if (three(c, x, nx, fn) != DI_OK) return DI_ERROR;
-    if (!isfinite(x[0]) || !isfinite(x[1]) || !isfinite(x[2]))
-        return di_error(c, "%s: non-finite state (%g, %g, %g) refused, state kept", fn, x[0], x[1], x[2]);
-    if (!(x[0] > 0.0 && x[0] <= DEA_X1_MAX_IN_L * c->m.L))
+    if (n_states(c, x, nx, fn) != DI_OK) return DI_ERROR;
+    for (int j = 0; j < DEA_N_STATES; j++)
+        if (!isfinite(x[j]))
+            return di_error(c, "%s: non-finite state %s = %g refused, state kept", fn, DEA_STATE_NAMES[j], x[j]);
+    if (!(x[DEA_S_x1] > 0.0 && x[DEA_S_x1] <= DEA_X1_MAX_IN_L * c->m.L))
         return di_error(c, "%s: x1 = %g m is outside (0, %g L]: the disk would be at or above the top disk, or "
-                        "the tube no tube; refused, state kept", fn, x[0], DEA_X1_MAX_IN_L);
-    c->m.x1 = x[0]; c->m.v = x[1]; c->m.phi = x[2];
+                        "the tube no tube; refused, state kept", fn, x[DEA_S_x1], DEA_X1_MAX_IN_L);
+    memcpy(c->m.x, x, sizeof c->m.x);
     return DI_OK;
 }
 
 DiStatus di_get_states(DeaInstance *c, double x[], size_t nx, const char *fn) {
-    if (three(c, x, nx, fn) != DI_OK) return DI_ERROR;
-    x[0] = c->m.x1; x[1] = c->m.v; x[2] = c->m.phi;
+    if (n_states(c, x, nx, fn) != DI_OK) return DI_ERROR;
+    memcpy(x, c->m.x, sizeof c->m.x);
     return DI_OK;
 }
 
 DiStatus di_get_derivatives(DeaInstance *c, double der[], size_t nx, const char *fn) {
-    if (three(c, der, nx, fn) != DI_OK) return DI_ERROR;
+    if (n_states(c, der, nx, fn) != DI_OK) return DI_ERROR;
     if (dea_derivatives(&c->m, der) != DEA_OK) {  /* no force there: never integrate a made-up one */
-        der[0] = der[1] = der[2] = NAN;
+        for (int j = 0; j < DEA_N_STATES; j++) der[j] = NAN;
         di_log(c, DI_DISCARD, "%s at t = %g s: x1 = %.9g m, phi = %.9g V is outside the model's domain (%s): no "
-               "derivatives there", fn, c->time, c->m.x1, c->m.phi, c->m.message);
+               "derivatives there", fn, c->time, c->m.x[DEA_S_x1], c->m.x[DEA_S_phi], c->m.message);
         return DI_DISCARD;
     }
     return DI_OK;
 }
 
 DiStatus di_get_nominals(DeaInstance *c, double nominal[], size_t nx, const char *fn) {
-    if (!nominal || nx != 3) return di_error(c, "%s: the model has 3 continuous states, not %zu", fn, nx);
-    nominal[0] = c->m.L;                       /* m; tubular_dea_fmu.variables.state_nominals */
-    nominal[1] = DEA_NOMINAL_V_IN_L * c->m.L;  /* m/s: L per 0.1 s */
-    nominal[2] = DEA_NOMINAL_PHI;              /* V */
+    if (!nominal || nx != DEA_N_STATES)
+        return di_error(c, "%s: the model has %d continuous states, not %zu", fn, DEA_N_STATES, nx);
+    for (int j = 0; j < DEA_N_STATES; j++)  /* tubular_dea.dynamics.STATES */
+        nominal[j] = DEA_STATE_NOMINAL_IN_L[j] * c->m.L + DEA_STATE_NOMINAL_ABS[j];
     return DI_OK;
 }
 
@@ -433,7 +436,8 @@ DiStatus di_do_step(DeaInstance *c, double t, double h, const char *fn) {
     c->time = t + h;  /* the benchmark's empty FMU: the same glue and calls, no physics */
     return DI_OK;
 #endif
-    const double call[7] = {t, h, c->m.u, c->m.F_ext, c->m.x1, c->m.v, c->m.phi};
+    double call[4 + DEA_N_STATES] = {t, h, c->m.u, c->m.F_ext};
+    memcpy(call + 4, c->m.x, sizeof c->m.x);
     if (c->has_retry && memcmp(call, c->retry, sizeof call) == 0) {
         /* a host that retries the very step it was told to shorten (fmpy does, for ever) gets the same
          * answer at once, and is asked to stop */

@@ -26,7 +26,7 @@ typedef struct {
     DiPhase phase;
     int logging, warned_rmin, has_time_variable;
     int terminal;  /* the last doStep's Discard cannot be avoided by a smaller step: the host should stop */
-    double retry[7];  /* a retryable Discard's t, h, u, F_ext, x1, v, phi: the same call again cannot succeed */
+    double retry[4 + DEA_N_STATES];  /* a retryable Discard's t, h, u, F_ext and states: the same call again cannot succeed */
     int has_retry;
     char name[128];
     DiLogger *logger;

@@ -14,9 +14,12 @@
 #include <stddef.h>
 
 #include "dea_surrogate.h"
+#include "dea_variables.h"
 
-enum { DEA_CYLINDER = 1, DEA_UNIAXIAL = 2, DEA_SURROGATE = 3, DEA_EXACT = 4 };  /* shape_model */
-enum { DEA_RC = 1, DEA_IDEAL = 2 };                                                /* electrical_model */
+/* shape_model and electrical_model codes: generated from tubular_dea's lists (dea_variables.h) */
+enum { DEA_CYLINDER = DEA_SHAPE_MODEL_CYLINDER, DEA_UNIAXIAL = DEA_SHAPE_MODEL_UNIAXIAL,
+       DEA_SURROGATE = DEA_SHAPE_MODEL_SURROGATE, DEA_EXACT = DEA_SHAPE_MODEL_EXACT };
+enum { DEA_RC = DEA_ELECTRICAL_MODEL_RC, DEA_IDEAL = DEA_ELECTRICAL_MODEL_IDEAL };
 
 /* Results of a model call: what an FMI function reports. */
 typedef enum {
@@ -30,18 +33,17 @@ typedef enum {
 #define DEA_MESSAGE 512
 
 typedef struct {
-    /* parameters (tubular_dea_fmu.variables.VARIABLES) */
-    double R, H, L, mu, eps, m, c, tau, g;
+    /* the real parameters and inputs of the variable table, by name (generated: DEA_REAL_FIELDS) */
+#define DEA_FIELD(name) double name;
+    DEA_REAL_FIELDS(DEA_FIELD)
+#undef DEA_FIELD
     int shape_model, electrical_model, init_equilibrium;
-    double x1_0, v_0, phi_0, cs_tolerance, shape_rtol;
-    /* inputs */
-    double u, F_ext;
-    /* states */
-    double x1, v, phi;
+    /* the states in their declared order (tubular_dea.dynamics.STATES; DEA_S_x1, ...) */
+    double x[DEA_N_STATES];
     /* carried between steps (stepping.PlantState) */
     double substep;
     int has_substep;
-    double fsal[5];
+    double fsal_y[DEA_N_INTEGRATED], fsal_k[DEA_N_INTEGRATED], fsal_phi, fsal_F_ext;  /* FSAL */
     int has_fsal;
     /* derived at initialization */
     double fs, k_e, inv_L, inv_m, inv_tau, voltage_scale;
@@ -55,7 +57,13 @@ DeaResult dea_initialize(DeaModel *m);
 double dea_membrane_voltage(const DeaModel *m, double phi, double u);
 DeaResult dea_force(const DeaModel *m, double x1, double phi, double *F);
 DeaResult dea_force_gradient(const DeaModel *m, double x1, double phi, double *F, double *dF_dx1, double *dF_dphi);
-DeaResult dea_derivatives(DeaModel *m, double der[3]);
+/* The states' derivatives in their declared order (eqs 29-31). */
+DeaResult dea_derivatives(DeaModel *m, double der[DEA_N_STATES]);
+/* d(der)/d(states, u, F_ext) at the current state: the rows of eq 32's Jacobian, any number of states. */
+DeaResult dea_jacobian(DeaModel *m, double J[DEA_N_STATES][DEA_N_STATES + 2]);
+/* d(output)/d(states, u, F_ext) of an output that depends on them (x1, v, phi, F_el, stretch); 0 when vr
+ * is not such an output. */
+int dea_output_gradient(DeaModel *m, unsigned vr, double row[DEA_N_STATES + 2]);
 DeaResult dea_step(DeaModel *m, double h);
 /* "; R = 8.2 m: the FMU takes SI units; 8.2 looks like millimetres (...)" for each such value, or "" */
 void dea_unit_hints(const DeaModel *m, char *buf, size_t n);

@@ -469,7 +469,7 @@ fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *n) {
 fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *n) {
     INSTANCE;
     if (!n) return (fmi3Status)di_error(c, "%s", "fmi3GetNumberOfContinuousStates: NULL");
-    *n = 3;
+    *n = DEA_N_STATES;  /* the declared states (dea_variables.h) */
     return fmi3OK;
 }
 
