@@ -5,8 +5,9 @@
 #include <stdlib.h>
 
 #include "dea_table.h"
+#include "dea_variables.h"
 
-#define PI 3.14159265358979323846
+#define PI DEA_PI  /* dea_variables.h: math.pi */
 
 typedef struct {  /* a not-a-knot cubic spline: c[4 i + k] multiplies (x - x_i)^(3 - k) */
     int n;

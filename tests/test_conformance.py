@@ -1,0 +1,231 @@
+"""One conformance table, run against both implementations of the FMU (issue 25, item 3).
+
+The Python side is the instance the Python FMUs run (``tubular_dea_fmu.instance.TubularDEAModel`` over
+the core); the C side is the native FMU, reached through its FMI 2.0 value-reference API with fmpy
+(co-simulation and model exchange), never through a mirror of its struct. Every case compares the
+outputs after initialization (x1, v, phi, F_el, stretch, r_min where the native FMU has it, the three
+derivatives), a 1000-step co-simulation drive, the derivatives at a state set by model exchange and
+the directional derivatives against the core's Jacobian (eq 32); every refusal in the table must be a
+refusal in both, with the state kept where a step is refused.
+
+Why 1e-12 m: the two implementations run the same operations on the same numbers (the tableau and
+constants are generated from the Python core), but C and Python round ``exp``, ``pow`` and ``sqrt``
+independently, and the equilibria come from different root finders (bisection here, brentq there)
+that both stop at 1e-15 of the stretch: the largest difference seen over these cases is about 1e-16 m.
+"""
+from __future__ import annotations
+
+import ctypes
+import math
+import shutil
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Model, FMU2Slave
+
+from tubular_dea import TABLE1, DynamicModel, Parameters
+from tubular_dea_build.fmus import surrogate_table
+from tubular_dea_fmu.instance import StepRejected, TubularDEAModel
+from tubular_dea_fmu.variables import PHYSICAL, SURROGATE_TABLE, VARIABLES
+
+pytestmark = pytest.mark.fmu
+
+T1 = {"R": TABLE1.R, "H": TABLE1.H, "L": TABLE1.L, "mu": TABLE1.mu}
+#: name -> (parameters, initial u): the cases both implementations run
+CASES = {
+    "cylinder_rc": ({"shape_model": "cylinder"}, 1000.0),
+    "cylinder_ideal": ({"shape_model": "cylinder", "electrical_model": "ideal"}, 1000.0),
+    "uniaxial_rc": ({"shape_model": "uniaxial"}, 1000.0),
+    "surrogate_rc": ({"shape_model": "surrogate"}, 1000.0),
+    "surrogate_ideal": ({"shape_model": "surrogate", "electrical_model": "ideal"}, 2000.0),
+    "surrogate_table1": ({"shape_model": "surrogate", **T1}, 0.0),
+    "cylinder_free_start": ({"shape_model": "cylinder", "init_equilibrium": False, "x1_0": 0.085, "v_0": 0.01,
+                             "phi_0": 500.0}, 1500.0),
+}
+#: name -> parameters both implementations refuse at initialization (with a message)
+REFUSALS = {
+    "negative_R": {"R": -8.2e-3}, "nan_mu": {"mu": float("nan")}, "zero_tau": {"tau": 0.0},
+    "negative_c": {"c": -0.1}, "negative_g": {"g": -9.8},
+    "cs_tolerance_above": {"cs_tolerance": 0.1}, "cs_tolerance_below": {"cs_tolerance": 1e-16},
+    "shape_rtol_above": {"shape_rtol": 1e-3}, "aspect_ratio": {"L": 50 * 8.2e-3 * 1.1},
+    "thick_wall": {"H": 0.3 * 8.2e-3}, "stretch_beyond_lock": {"init_equilibrium": False, "x1_0": 7 * 0.08},
+    "x1_0_nonpositive": {"init_equilibrium": False, "x1_0": 0.0},
+    "no_equilibrium": {"shape_model": "cylinder", "u": 1.01 * Parameters().voltage_scale},
+}
+KINDS = {v.name: v.kind for v in VARIABLES}
+TOL = 1e-12
+
+
+@pytest.fixture(scope="module")
+def native(built_fmus):
+    fmu = built_fmus[0].parent / "TubularDEA_native_fmi2.fmu"
+    md = read_model_description(str(fmu))
+    unzip = extract(str(fmu))
+    yield md, unzip, {v.name: v.valueReference for v in md.modelVariables}
+    shutil.rmtree(unzip, ignore_errors=True)
+
+
+@pytest.fixture(scope="module")
+def resources(tmp_path_factory):
+    d = tmp_path_factory.mktemp("res")
+    shutil.copy(surrogate_table(), d / SURROGATE_TABLE)
+    return d
+
+
+class Native:
+    """The native FMU by value reference (fmpy's FMI 2.0 low-level classes)."""
+
+    def __init__(self, native, params, u, me=False):
+        md, unzip, self.vr = native
+        cls = FMU2Model if me else FMU2Slave
+        self.f = cls(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.modelExchange.modelIdentifier,
+                     instanceName="conformance")
+        self.f.instantiate()
+        self.f.setupExperiment(startTime=0.0)
+        self.f.enterInitializationMode()
+        for name, value in {**params, "u": u}.items():
+            kind = KINDS[name]
+            if kind == "string":
+                self.f.setString([self.vr[name]], [value])
+            elif kind == "boolean":
+                self.f.setBoolean([self.vr[name]], [value])
+            else:
+                self.f.setReal([self.vr[name]], [value])
+        self.f.exitInitializationMode()  # raises FMICallException on a refusal
+
+    def get(self, *names):
+        return self.f.getReal([self.vr[n] for n in names])
+
+    def close(self):
+        self.f.terminate()
+        self.f.freeInstance()
+
+
+def python(params, u, resources):
+    m = TubularDEAModel()
+    m.resources = str(resources)
+    for name, value in {**params, "u": u}.items():
+        setattr(m, name, value)
+    m.enter_initialization()
+    return m, m.try_initialize()
+
+
+def _py_outputs(m, names):
+    der = dict(zip(("der_x1", "der_v", "der_phi"), m.derivatives()))
+    return [der[n] if n in der else m.phi_out if n == "phi" else getattr(m, n) for n in names]
+
+
+def _drive(k):
+    return 6000.0 + 5000.0 * math.sin(math.pi * k * 1e-3), (0.02 if 100 <= k < 110 else 0.0)
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_outputs_and_steps_agree(case, native, resources):
+    params, u = CASES[case]
+    py, err = python(params, u, resources)
+    assert err is None
+    c = Native(native, params, u)
+    try:
+        names = ["x1", "v", "phi", "F_el", "stretch", "der_x1", "der_v", "der_phi"]
+        if params["shape_model"] in ("cylinder", "uniaxial"):  # the native FMU has r_min for these
+            names.append("r_min")
+        np.testing.assert_allclose(c.get(*names), _py_outputs(py, names), rtol=TOL, atol=TOL)
+        xs = []
+        for k in range(1000):
+            uk, F = _drive(k)
+            c.f.setReal([c.vr["u"], c.vr["F_ext"]], [uk, F])
+            py.u, py.F_ext = uk, F
+            c.f.doStep(k * 1e-3, 1e-3)
+            py.step(k * 1e-3, 1e-3)
+            xs.append((c.get("x1", "v", "phi"), (py.x1, py.v, py.phi_out)))
+        xs = np.array(xs)
+        assert np.ptp(xs[:, 1, 0]) > 1e-3  # the large sine moves the disk by millimetres
+        assert np.max(np.abs(xs[:, 0, 0] - xs[:, 1, 0])) <= TOL
+        np.testing.assert_allclose(xs[:, 0, 2], xs[:, 1, 2], rtol=TOL)
+    finally:
+        c.close()
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_model_exchange_and_directional_derivatives_agree(case, native, resources):
+    params, u = CASES[case]
+    py, _ = python(params, u, resources)
+    c = Native(native, params, u, me=True)
+    try:
+        c.f.enterContinuousTimeMode()
+        x = [1.02 * py.x1, -0.03, 0.9 * u + 50.0]  # a state off the equilibrium
+        c.f.setContinuousStates((ctypes.c_double * 3)(*x), 3)
+        assert py.set_states(x) is None
+        der = (ctypes.c_double * 3)()
+        c.f.getDerivatives(der, 3)
+        np.testing.assert_allclose(list(der), py.derivatives(), rtol=TOL, atol=TOL)
+        # d(der_v)/d(x1, v, phi or u) against the core's Jacobian of eq 32 (f1, f2, f3)
+        dm = py.plant.model
+        lin = dm.jacobian(x[0], dm.membrane_voltage(x[2], u))
+        ideal = params.get("electrical_model") == "ideal"
+        for known, expected in (("x1", lin.f1), ("v", lin.f2), ("u" if ideal else "phi", lin.f3)):
+            got = c.f.getDirectionalDerivative([c.vr["der_v"]], [c.vr[known]], [1.0])[0]
+            # the cylinder's gradient is eq 34 differentiated in both; the others central differences
+            # with the same step, whose rounding (1e-7 steps) is far above the last bits
+            assert got == pytest.approx(expected, rel=1e-9 if params["shape_model"] == "cylinder" else 1e-6)
+    finally:
+        c.close()
+
+
+@pytest.mark.parametrize("case", sorted(REFUSALS))
+def test_every_refusal_is_a_refusal_in_both(case, native, resources):
+    params = dict(REFUSALS[case])
+    u = params.pop("u", 0.0)
+    _, err = python(params, u, resources)
+    assert err is not None and err.startswith("initialization failed")
+    with pytest.raises(FMICallException):
+        Native(native, params, u)
+
+
+def test_a_step_past_the_voltage_limit_is_refused_in_both_and_the_state_kept(native, resources):
+    params = {"shape_model": "cylinder", "electrical_model": "ideal"}
+    py, _ = python(params, 0.0, resources)
+    c = Native(native, params, 0.0)
+    try:
+        before = c.get("x1", "v"), (py.x1, py.v)
+        u = 1.01 * Parameters().voltage_scale  # A <= 0: eq 24 has no positive root
+        c.f.setReal([c.vr["u"]], [u])
+        py.u = u
+        with pytest.raises(StepRejected, match="no positive root") as exc:
+            py.step(0.0, 1e-3)
+        assert exc.value.terminal
+        with pytest.raises(FMICallException) as call:
+            c.f.doStep(0.0, 1e-3)
+        assert call.value.status == 2  # fmi2Discard
+        assert (c.get("x1", "v"), (py.x1, py.v)) == before
+    finally:
+        c.close()
+
+
+def test_the_exact_shape_is_python_only(native, resources):
+    _, err = python({"shape_model": "exact"}, 0.0, resources)
+    assert err is None
+    with pytest.raises(FMICallException):
+        Native(native, {"shape_model": "exact"}, 0.0)
+
+
+def test_the_native_surrogate_gives_the_paper_table1_strain(native):
+    # section 2.3: 3.846 % at 20.04 gf and 0 V, from the native surrogate by value reference
+    c = Native(native, {"shape_model": "surrogate", **T1}, 0.0)
+    try:
+        assert c.get("stretch")[0] - 1.0 == pytest.approx(0.03846, abs=5e-6)
+    finally:
+        c.close()
+
+
+def test_physical_parameters_have_their_bounds_in_both_modeldescriptions(native, built_fmus):
+    md = native[0]
+    bounds = {v.name: (v.min, v.max) for v in md.modelVariables}
+    for name in PHYSICAL:
+        assert bounds[name][0] == "0.0"
+    assert bounds["cs_tolerance"] == ("1e-14", "0.01")
+    md3 = read_model_description(str(built_fmus[0].parent / "TubularDEA_native_fmi3.fmu"))
+    assert {v.name: v.max for v in md3.modelVariables}["shape_rtol"] == "0.0001"
+
