@@ -1,14 +1,26 @@
+"""Tests by layer (markers in pyproject.toml): ``pytest -m "not fmu"`` runs the core's and the build's
+unit tests without building anything; ``make test`` runs everything.
+
+A test is marked ``fmu`` here when it uses the ``built_fmus`` fixture (the FMUs, and with them the
+surrogate's table), ``host`` when it runs the FMUs in native hosts (libcosim, ecos, a C host).
+"""
+import subprocess
 import sys
 from pathlib import Path
+
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
 GF = 9.80665e-3  # N per gram-force
 
 
-import subprocess
-
-import pytest
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if "built_fmus" in item.fixturenames:
+            item.add_marker(pytest.mark.fmu)
+        if item.module.__name__.endswith("test_hosts"):
+            item.add_marker(pytest.mark.host)
 
 
 @pytest.fixture(scope="session")

@@ -161,15 +161,22 @@ def test_model_exchange_and_directional_derivatives_agree(case, native, resource
         der = (ctypes.c_double * 3)()
         c.f.getDerivatives(der, 3)
         np.testing.assert_allclose(list(der), py.derivatives(), rtol=TOL, atol=TOL)
-        # d(der_v)/d(x1, v, phi or u) against the core's Jacobian of eq 32 (f1, f2, f3)
+        # the whole Jacobian by directional derivatives (the C glue's rows of dea_jacobian) against the core's
+        # DynamicModel.linearize over the declared states and the inputs, and eq 32's f1, f2, f3
         dm = py.plant.model
+        A, B = dm.linearize(x, u)
+        knowns = ["x1", "v", "phi", "u", "F_ext"]
+        got = np.array([[c.f.getDirectionalDerivative([c.vr[f"der_{s}"]], [c.vr[k]], [1.0])[0] for k in knowns]
+                        for s in ("x1", "v", "phi")])
+        # the cylinder's gradient is eq 34 differentiated in both, the rest closed forms (the core differences
+        # them at 1e-6 of their scale: exact but for rounding); the others' force gradient central differences
+        # with the same step in both
+        rtol = 1e-7 if params["shape_model"] == "cylinder" else 1e-6
+        np.testing.assert_allclose(got, np.hstack([A, B]), rtol=rtol, atol=1e-9 * np.abs(A).max())
         lin = dm.jacobian(x[0], dm.membrane_voltage(x[2], u))
         ideal = params.get("electrical_model") == "ideal"
-        for known, expected in (("x1", lin.f1), ("v", lin.f2), ("u" if ideal else "phi", lin.f3)):
-            got = c.f.getDirectionalDerivative([c.vr["der_v"]], [c.vr[known]], [1.0])[0]
-            # the cylinder's gradient is eq 34 differentiated in both; the others central differences
-            # with the same step, whose rounding (1e-7 steps) is far above the last bits
-            assert got == pytest.approx(expected, rel=1e-9 if params["shape_model"] == "cylinder" else 1e-6)
+        assert got[1, :3 if not ideal else 2].tolist()[:2] == pytest.approx([lin.f1, lin.f2], rel=rtol)
+        assert got[1, 3 if ideal else 2] == pytest.approx(lin.f3, rel=rtol)
     finally:
         c.close()
 

@@ -12,6 +12,7 @@ from fractions import Fraction
 import pytest
 
 from tubular_dea import DynamicModel, Parameters, Plant, stepping
+from tubular_dea.dynamics import StateSpec
 from tubular_dea_build import native
 from tubular_dea_fmu import NATIVE
 
@@ -73,9 +74,7 @@ class _Relaxing(DynamicModel):
     state touches the model (its declaration and rates) and nothing in the integrator."""
 
     TAU = 0.1
-    internal_states = ("z",)
-    internal_atol_in_L = (1.0 / 0.08,)  # z is of order 1: atol = tolerance
-    state_names = DynamicModel.state_names + ("z",)
+    states = DynamicModel.states + (StateSpec("z", "1", "1/s", "a relaxing internal variable", 0.0, 1.0),)
 
     def internal_rest(self, x1):
         return (1.0,)
@@ -97,3 +96,18 @@ def test_the_integrator_is_generated_for_any_number_of_states():
     assert a.x1 == pytest.approx(b.x1, abs=2e-11) and a.x1 - x0 > 1e-4
     assert len(a.derivatives(2000.0)) == 4 and a.derivatives(2000.0)[3] == -a.states[3] / _Relaxing.TAU
     assert "rates(force(y0_2," in stepping.integrator_source(3)
+
+
+def test_the_linearization_covers_any_number_of_states():
+    # eq 32 for the elastic model (against the paper's f1, f2, f3 of DynamicModel.jacobian), and the
+    # relaxing state's own row for the model with four states
+    elastic, relaxing = DynamicModel(Parameters(), "cylinder"), _Relaxing(Parameters(), "cylinder")
+    x1 = elastic.equilibrium(2000.0)
+    A, B = elastic.linearize([x1, 0.0, 2000.0], 2000.0)
+    lin = elastic.jacobian(x1, 2000.0)
+    A32, B32, _, _ = lin.state_space()
+    assert A == pytest.approx(A32, rel=1e-7, abs=1e-9) and B[:, :1] == pytest.approx(B32, rel=1e-9)
+    assert B[1, 1] == pytest.approx(1.0 / Parameters().m)  # dv/dt per newton of F_ext
+    A4, B4 = relaxing.linearize([x1, 0.0, 2000.0, 0.5], 2000.0)
+    assert A4.shape == (4, 4) and B4.shape == (4, 2)
+    assert A4[3, 3] == pytest.approx(-1.0 / _Relaxing.TAU) and A4[:3, :3] == pytest.approx(A, rel=1e-9)

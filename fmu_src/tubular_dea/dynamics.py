@@ -81,14 +81,29 @@ class DynamicModel:
         self._inv_tau = 1.0 / params.tau
         self._ideal = electrical_model == "ideal"
 
-    #: The states in their declared order (:data:`STATES`), and those the stepper's Dormand-Prince
-    #: method integrates (x1, v, then the internal states; phi is integrated exactly).
+    #: The states in their declared order (:data:`STATES`); a model with internal states declares them
+    #: after these (integrated: the stepper's Dormand-Prince method takes them with x1 and v).
     states = STATES
-    state_names = tuple(s.name for s in STATES)
-    integrated_states = tuple(s.name for s in STATES if s.integrated)
-    #: Internal states beyond eqs 29-31 (none in the elastic model), their absolute tolerance in L.
-    internal_states = ()
-    internal_atol_in_L = ()
+
+    @property
+    def state_names(self) -> tuple:
+        return tuple(s.name for s in self.states)
+
+    @property
+    def integrated_states(self) -> tuple:
+        """x1, v, then any internal states: what the Dormand-Prince method integrates (phi is exact)."""
+        return tuple(s.name for s in self.states if s.integrated)
+
+    @property
+    def internal_states(self) -> tuple:
+        return self.integrated_states[2:]
+
+    @property
+    def internal_atol_in_L(self) -> tuple:
+        """The internal states' absolute tolerances in L: their nominal values."""
+        specs = {s.name: s for s in self.states}
+        return tuple((specs[n].nominal_in_L * self.p.L + specs[n].nominal_abs) / self.p.L
+                     for n in self.internal_states)
 
     def internal_rest(self, x1: float) -> tuple:
         """The internal states at rest at x1 (none in the elastic model)."""
@@ -139,6 +154,36 @@ class DynamicModel:
     def equilibrium(self, phi: float, F_ext: float = 0.0) -> float:
         """Static x1 (m) with F_el(x1, phi) = m g + F_ext: the force-controlled problem."""
         return self.spring.equilibrium(self.p.m * self.p.g + F_ext, phi)
+
+    def linearize(self, states, u: float, F_ext: float = 0.0):
+        """(A, B): d(derivatives)/d(states) and d(derivatives)/d(u, F_ext) at a point, for any number of
+        declared states (eq 32 for x1, v, phi).
+
+        The membrane force enters through the spring's own gradient (exact for the cylinder, as
+        :meth:`jacobian`); the rest of the right-hand side (eqs 29-31 and any internal states'
+        rates, closed forms) is differenced centrally with the force held on its tangent, which for
+        eqs 29-31, linear in everything but the force, is exact up to rounding.
+        """
+        states = [float(v) for v in states]
+        n = len(states)
+        i_x, i_phi = self.state_names.index("x1"), self.state_names.index("phi")
+        phi_m = self.membrane_voltage(states[i_phi], u)
+        F0, Fx, Fp = self.spring.force_and_gradient(states[i_x], phi_m)
+
+        def f(z):  # z = states + (u, F_ext), the force on its tangent
+            dphi_m = self.membrane_voltage(z[i_phi], z[n]) - phi_m
+            F = F0 + Fx * (z[i_x] - states[i_x]) + Fp * dphi_m
+            return np.array(self.derivatives(z[:n], z[n], z[n + 1], F_el=F))
+
+        z0 = np.array(states + [u, F_ext])
+        scale = np.array([s.nominal_in_L * self.p.L + s.nominal_abs for s in self.states]
+                         + [max(abs(u), 1.0), max(abs(F_ext), self.p.m * self.p.g, 1e-6)])
+        J = np.empty((n, n + 2))
+        for k in range(n + 2):
+            dz = np.zeros(n + 2)
+            dz[k] = 1e-6 * scale[k]
+            J[:, k] = (f(z0 + dz) - f(z0 - dz)) / (2.0 * dz[k])
+        return J[:, :n], J[:, n:]
 
     def jacobian(self, x1: float, phi: float):
         """f1, f2, f3, 1/RC of eq 32 from the spring's own gradient (any shape model)."""
