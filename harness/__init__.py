@@ -1,4 +1,20 @@
-"""Harness around the tubular DEA model: quasi-static curves, FMU experiments, benchmarks.
+"""Harness around the tubular DEA model: the FMUs run, controlled, measured and checked.
 
-Run ``python -m harness --help`` (or ``tubular-dea --help``) for the commands.
+Run ``python -m harness --help`` (or ``tubular-dea --help``) for the commands; they are declared in
+:mod:`harness.cli`. Where things are:
+
+* ``fmus/`` -- which FMU runs what (``catalog``: the four FMUs, their kinds, where they are, building
+  them), the physics core's model for a shape model (``core``) and ``runner`` (``CoSimFMU``);
+* ``control/`` -- section 4's controllers and designs (``controllers``), the demo's controllers by name
+  (``demo_controllers``), ``harness design`` (``design``), the feedforward and the gain schedule;
+* ``loops/`` -- the closed loop (``closed_loop``) and what a run is measured by, with the one run record
+  (``metrics``);
+* ``scenes/`` -- the scene schema (``schema``), running a scene (``run``) and the shipped scene files;
+* ``analysis/`` -- ``linearize``, ``freqresp``, ``curves``;
+* ``studies/`` -- ``demo``, the paper's ``experiments``, ``accuracy``, ``montecarlo``, ``exact_scenes``
+  and ``sweep`` (dask.distributed);
+* ``perf/`` -- ``bench``, ``bench_shape``, ``scene_bench``;
+* ``conformance/`` -- ``hosts`` (with its child ``host_run``), ``fuzz``, ``regress``;
+* ``constants`` (the 2 kV bias, the amplifier's range, gram-force) and ``common`` (the output folder,
+  file names, CSV, plots).
 """

@@ -11,7 +11,7 @@ the sensor's samples), written once by
 
 with FMU the FMI 2.0 co-simulation FMU built from the commit before the
 chord solver (the file's ``source`` field). The scenes and their runner are
-:mod:`harness.exact_scenes`; ``tests/test_exact_fast.py`` replays them.
+:mod:`harness.studies.exact_scenes`; ``tests/test_exact_fast.py`` replays them.
 """
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ import sys
 
 from pathlib import Path
 
-from harness.exact_scenes import CASES, EXACT, H, run_case  # noqa: F401
+from harness.studies.exact_scenes import CASES, EXACT, H, run_case  # noqa: F401
 
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT / "tests" / "data" / "exact_reference.json"

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from harness.accuracy import errors, pareto
+from harness.studies.accuracy import errors, pareto
 
 ROOT = Path(__file__).resolve().parents[1]
 

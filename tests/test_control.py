@@ -7,11 +7,11 @@ import pytest
 
 from tubular_dea import TABLE3, DynamicModel
 
-from harness import controllers as C
-from harness.common import U_BIAS
-from harness.design import design
-from harness.closed_loop import Experiment, LinearPlant, rms, run
-from harness.runner import CoSimFMU
+from harness.control import controllers as C
+from harness.constants import U_BIAS
+from harness.control.demo_controllers import design
+from harness.loops.closed_loop import Experiment, LinearPlant, rms, run
+from harness.fmus.runner import CoSimFMU
 
 
 @pytest.fixture(scope="module")

@@ -8,7 +8,7 @@ import pytest
 
 from tubular_dea import TABLE3, analytic_linearization
 
-from harness import design_fmu
+from harness.control import design as design_fmu
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -12,7 +12,7 @@ from scipy.integrate import solve_ivp
 
 from tubular_dea import TABLE3, DynamicModel
 
-from harness.runner import CoSimFMU, StepDiscarded
+from harness.fmus.runner import CoSimFMU, StepDiscarded
 
 
 @pytest.fixture(scope="session")
@@ -282,7 +282,7 @@ def test_every_fmu_declares_minimal_dependencies(fmus):
 
 _REPLAY = """
 import json, math, sys
-from harness.runner import CoSimFMU
+from harness.fmus.runner import CoSimFMU
 path, shape, data = sys.argv[1], sys.argv[2], bytes.fromhex(sys.stdin.read())
 with CoSimFMU(path, {"shape_model": shape}, {"u": 0.0}) as f:
     f.set_state(f.deserialize_state(data))

@@ -1,8 +1,8 @@
-"""The stateful fuzzer of the FMI call sequence (harness/fuzz.py), short profile: every FMU, each example
+"""The stateful fuzzer of the FMI call sequence (harness/conformance/fuzz.py), short profile: every FMU, each example
 in its own process. The long profile: python -m harness fuzz --minutes N."""
 import pytest
 
-from harness import fuzz
+from harness.conformance import fuzz
 
 
 @pytest.mark.parametrize("kind", list(fuzz.KINDS))

@@ -14,7 +14,7 @@ from tubular_dea.params import STRETCH_MAX
 from tubular_dea.stepping import Plant
 
 from harness import scenes as S
-from harness.runner import CoSimFMU, StepDiscarded
+from harness.fmus.runner import CoSimFMU, StepDiscarded
 
 PULL_IN_20GF = 12849.93  # V, the full shape's limit point at 20.04 gf (tests/test_shape.py)
 

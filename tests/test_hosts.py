@@ -1,7 +1,7 @@
 """The FMUs in real hosts, a fresh process per run (issues 12 and 14): python -m harness hosts, 5 runs per cell."""
 import pytest
 
-from harness import hosts
+from harness.conformance import hosts
 
 
 @pytest.fixture(scope="module")
@@ -45,7 +45,7 @@ def test_a_host_python_without_numpy_gets_a_message_and_a_refused_instantiation(
 
     from fmpy import read_model_description
 
-    from harness.hosts import _python_in_native_host_env
+    from harness.conformance.hosts import _python_in_native_host_env
     from tubular_dea_build.native import fmi_headers
 
     cc = shutil.which("cc") or shutil.which("gcc")

@@ -34,6 +34,6 @@ def test_the_installed_project_builds_the_fmus_outside_the_source_tree(built_fmu
     assert p.returncode == 0, p.stderr[-2000:]
     build_module, harness_module, x1 = json.loads(p.stdout.strip().splitlines()[-1])
     assert build_module.startswith(str(site)) and harness_module.startswith(str(site))
-    from harness.common import core_model
+    from harness.fmus.core import core_model
 
     assert x1 == pytest.approx(core_model("surrogate").equilibrium(2000.0), abs=1e-12)  # at rest

@@ -10,7 +10,7 @@ import pytest
 
 from tubular_dea import TABLE3, DynamicModel
 
-from harness import freqresp, linearize as L
+from harness.analysis import freqresp, linearize as L
 
 
 @pytest.fixture(scope="module")

@@ -12,8 +12,8 @@ import sys
 
 import pytest
 
-from harness.common import FMU_PATHS
-from harness.runner import CoSimFMU, InitializationRefused
+from harness.fmus.catalog import FMU_PATHS
+from harness.fmus.runner import CoSimFMU, InitializationRefused
 from tubular_dea import TABLE1, TABLE3, Parameters
 from tubular_dea.params import H_OVER_R_MAX, unit_hints
 

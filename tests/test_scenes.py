@@ -3,6 +3,8 @@ import numpy as np
 import pytest
 
 from harness import scenes as S
+from harness.fmus.catalog import FMU_PATHS
+from harness.perf import scene_bench
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -75,11 +77,18 @@ def test_shape_solve_counter_stays_at_zero_unless_the_shape_is_needed():
     assert summary["n_shape_solves"] > 0
 
 
-def test_a_closed_loop_scene_runs():
+def test_a_closed_loop_scene_tracks_its_step_to_the_specification():
+    # 3 s: the step at 0.5 s and the paper's specification, settled within 2 s after it without overshoot.
+    # A controller that does nothing leaves the whole step as error after 0.5 s: RMS = A sqrt(2.5/3) = 9.1e-5 m
+    # (measured so: 9.13e-5 m, never settled), where the PI's is 2.5e-5 m, settled at 1.36 s.
     scene = S.load(S.SCENES_DIR / "paper_step_taps.toml").with_changes(
-        duration=1.5, **{"control.controllers": ["PI spec FMU"]})
+        duration=3.0, **{"control.controllers": ["PI spec FMU"]})
     (summary,) = S.run_closed_loop(scene)
-    assert summary["status"] == "ok" and summary["rms_error_m"] < 1e-4
+    amplitude, t_step = scene["control.amplitude"], scene["control.t_step"]
+    uncontrolled = amplitude * np.sqrt((scene["duration"] - t_step) / scene["duration"])
+    assert summary["status"] == "ok"
+    assert summary["settling_s"] < 2.0 and summary["overshoot"] < 0.02, summary
+    assert summary["rms_error_m"] < 0.4 * uncontrolled, (summary["rms_error_m"], uncontrolled)
 
 
 def test_a_shortened_scene_is_a_scene_error_with_exit_status_2_before_any_step():
@@ -97,9 +106,7 @@ def test_a_design_that_cannot_meet_its_specification_is_a_cell_of_the_bench_not_
     scene = S.load(S.SCENES_DIR / "stroke_step_1kV.toml").with_changes(**{"plant.damping": 0.0, "duration": 1.0})
     with pytest.raises(S.SceneError, match="no PI gain met the specification"):
         S.run_scene(scene)
-    from harness.common import FMU_PATHS
-
-    cost = S._bench_case(("stroke", "damping", scene), FMU_PATHS)
+    cost = scene_bench._bench_case(("stroke", "damping", scene), FMU_PATHS)
     assert isinstance(cost, str) and "settling within 2 s" in cost
 
 

@@ -8,7 +8,7 @@ from tubular_dea import TABLE1, TABLE3
 from tubular_dea.surrogate import SurrogateSpring, accuracy
 from tubular_dea.surrogate_table import A_RANGE, SurrogateTable
 
-from harness.runner import CoSimFMU
+from harness.fmus.runner import CoSimFMU
 
 FORCE_BOUND = 1e-4  # of max(|F|, T_FLOOR * 2 pi R H mu), T_FLOOR * 2 pi R H mu = 2.1 gf for Table 3
 GRADIENT_BOUND = 1e-3  # dt/dlambda and dt/dPhi*, of max(|exact|, 1)

@@ -10,7 +10,7 @@ import pytest
 
 pytest.importorskip("distributed")
 
-from harness import montecarlo, sweep  # noqa: E402
+from harness.studies import montecarlo, sweep  # noqa: E402
 
 TINY = """
 samples = 4
@@ -56,7 +56,7 @@ def test_a_tiny_monte_carlo_gives_the_same_csv_serially_and_on_a_local_cluster(b
 def test_a_worker_killed_during_a_sweep_loses_no_row(built_fmus, tmp_path):
     from distributed import Client, LocalCluster
 
-    from harness.common import FMU_PATHS
+    from harness.fmus.catalog import FMU_PATHS
 
     cfg = montecarlo.load_config()
     loops = {"loops": {"step_s": 1.0, "sine_s": 1.0}}
@@ -94,7 +94,7 @@ def test_an_unreachable_scheduler_is_a_clear_error_within_seconds():
 
 
 def test_a_sample_the_fmu_refuses_is_a_row_with_its_message(built_fmus):
-    from harness.common import FMU_PATHS
+    from harness.fmus.catalog import FMU_PATHS
 
     bad = {k: getattr(_nominal(), k) for k in montecarlo.PARAMS}
     bad["tau"] = -1.0  # refused at initialization

@@ -15,8 +15,8 @@ import sys
 
 import pytest
 
-from harness.common import FMU_PATHS
-from harness.runner import CoSimFMU, StepDiscarded
+from harness.fmus.catalog import FMU_PATHS
+from harness.fmus.runner import CoSimFMU, StepDiscarded
 
 ALL = ("fmi2", "fmi3", "native", "native_fmi3")
 ME = ("fmi3", "native", "native_fmi3")  # pythonfmu's FMI 2.0 FMU has no model exchange
@@ -80,7 +80,7 @@ def test_model_exchange_past_pull_in_stops_with_the_reason_instead_of_free_falli
 def test_one_step_of_1500_s_at_rest_is_taken(built_fmus, kind):
     # at rest the sub-step is held by the method's stability (25-65 sub-steps a second): 1500 s is
     # 40 000-100 000 sub-steps, inside stepping.MAX_SUBSTEPS
-    from harness.common import core_model
+    from harness.fmus.core import core_model
 
     r = _simulate(built_fmus, kind, "long")
     assert r.get("end") == 1500.0, r
@@ -93,7 +93,7 @@ def test_one_step_of_1500_s_at_rest_is_taken(built_fmus, kind):
 def test_fmpy_ends_on_a_step_it_would_retry_for_ever(built_fmus, kind, mode):
     # fmpy (0.3.32) retries a Discard at the same time and step while fmi2Terminated is false: a step that
     # is too long is retryable once, then the same call again is asked to stop; a NaN input is terminal
-    from harness.common import core_model
+    from harness.fmus.core import core_model
 
     r = _simulate(built_fmus, kind, mode)
     if mode == "huge" and r.get("end") == 1e308:
@@ -137,7 +137,7 @@ def test_a_discard_says_whether_a_smaller_step_can_avoid_it(built_fmus, kind):
 
 @pytest.mark.parametrize("kind", ("fmi3", "native", "native_fmi3"))
 def test_a_refused_initialization_raises_with_the_fmus_reason(built_fmus, kind):
-    from harness.runner import InitializationRefused
+    from harness.fmus.runner import InitializationRefused
 
     with pytest.raises(InitializationRefused, match="status 3 .*initialization failed: .*L/R"):
         CoSimFMU(FMU_PATHS[kind], {"R": 8.2}, {"u": 0.0})

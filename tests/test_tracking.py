@@ -11,12 +11,14 @@ import warnings
 
 import pytest
 
-from harness import schedule
-from harness.closed_loop import Experiment, run
-from harness.common import U_BIAS, FMU_PATHS, core_model
-from harness.design import controllers_for, design
-from harness.feedforward import static_inverse
-from harness.runner import CoSimFMU
+from harness.control import schedule
+from harness.loops.closed_loop import Experiment, run
+from harness.constants import U_BIAS
+from harness.fmus.catalog import FMU_PATHS
+from harness.fmus.core import core_model
+from harness.control.demo_controllers import controllers_for, design
+from harness.control.feedforward import static_inverse
+from harness.fmus.runner import CoSimFMU
 
 SURROGATE = {"shape_model": "surrogate"}
 
@@ -75,7 +77,7 @@ def test_the_scheduled_design_keeps_its_margins_and_the_specification_at_every_p
     """Designed on the FMU's pulse-response linearizations (as the demo does), checked on the physics core's."""
     import control as ct
 
-    from harness import controllers as C
+    from harness.control import controllers as C
 
     points = schedule.design_points("surrogate", fmu_path=fmu)
     assert len(points) >= 5
@@ -91,7 +93,7 @@ def test_the_scheduled_design_keeps_its_margins_and_the_specification_at_every_p
 
 
 def test_at_9_kV_the_scheduled_pi_keeps_the_specification_where_the_fixed_one_overshoots(fmu):
-    from harness.experiments import step_metrics
+    from harness.loops.metrics import step_metrics
 
     ctrls = schedule.controllers(fmu, SURROGATE, bias=9000.0)
     exp = Experiment("step", "step", 3.0, 1e-4, 0.0, step_time=0.5, noise_std=2e-6, seed=0)

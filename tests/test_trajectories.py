@@ -1,12 +1,12 @@
 """The co-simulation trajectories stored before the time stepping moved into the core still come out.
 
-``tests/data/trajectories.json`` holds every case of :mod:`harness.regress`
+``tests/data/trajectories.json`` holds every case of :mod:`harness.conformance.regress`
 as the FMUs gave it before the refactoring of issue 15 (deliberate changes
 of the numerics since rewrote the cases they change, each in its own commit
 with the size of the change and an independent check:
 ``git log tests/data/trajectories.json``). Each case is replayed through
 today's FMUs and compared at the precision its path has on any machine of
-the project's kind (:func:`harness.regress.bound`): to the bit for the
+the project's kind (:func:`harness.conformance.regress.bound`): to the bit for the
 closed-form springs and the RC circuit (no BLAS, no threads), 1e-10 of each
 output's magnitude where the force comes through LAPACK (the exact shape, the
 surrogate's table built at test time). The last tests show the bounds still
@@ -15,7 +15,7 @@ catch a real change. The check to the bit on one machine is
 """
 import pytest
 
-from harness import regress
+from harness.conformance import regress
 
 STORED = regress.load()
 

@@ -17,10 +17,11 @@ import numpy as np
 from tqdm import tqdm
 
 from tubular_dea import CylinderSpring, ShapeSolver, UniaxialSpring, preset
-from tubular_dea.errors import DomainError
 from tubular_dea.closed_form import uniaxial_pull_in_e
+from tubular_dea.errors import DomainError
+from tubular_dea.threads import one_blas_thread
 
-from .common import GF, OUT, pyplot, write_csv
+from ..common import GF, OUT, pyplot, write_csv
 
 
 def stretch_vs_voltage(p, F, n=60):
@@ -60,9 +61,7 @@ def stretch_vs_load(p, phis=(0.0, 6000.0), loads_gf=None):
 def pull_in_vs_load(p, loads_gf):
     """The pull-in voltage against the load by continuation; on one BLAS thread (the solver's matrices are
     small: a second thread only spins, and on a busy host it costs three times the time)."""
-    from threadpoolctl import threadpool_limits
-
-    with threadpool_limits(1, user_api="blas"):
+    with one_blas_thread():
         return _pull_in_vs_load(p, loads_gf)
 
 

@@ -19,11 +19,11 @@ import control as ct
 import numpy as np
 from tqdm import tqdm
 
-from harness import controllers as C
-
-from .common import FMU_PATHS, OUT, ensure_fmus, pyplot, write_csv
+from ..common import OUT, pyplot, write_csv
+from ..control import controllers as C
+from ..fmus.catalog import FMU_PATHS, ensure_fmus
+from ..fmus.runner import CoSimFMU
 from .linearize import U0, linearize_model_exchange
-from .runner import CoSimFMU
 
 TS = 1e-3
 

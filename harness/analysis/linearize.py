@@ -24,12 +24,15 @@ from pathlib import Path
 
 import control as ct
 import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi3 import FMU3Model
 
 from tubular_dea import TABLE3, DynamicModel, Linearization, analytic_linearization
 from tubular_dea.dynamics import PAPER, paper_eq37
 
-from .common import FMU_PATHS, NATIVE_SHAPES, U_BIAS, ensure_fmus
-from .runner import CoSimFMU
+from ..common import OUT, U_BIAS
+from ..fmus.catalog import FMU_PATHS, NATIVE_SHAPES, ensure_fmus
+from ..fmus.runner import CoSimFMU
 
 U0 = U_BIAS
 
@@ -45,9 +48,6 @@ def _set_choice(fmu, md, name, item):
 
 def linearize_model_exchange(fmu3_path, u0=U0, F_ext=0.0, shape_model="cylinder", params=None):
     """f1, f2, f3, 1/RC by central differences of the FMI 3.0 model-exchange derivatives."""
-    from fmpy import extract, read_model_description
-    from fmpy.fmi3 import FMU3Model
-
     md = read_model_description(str(fmu3_path))
     d = extract(str(fmu3_path))
     vr = {v.name: v.valueReference for v in md.modelVariables}
@@ -214,7 +214,7 @@ def report(result):
     return "\n".join(lines)
 
 
-def run(as_json=False, shape_model="cylinder", out=Path("out") / "linearization", fmu=None):
+def run(as_json=False, shape_model="cylinder", out=OUT / "linearization", fmu=None):
     """fmu: "native" (the native FMI 3.0 ME and FMI 2.0 CS; the default where they have the shape model) or
     "python" (the pythonfmu3 ME and pythonfmu CS)."""
     ensure_fmus(quiet=as_json)

@@ -9,7 +9,7 @@ initialization, calls in the wrong state) and prints counts per category.
 The test suite runs a short profile (``tests/test_fuzz.py``).
 
 Each example is a program of calls run by a fresh child process
-(``python -m harness.fuzz --child FMU``, the program on stdin), so that a
+(``python -m harness.conformance.fuzz --child FMU``, the program on stdin), so that a
 crash is a failure of that example, never the end of the run. The child
 records each call's status and the outputs after it; the parent checks:
 
@@ -32,10 +32,14 @@ import sys
 import time
 from collections import Counter
 
-from .common import FMU_PATHS, ROOT
+from fmpy.fmi1 import FMICallException
+
+from ..fmus.catalog import FMU_PATHS, FUZZ_NAMES, NATIVE_SHAPES, ROOT
+from ..fmus.runner import CoSimFMU, StepDiscarded
 
 CALL_TIMEOUT_S = 20.0
-KINDS = {"python_fmi2": "fmi2", "python_fmi3": "fmi3", "native_fmi2": "native", "native_fmi3": "native_fmi3"}
+#: The fuzzer's names of the four FMUs -> the catalog's kinds.
+KINDS = FUZZ_NAMES
 MISUSE = ("get_unknown", "get_wrong_type", "set_output")
 #: The misuse each FMU kind is fuzzed with. pythonfmu's FMI 2.0 wrapper (0.7; its package ships no
 #: sources to fix) answers these with fmi2Fatal and then crashes on a later call or at exit: not fuzzed
@@ -49,14 +53,13 @@ PARAMETERS = {"m": (0.02004, 0.05, 0.0, -1.0, math.nan), "L": (0.08, 0.12, 0.0, 
               "tau": (0.2854, 1e-6, 0.0), "c": (0.25, 0.0, 5.0), "cs_tolerance": (1e-8, 1e-12, 1.0),
               "shape_model": ("cylinder", "uniaxial", "surrogate"), "electrical_model": ("rc", "ideal"),
               "init_equilibrium": (True, False), "x1_0": (0.0826, 0.0, 0.2)}
-NATIVE_SHAPES_ONLY = ("cylinder", "uniaxial", "surrogate")
+#: The shape models every FMU has (the native ones have no exact solver).
+NATIVE_SHAPES_ONLY = NATIVE_SHAPES
 
 
 # -- the child: one program against one FMU -------------------------------------------------------
 class _Child:
     def __init__(self, path):
-        from .runner import CoSimFMU
-
         self.path = path
         self.cls = CoSimFMU
         self.f = None
@@ -64,8 +67,6 @@ class _Child:
         self.dead = False  # after Fatal nothing more is called
 
     def _status(self, fn, *args):
-        from fmpy.fmi1 import FMICallException
-
         try:
             return 0, fn(*args)
         except FMICallException as exc:
@@ -74,16 +75,12 @@ class _Child:
             return -1, repr(exc)
 
     def _outputs(self):
-        from fmpy.fmi1 import FMICallException
-
         try:
             return self.f.get(*OUTPUTS)
         except FMICallException:
             return None
 
     def open(self, params):
-        from fmpy.fmi1 import FMICallException
-
         try:
             self.f = self.cls(self.path, params, {"u": 0.0})
             return 0
@@ -155,8 +152,6 @@ class _Child:
 
     def step(self, h):
         """doStep by h; after a Discard, the next 1 ms step against the same step from the restored state."""
-        from .runner import StepDiscarded
-
         f = self.f
         s, pre = self._status(f.get_state)
         try:
@@ -198,7 +193,7 @@ def run_program(kind, program, timeout=None):
     path = FMU_PATHS[KINDS[kind]]
     n_calls = max(1, len(program))
     try:
-        p = subprocess.run([sys.executable, "-m", "harness.fuzz", "--child", str(path)], input=json.dumps(program),
+        p = subprocess.run([sys.executable, "-m", "harness.conformance.fuzz", "--child", str(path)], input=json.dumps(program),
                            capture_output=True, text=True, cwd=ROOT, timeout=timeout or CALL_TIMEOUT_S * n_calls)
     except subprocess.TimeoutExpired:
         return None, [("hang", f"no answer within {CALL_TIMEOUT_S * n_calls:.0f} s")]
@@ -255,6 +250,7 @@ def check(kind, program, log):
 
 def machine(kind, tally):
     """The RuleBasedStateMachine class for one FMU kind; tally counts (category, status) over examples."""
+    # lazy: hypothesis is the test extra's, not a dependency of the installed harness
     from hypothesis import strategies as st
     from hypothesis.stateful import RuleBasedStateMachine, initialize, precondition, rule
 
@@ -315,7 +311,7 @@ def machine(kind, tally):
 
 def fuzz(kind, max_examples=20, seed=0, deadline_s=None, tally=None):
     """Run the machine for one FMU kind; returns the tally. Raises on the first failing example."""
-    from hypothesis import HealthCheck, settings
+    from hypothesis import HealthCheck, settings  # lazy, as in machine()
     from hypothesis.stateful import run_state_machine_as_test
 
     tally = Counter() if tally is None else tally

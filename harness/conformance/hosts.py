@@ -25,20 +25,16 @@ from collections import Counter
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from .common import FMU_PATHS, OUT, ROOT, U_BIAS
+from tubular_dea.stepping import Plant
 
-STOP, STEP, STEP_AT = 0.2, 1e-3, 0.01
+from ..common import OUT, U_BIAS
+from ..fmus.catalog import BY_VERSION, FMU_PATHS, ROOT
+from ..fmus.core import core_model
+from .host_run import HOSTS, SHAPE, STEP, STEP_AT, STOP  # noqa: F401 -- the runs' settings, shared with the child
+
 TIMEOUT_S = 180.0
-#: host -> (FMI version, interface, scenario, agreement tolerance in m)
-HOSTS = {"fmpy FMI 2 CS": (2, "cs", "step", 1e-12), "fmpy FMI 2 ME": (2, "me", "step", 1e-7),
-         "fmpy FMI 3 CS": (3, "cs", "step", 1e-12), "fmpy FMI 3 ME": (3, "me", "step", 1e-7),
-         "libcosim FMI 2": (2, "libcosim", "hold", 1e-12),
-         "ecos FMI 2": (2, "ecos", "hold", 1e-12), "ecos FMI 3": (3, "ecos", "hold", 1e-12)}
-#: The structural parameter every run sets: not the default (the surrogate), so that it must reach the FMU.
-SHAPE = "cylinder"
-#: (kind, FMI version) -> FMU
-FMUS = {("python", 2): FMU_PATHS["fmi2"], ("python", 3): FMU_PATHS["fmi3"],
-        ("native", 2): FMU_PATHS["native"], ("native", 3): FMU_PATHS["native_fmi3"]}
+#: (implementation, FMI version) -> FMU (the catalog's BY_VERSION)
+FMUS = {key: FMU_PATHS[kind] for key, kind in BY_VERSION.items()}
 #: What each FMU offers: the pythonfmu FMI 2 FMU has no model exchange.
 NOT_PROVIDED = {("python", "fmpy FMI 2 ME")}
 
@@ -50,10 +46,6 @@ def _drive(t):
 
 def reference():
     """x1 at STOP from the physics core's cylinder, by scenario: the fmpy step, the 2 kV hold (libcosim, ecos)."""
-    from tubular_dea.stepping import Plant
-
-    from .common import core_model
-
     model = core_model(SHAPE)
     out = {}
     for name, u0, drive in (("step", 0.0, _drive), ("hold", U_BIAS, lambda t: U_BIAS)):
@@ -62,50 +54,6 @@ def reference():
             plant.step(STEP, u=drive(k * STEP))
         out[name] = plant.x1
     return out
-
-
-def _child(host, fmu):
-    """One run (in its own process): print {"x1": ...} and return normally."""
-    version, interface, _, _ = HOSTS[host]
-    if interface == "libcosim":
-        from libcosimpy.CosimExecution import CosimExecution
-        from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-        from libcosimpy.CosimObserver import CosimObserver
-        from libcosimpy.CosimSlave import CosimLocalSlave
-
-        log_output_level(CosimLogLevel.ERROR)
-        ex = CosimExecution.from_step_size(step_size=round(STEP * 1e9))
-        idx = ex.add_local_slave(local_slave=CosimLocalSlave(fmu_path=str(fmu), instance_name="dea"))
-        vr = {v.name.decode(): v.reference for v in ex.slave_variables(idx)}
-        obs = CosimObserver.create_last_value()
-        ex.add_observer(obs)
-        ex.real_initial_value(idx, vr["u"], U_BIAS)
-        ex.string_initial_value(idx, vr["shape_model"], SHAPE)
-        if not ex.simulate_until(round(STOP * 1e9)):
-            raise RuntimeError("libcosim: simulate_until failed")
-        x1 = obs.last_real_values(idx, [vr["x1"]])[0]
-    elif interface == "ecos":
-        from ecospy.EcosSimulation import EcosSimulation
-        from ecospy.EcosSimulationStructure import EcosSimulationStructure
-
-        with EcosSimulationStructure() as ss:
-            ss.add_model("dea", str(fmu))
-            ss.add_parameter_set("run", {"dea::shape_model": SHAPE, "dea::u": U_BIAS})
-            with EcosSimulation(structure=ss, step_size=STEP) as sim:
-                sim.init(parameter_set="run")
-                sim.step_until(STOP)
-                x1 = sim.get_real("dea::x1")
-                sim.terminate()
-    else:
-        import numpy as np
-        from fmpy import simulate_fmu
-
-        signal = np.array([(0.0, 0.0), (STEP_AT, 0.0), (STEP_AT, U_BIAS), (STOP, U_BIAS)],
-                          dtype=[("time", float), ("u", float)])
-        r = simulate_fmu(str(fmu), fmi_type="CoSimulation" if interface == "cs" else "ModelExchange", input=signal,
-                         stop_time=STOP, output_interval=STEP, output=["x1"], start_values={"shape_model": SHAPE})
-        x1 = float(r["x1"][-1])
-    print(json.dumps({"x1": x1}))
 
 
 def _python_in_native_host_env(kind):
@@ -123,7 +71,7 @@ def one_run(host, kind):
     """(exit status or 'timeout', x1 or None, stderr's tail) of one run in a fresh process."""
     fmu = FMUS[(kind, HOSTS[host][0])]
     try:
-        p = subprocess.run([sys.executable, "-m", "harness.hosts", host, str(fmu)], cwd=ROOT, capture_output=True,
+        p = subprocess.run([sys.executable, "-m", "harness.conformance.host_run", host, str(fmu)], cwd=ROOT, capture_output=True,
                            text=True, timeout=TIMEOUT_S)
         rc, err = p.returncode, p.stderr
         line = next((ln for ln in p.stdout.splitlines() if ln.startswith('{"x1"')), None)
@@ -145,7 +93,7 @@ def _ecos_runs():
 def available_hosts():
     hosts = [h for h in HOSTS if HOSTS[h][1] != "ecos" or _ecos_runs()]
     try:
-        import libcosimpy  # noqa: F401
+        import libcosimpy  # noqa: F401 -- optional (the test extra): is it there?
     except ImportError:
         hosts = [h for h in hosts if HOSTS[h][1] != "libcosim"]
     return hosts
@@ -184,7 +132,3 @@ def run(runs=50, as_json=False):
             print(f"{h:<16} {k:<7} {r['runs']:>5} {r['ran']:>5} {r['agrees']:>7} {r['clean']:>6}  {r['exit_codes']}")
     print(f"written: {OUT / 'hosts.json'}")
     return result
-
-
-if __name__ == "__main__":
-    _child(sys.argv[1], Path(sys.argv[2]))

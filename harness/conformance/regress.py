@@ -42,7 +42,9 @@ import math
 import sys
 from pathlib import Path
 
-from .common import OUT, ROOT
+from ..common import OUT
+from ..fmus.catalog import FMU_PATHS, ROOT, ensure_fmus
+from ..fmus.runner import CoSimFMU, StepDiscarded
 
 REFERENCE = ROOT / "tests" / "data" / "trajectories.json"
 LOCAL = OUT / "regress" / "trajectories.json"
@@ -114,8 +116,6 @@ def run_case(name, fmus, **changes):
 
     ``fmus`` maps "fmi2" and "fmi3" to the Python FMUs; ``changes`` overrides parameters.
     """
-    from .runner import CoSimFMU, StepDiscarded
-
     kind, params, drive, steps = CASES[name]
     u0, F0 = drive(0.0)
     out = {o: [] for o in OUTPUTS}
@@ -220,8 +220,6 @@ def record(fmus, path):
 
 def run(bitwise=False, write=False, write_reference=False):
     """The ``python -m harness regress`` command; returns its exit status (1: a case departs)."""
-    from .common import FMU_PATHS, ensure_fmus
-
     source = LOCAL if bitwise else REFERENCE
     if not (write_reference or bitwise) and not source.exists():  # installed: the stored file is the tree's
         print(f"regress: {source} is not there: the stored trajectories are the source tree's "

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import control as ct
 import numpy as np
+import slycot
 
 TS = 1e-3  # s, the paper's sample time (section 5)
 
@@ -80,6 +81,15 @@ def paper_Kr_eq44():
     return ct.tf([-34.99, 1.39e4, 4.911e4], [1.0, 7.657, 0.004811])
 
 
+def paper_dG_bound():
+    """Section 4.2's bound on the additive uncertainty, dG_b(s) = 0.063/(s^2 + 54 s + 900) (mm/V)."""
+    return ct.tf([0.063], [1.0, 54.0, 900.0])
+
+
+#: Section 4.2's printed ||K/(1 + K G)||inf of eq 43's controller on eq 38.
+PAPER_M_INF = 2778.86
+
+
 def hinf_mixsyn(G, suboptimality=0.005, order=2):
     """Mixed-sensitivity synthesis with the weights of eqs 41-42, then balanced reduction.
 
@@ -91,8 +101,6 @@ def hinf_mixsyn(G, suboptimality=0.005, order=2):
 
     Returns (K, K_reduced, gamma_opt, gamma_used).
     """
-    import slycot
-
     Ws, Wks = weights_eq41_42()
     _, _, info = ct.mixsyn(G, w1=Ws, w2=Wks)
     gamma_opt = float(info[0])
@@ -111,7 +119,7 @@ def small_gain(K, G, dG_bound=None):
 
     Returns dict(M_inf, dG_inf, margin, robustly_stable).
     """
-    dG_bound = dG_bound if dG_bound is not None else ct.tf([0.063], [1.0, 54.0, 900.0])
+    dG_bound = dG_bound if dG_bound is not None else paper_dG_bound()
     M = ct.feedback(K, G)
     m_inf = float(ct.norm(M, "inf"))
     d_inf = float(ct.norm(dG_bound, "inf"))

@@ -3,7 +3,10 @@
 :func:`design` linearizes the physics core at the operating point (the
 paper's bias u0 = 2 kV, :data:`harness.common.U_BIAS`) and returns a factory
 of the discrete controllers, by name (:data:`CONTROLLER_NAMES`), for a
-reference speed ("slow" or "fast": the paper's performance gains differ).
+reference speed ("slow" or "fast": the paper's performance gains differ);
+:func:`controllers_for` adds the two-degree-of-freedom and scheduled ones
+(:data:`FF_NAMES`, :data:`SCHEDULE_NAMES`). (``harness design``, a design
+from any FMU at any voltage, is :mod:`harness.control.design`.)
 """
 from __future__ import annotations
 
@@ -11,10 +14,13 @@ import control as ct
 
 from tubular_dea import TABLE3
 
+from ..analysis.linearize import linearize_co_simulation
+from ..common import U_BIAS, U_MAX, U_MIN
+from ..fmus.core import core_model
 from . import controllers as C
-from .common import U_BIAS, U_MAX, U_MIN, core_model
+from . import feedforward, schedule
 
-#: The demo's controllers (see harness.experiments for what each is).
+#: The demo's controllers (see harness.studies.experiments for what each is).
 CONTROLLER_NAMES = ("PID eq40", "PID eq40 x perf", "Hinf eq44", "Hinf eq44 x perf", "Hinf FMU", "PI spec FMU")
 #: Two-degree-of-freedom variants (issue 17): a feedforward from the FMU's own model plus eq 40 / Hinf FMU.
 FF_NAMES = ("PID eq40 + FF", "Hinf FMU + FF")
@@ -30,12 +36,8 @@ def controllers_for(make, speed, info, fmu_path, params=None, names=None, bias=U
     names = list(names or CONTROLLER_NAMES)
     out = {k: v for k, v in make(speed).items() if k in names}
     if any(n in FF_NAMES for n in names):
-        from . import feedforward
-
         out.update({k: v for k, v in feedforward.for_design(fmu_path, info, params).items() if k in names})
     if any(n in SCHEDULE_NAMES for n in names):
-        from . import schedule
-
         out.update(schedule.controllers(fmu_path, params, bias))
     return {n: out[n] for n in names}
 
@@ -48,8 +50,6 @@ def design(shape_model="cylinder", params=TABLE3, fmu=None):
     physics core (the same to 1e-7).
     """
     if fmu is not None:
-        from .linearize import linearize_co_simulation
-
         lin, x0, _ = linearize_co_simulation(fmu, U_BIAS, shape_model=shape_model)
         x_op = float(x0[0])
     else:

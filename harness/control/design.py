@@ -2,10 +2,10 @@
 
 ``python -m harness design --fmu native|python|PATH --voltage V [--shape-model S]`` linearizes the
 FMU's co-simulation interface at the static equilibrium for u = V (pulse responses with get/set
-FMU state, :func:`harness.linearize.linearize_co_simulation`: it works for every FMU, model
+FMU state, :func:`harness.analysis.linearize.linearize_co_simulation`: it works for every FMU, model
 exchange or not), builds the plant of eq 33 (mm/V), synthesizes the mixed-sensitivity H-infinity
 controller with the weights of eqs 41-42 and its balanced second-order reduction
-(:func:`harness.controllers.hinf_mixsyn`), and prints and writes (``out/design/*.json``) the
+(:func:`harness.control.controllers.hinf_mixsyn`), and prints and writes (``out/design/*.json``) the
 linearization, both controllers, the loop's gain and phase margins and section 4.2's small-gain
 check.
 """
@@ -17,9 +17,12 @@ from pathlib import Path
 
 import control as ct
 import numpy as np
+from fmpy.fmi1 import FMICallException
 
+from ..analysis.linearize import linearize_co_simulation
+from ..common import OUT, U_BIAS
+from ..fmus.catalog import FMU_PATHS, NATIVE_SHAPES, fmu_for
 from . import controllers as C
-from .common import FMU_PATHS, NATIVE_SHAPES, OUT, fmu_for
 
 
 class DesignError(ValueError):
@@ -51,12 +54,8 @@ def _margins(L):
             "gain_crossover_rad_s": float(wp)}
 
 
-def design(fmu=None, voltage=2000.0, shape_model="cylinder"):
+def design(fmu=None, voltage=U_BIAS, shape_model="cylinder"):
     """The design record for one FMU and operating point (see the module docstring)."""
-    from fmpy.fmi1 import FMICallException
-
-    from .linearize import linearize_co_simulation
-
     if not (math.isfinite(voltage) and voltage >= 0.0):
         raise DesignError(f"voltage must be finite and >= 0, got {voltage!r}")
     path = _fmu_path(fmu, shape_model)
@@ -85,7 +84,7 @@ def design(fmu=None, voltage=2000.0, shape_model="cylinder"):
     }
 
 
-def run(fmu=None, voltage=2000.0, shape_model="cylinder", as_json=False, out=OUT / "design"):
+def run(fmu=None, voltage=U_BIAS, shape_model="cylinder", as_json=False, out=OUT / "design"):
     try:
         rec = design(fmu, voltage, shape_model)
     except DesignError as exc:

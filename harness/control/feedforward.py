@@ -28,8 +28,13 @@ import math
 
 import control as ct
 import numpy as np
+from scipy.interpolate import CubicSpline
 
-from .common import U_MAX, U_MIN
+from tubular_dea import Linearization
+
+from ..common import U_MAX, U_MIN
+from ..fmus.runner import CoSimFMU
+from . import controllers as C
 
 FILTER_T = 2e-3  # s
 N_TABLE = 121
@@ -39,10 +44,6 @@ class StaticInverse:
     """V_s(x): the voltage whose static equilibrium is x (m), from the FMU's own equilibria."""
 
     def __init__(self, fmu_path, params=None, u_min=U_MIN, u_max=U_MAX, n=N_TABLE):
-        from scipy.interpolate import CubicSpline
-
-        from .runner import CoSimFMU
-
         us = np.linspace(u_min, u_max, n)
         xs = []
         for u in us:
@@ -81,7 +82,7 @@ def _filters(lin, ts, T=FILTER_T):
 
 
 class TwoDOF:
-    """A 2-DOF controller for :func:`harness.closed_loop.run` (it calls :meth:`track` with the time)."""
+    """A 2-DOF controller for :func:`harness.loops.closed_loop.run` (it calls :meth:`track` with the time)."""
 
     def __init__(self, name, feedback, inverse, lin, ts=1e-3, u_min=U_MIN, u_max=U_MAX, T=FILTER_T):
         self.name, self.feedback, self.inverse = name, feedback, inverse
@@ -122,17 +123,13 @@ class TwoDOF:
         return u
 
     def __call__(self, e):
-        raise TypeError("a 2-DOF controller needs the reference: run it through harness.closed_loop.run")
+        raise TypeError("a 2-DOF controller needs the reference: run it through harness.loops.closed_loop.run")
 
 
 def for_design(fmu_path, info, params=None):
-    """The 2-DOF controllers for a design record of :func:`harness.design.design`: the H-infinity controller
+    """The 2-DOF controllers for a design record of :func:`harness.control.demo_controllers.design`: the H-infinity controller
     and the dynamic inverse on its linearization (the FMU's own when the design linearized it), the static
     inverse from the FMU's equilibria. Made once per FMU, parameters and linearization (the loop resets them)."""
-    from tubular_dea import Linearization
-
-    from . import controllers as C
-
     lin = Linearization(**info["linearization"])
     key = (str(fmu_path), tuple(sorted((params or {}).items())), tuple(sorted(info["linearization"].items())))
     if key not in _DESIGNS:
@@ -155,8 +152,6 @@ def static_inverse(fmu_path, params=None):
 
 def make(fmu_path, lin, K_hinf, pid, params=None, ts=1e-3):
     """The two 2-DOF controllers of the demo, sharing one static inverse: eq 40 and the H-infinity design."""
-    from . import controllers as C
-
     inverse = static_inverse(fmu_path, params)
     kw = dict(ts=ts, bias=0.0, u_min=-math.inf, u_max=math.inf)
     return {"PID eq40 + FF": TwoDOF("PID eq40 + FF", C.DiscreteController("PID eq40", pid=pid, **kw), inverse, lin,

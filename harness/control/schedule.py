@@ -2,12 +2,12 @@
 
 The actuator's gain f3 grows with the voltage (the Maxwell stress goes as
 Phi^2), so a PI tuned to the specification at 2 kV (settling within 2 s,
-no overshoot: :func:`harness.controllers.pid_for_spec`) is too slow at
+no overshoot: :func:`harness.control.controllers.pid_for_spec`) is too slow at
 1 kV and too fast at 10 kV. :func:`design_points` linearizes the model at
 several voltages (the FMU's shape model, at each static equilibrium) and
 tunes the PI to the specification at each; :class:`ScheduledPI`
 interpolates its gains in the voltage whose equilibrium is the reference
-(the static inverse of :mod:`harness.feedforward`), with the same
+(the static inverse of :mod:`harness.control.feedforward`), with the same
 conditional-integration anti-windup as the fixed PI. The design points are
 linearized on the FMU itself (its co-simulation interface, as
 ``python -m harness design`` does).
@@ -15,15 +15,27 @@ linearized on the FMU itself (its co-simulation interface, as
 The experiments are scene files (``harness/scenes/stroke_*.toml``): small
 steps (0.1 mm) from the equilibria at 1, 5 and 9 kV, and a 0.1 Hz sine
 whose positions span the equilibria from 1 kV to 10 kV, each with the
-fixed 2 kV design and the scheduled one, on the full shape (surrogate).
+fixed 2 kV design and the scheduled one, on the full shape (surrogate);
+the demo runs them (:func:`harness.studies.experiments.run_strokes`).
 """
 from __future__ import annotations
 
 import math
+from dataclasses import fields
 
+import control as ct
 import numpy as np
+from fmpy.fmi1 import FMICallException
 
-from .common import U_BIAS, U_MAX, U_MIN
+from tubular_dea import TABLE3
+from tubular_dea.errors import DomainError
+
+from ..analysis.linearize import linearize_co_simulation
+from ..common import U_BIAS, U_MAX, U_MIN
+from ..fmus.core import core_model
+from ..fmus.runner import StepDiscarded
+from . import controllers as C
+from .feedforward import static_inverse
 
 DESIGN_VOLTAGES = (1000.0, 2000.0, 3500.0, 5000.0, 6500.0, 8000.0, 10000.0)
 
@@ -32,30 +44,26 @@ def design_points(shape_model="surrogate", voltages=DESIGN_VOLTAGES, params=None
     """[(voltage, x_eq, PIDGains, margins)] tuned to the specification at each operating point.
 
     The linearization is the FMU's own (pulse responses through its co-simulation interface,
-    :func:`harness.linearize.linearize_co_simulation`, as ``python -m harness design`` does) when
+    :func:`harness.analysis.linearize.linearize_co_simulation`, as ``python -m harness design`` does) when
     ``fmu_path`` is given, else the physics core's. A voltage without an equilibrium or with a
-    singular linearization (pull-in) is a clear error.
+    singular linearization (pull-in) is a clear error: ValueError, with the refusal that says so. Any other
+    failure is not the physics' and propagates as it is.
     """
-    import control as ct
-
-    from . import controllers as C
-    from .common import core_model
-    from tubular_dea import TABLE3
-
     dm = None if fmu_path is not None else core_model(shape_model, TABLE3.with_(**(params or {})))
     out = []
     for V in voltages:
         try:
             if fmu_path is not None:
-                from .linearize import linearize_co_simulation
-
                 lin, x0, _ = linearize_co_simulation(fmu_path, V, shape_model=shape_model, params=params)
                 x = float(x0[0])
             else:
                 x = dm.equilibrium(V)
                 lin = dm.jacobian(x, V)
-        except Exception as exc:  # noqa: BLE001 -- past pull-in: no operating point
-            raise ValueError(f"no design point at {V:g} V: {exc}") from None
+        # only the physics' own refusals mean "no operating point": the core's DomainError (pull-in, no root
+        # of eq 24, ...), the FMU's refused initialization or discarded pulse (its reason in the message)
+        except (DomainError, FMICallException, StepDiscarded) as exc:
+            raise ValueError(f"no design point at {V:g} V (past pull-in, or outside the model's domain): "
+                             f"{type(exc).__name__}: {exc}") from exc
         if not (lin.f1 < 0.0 and math.isfinite(lin.f3) and lin.f3 > 0.0):
             raise ValueError(f"the linearization at {V:g} V is singular (f1 = {lin.f1:.3g}, f3 = {lin.f3:.3g}): "
                              "at or past pull-in")
@@ -110,14 +118,8 @@ class ScheduledPI:
 
 
 def controllers(fmu_path, params=None, bias=U_BIAS):
-    """The fixed 2 kV PI and the scheduled PI (SCHEDULE_NAMES of :mod:`harness.design`), biased at ``bias``."""
-    from . import controllers as C
-    from .feedforward import static_inverse
-
-    from dataclasses import fields
-
-    from tubular_dea import TABLE3
-
+    """The fixed 2 kV PI and the scheduled PI (SCHEDULE_NAMES of :mod:`harness.control.demo_controllers`),
+    biased at ``bias``."""
     params = dict(params or {})
     shape = params.get("shape_model", "surrogate")
     physical = {f.name for f in fields(TABLE3)}  # the FMU's other parameters (electrical model, ...) aside
@@ -138,39 +140,3 @@ def _points(fmu_path, shape, params):
     if key not in _POINTS:
         _POINTS[key] = design_points(shape, params=dict(params), fmu_path=fmu_path)
     return _POINTS[key]
-
-
-def run_scenes(out=None):
-    """The large-stroke scene files (``stroke_*.toml``): records for the demo's summary, and one plot each."""
-    from .common import OUT, pyplot
-    from .scenes import SCENES_DIR, _fname, load, run_scene
-
-    out = out or OUT / "experiments"
-    signals = out / "signals"
-    signals.mkdir(parents=True, exist_ok=True)
-    records = []
-    plt = pyplot()
-    for path in sorted(SCENES_DIR.glob("stroke_*.toml")):
-        scene = load(path)
-        summaries = run_scene(scene, out=signals)
-        fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-        for k, s in enumerate(summaries):
-            rec = {key: s[key] for key in ("controller", "shape_model", "reference_amplitude_m", "status",
-                                           "rms_error_m", "rms_effort_V", "max_abs_error_m")}
-            rec.update(experiment=scene.name, disturbance=False, noise_std_m=scene["sensor.noise"],
-                       operating_voltage_V=scene["input.u0"])
-            rec.update({key: s[key] for key in ("settling_s", "overshoot", "reference_clipped") if key in s})
-            records.append(rec)
-            data = np.loadtxt(signals / f"{_fname(scene.name + '__' + s['controller'])}.csv", delimiter=",",
-                              skiprows=1)
-            if k == 0:
-                a1.plot(data[:, 0], data[:, 1] * 1e3, "k--", lw=1, label="reference")
-            a1.plot(data[:, 0], data[:, 2] * 1e3, lw=0.8, label=f"{s['controller']} ({s['status']})")
-            a2.plot(data[:, 0], data[:, 3] / 1e3, lw=0.8)
-        a1.set(ylabel="x1 (mm)", title=f"{scene.name} (surrogate shape)")
-        a2.set(xlabel="time (s)", ylabel="u (kV)")
-        a1.legend(fontsize=7, loc="best")
-        fig.tight_layout()
-        fig.savefig(out / f"{_fname(scene.name)}.png", dpi=110)
-        plt.close(fig)
-    return records

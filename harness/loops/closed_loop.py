@@ -1,7 +1,7 @@
 """Closed loops of section 5: a Python controller between co-simulation steps.
 
 The plant is anything with ``get("x1")`` and ``advance(h, u, F_ext)`` (set the
-inputs, step by h, return x1): the FMI 2.0 or FMI 3.0 FMU through :class:`harness.runner.CoSimFMU`,
+inputs, step by h, return x1): the FMI 2.0 or FMI 3.0 FMU through :class:`harness.fmus.runner.CoSimFMU`,
 or :class:`LinearPlant` (a discretized transfer function, for checks).
 
 Per sample k (period ``ts``): the sensor reads y_k = x1(t_k) + noise; the
@@ -13,13 +13,11 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+import control as ct
 import numpy as np
 
-
-def rms(x):
-    """Eq 45: sqrt(sum(x^2)/N)."""
-    x = np.asarray(x, dtype=float)
-    return float(np.sqrt(np.mean(x * x)))
+from ..fmus.runner import StepDiscarded
+from .metrics import rms
 
 
 @dataclass
@@ -89,8 +87,6 @@ def run(plant, controller, exp: Experiment, x_op, u_bias, ts=1e-3, progress=None
     status ``discarded``; a run whose error exceeds 50 times the amplitude is
     marked ``diverged``.
     """
-    from .runner import StepDiscarded
-
     n = int(round(exp.t_end / ts))
     rng = np.random.default_rng(exp.seed)
     # plain floats on the loop: numpy scalars cost as much as the native FMU's step
@@ -138,8 +134,6 @@ class LinearPlant:
     """
 
     def __init__(self, G, ts, y0=0.0, u0=0.0):
-        import control as ct
-
         self.sys = ct.ss(ct.c2d(ct.ss(G), ts, method="zoh"))
         self.x = np.zeros(self.sys.nstates)
         self.y0, self.u0, self.ts = y0, u0, ts

@@ -8,7 +8,7 @@ All ratios are measured side by side in one process:
   output, a do_step that does nothing), stepped by fmpy at 1 ms with the same
   loop (set u, doStep, get x1) as the tubular DEA FMU at each shape model;
 * the exact shape model on the 2 kV step, the 0.5 Hz sine 6 +- 5 kV and the
-  0.003 Hz loop (``exact_*``, :mod:`harness.exact_scenes`), against the floor;
+  0.003 Hz loop (``exact_*``, :mod:`harness.studies.exact_scenes`), against the floor;
 * the native FMU against its own floor: the same C sources built with a
   doStep that only advances time (``native_*`` keys);
 * the shape solver: median warm-started displacement-controlled solve, and
@@ -22,26 +22,38 @@ All ratios are measured side by side in one process:
 from __future__ import annotations
 
 import json
-import statistics
-import tempfile
 import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
 import time
+from ctypes import c_double
 from pathlib import Path
 
-import tubular_dea_fmu
+from fmpy import extract, read_model_description, simulate_fmu
+from fmpy.fmi3 import FMU3Model
 
-from .common import FMU_PATHS, ROOT, U_BIAS, ensure_fmus
-from .runner import CoSimFMU
+import tubular_dea_fmu
+from tubular_dea import TABLE1
+from tubular_dea_build import native as native_build
+from tubular_dea_build.fmus import surrogate_table
+
+from ..common import U_BIAS
+from ..control.demo_controllers import design
+from ..fmus.catalog import FMU_PATHS, ROOT, ensure_fmus
+from ..fmus.runner import CoSimFMU
+from ..loops.closed_loop import run as close_loop
+from ..scenes import SCENES_DIR, load
+from ..studies.exact_scenes import run_case
+from . import bench_shape
 
 #: The Table 1 tube (L/R = 3.78) through the FMU's parameters: the surrogate serves it from the shipped table.
-TABLE1_PARAMS = dict(shape_model="surrogate", R=20.66e-3, H=1.0e-3, L=78e-3, mu=13209.0)
+TABLE1_PARAMS = dict(shape_model="surrogate", R=TABLE1.R, H=TABLE1.H, L=TABLE1.L, mu=TABLE1.mu)
 
 
 def _floor_fmu(dest):
     """Build the empty FMU in a separate process (pythonfmu's builder imports the model module)."""
-    import subprocess
-    import sys
-
     script = Path(__file__).parent / "floor" / "EmptyFloor.py"
     shipped = Path(dest) / "floor_res" / "tubular_dea_fmu"  # the clean exit, as in the tubular DEA FMU
     shipped.mkdir(parents=True, exist_ok=True)
@@ -75,10 +87,8 @@ def _per_step(path, params=None, n=2000, inputs=("u",), output="x1", repeats=3):
 
 
 def _exact_scenes(fmi2, quick):
-    """The exact shape model on issue 16's scenes (:mod:`harness.exact_scenes`, each from its start, shortened):
+    """The exact shape model on issue 16's scenes (:mod:`harness.studies.exact_scenes`, each from its start, shortened):
     us per 1 ms step of each; ``exact_us_per_step`` the slowest of the three."""
-    from .exact_scenes import run_case
-
     out = {}
     for name, key, duration in (("step_2kV", "step", 0.3 if quick else 1.0), ("sine_0.5Hz", "sine", 0.5 if quick else 2.0),
                                 ("loop_0.003Hz", "loop", 2.0 if quick else 5.0)):
@@ -103,9 +113,6 @@ def _startup(path, params=None, repeats=3, first=False):
 def _native(n, quick):
     """The native FMU (surrogate, the default) against an empty native FMU built the same way, interleaved;
     the paper's 300 s loop through it."""
-    from tubular_dea_build import native as native_build
-    from tubular_dea_build.fmus import surrogate_table
-
     with tempfile.TemporaryDirectory() as tmp:
         floor = native_build.build(2, Path(tmp), surrogate_table(), floor=True)
         f, d, c = [], [], []
@@ -133,10 +140,7 @@ def run(as_json=False, quick=False, fmu=None):
     if fmu == "native":
         return _report(res, as_json)
     # The floor and the default fidelity side by side in one fresh process (the floor FMU is built there).
-    import subprocess
-    import sys
-
-    out = subprocess.run([sys.executable, "-m", "harness.bench", "--floor-pair", str(n)], check=True,
+    out = subprocess.run([sys.executable, "-m", "harness.perf.bench", "--floor-pair", str(n)], check=True,
                          capture_output=True, text=True, cwd=ROOT)
     pair = json.loads(out.stdout.strip().splitlines()[-1])
     res["floor_us_per_step"] = pair["floor"]
@@ -151,8 +155,6 @@ def run(as_json=False, quick=False, fmu=None):
     res["ideal_source_us_per_step"] = _per_step(fmi2, {"electrical_model": "ideal"}, n=n)
     res["surrogate_us_per_step"] = res["default_us_per_step"]
     # shape solver
-    from . import bench_shape
-
     shape = bench_shape.run(repeat=20 if quick else 50, as_json=None)
     res["shape_solve_warm_ms"] = shape["displacement_warm_ms"]
     res["shape_solve_cold_ms"] = shape["displacement_cold_ms"]
@@ -185,8 +187,6 @@ def _report(res, as_json):
 
 def _surrogate_table():
     """The shipped table's build time and accuracy, as build_fmu.py measured and wrote them."""
-    from tubular_dea_build.fmus import surrogate_table
-
     info = json.loads(surrogate_table().with_suffix(".json").read_text())
     return {"surrogate_build_s": info["build_s"], "surrogate_build_nodes": " x ".join(map(str, info["nodes"])),
             "surrogate_force_error": info["accuracy"]["force"],
@@ -198,10 +198,6 @@ def _paper_experiment(fmi2, quick, shape="cylinder"):
     """The paper's longest experiment (0.003 Hz, 300 s, closed loop with the PI tuned to the 2 s specification
     on the cylinder's linearization, "PI spec FMU") through an FMU at a shape model: wall time and
     real-time factor."""
-    from .closed_loop import run as close_loop
-    from .design import design
-    from .scenes import SCENES_DIR, load
-
     scene = load(SCENES_DIR / "paper_sine_0.003Hz.toml")
     if quick:
         scene = scene.with_changes(duration=30.0)
@@ -215,9 +211,6 @@ def _paper_experiment(fmi2, quick, shape="cylinder"):
 
 
 def _model_exchange(fmi3, quick):
-    from fmpy import extract, read_model_description, simulate_fmu
-    from fmpy.fmi3 import FMU3Model
-
     md = read_model_description(str(fmi3))
     d = extract(str(fmi3))
     vr = {v.name: v.valueReference for v in md.modelVariables}
@@ -228,8 +221,6 @@ def _model_exchange(fmi3, quick):
     fmu.setFloat64([vr["u"]], [U_BIAS])
     fmu.exitInitializationMode()
     fmu.enterContinuousTimeMode()
-    from ctypes import c_double
-
     n = 1000 if quick else 5000
     buf = (c_double * 3)()
     states = (c_double * 3)()
@@ -263,10 +254,8 @@ def floor_pair(n):
 def compare(old_dist, new_dist, n=3000, repeats=5):
     """Per-step cost (us) of the FMUs in two folders (before and after a change, each built from its
     checkout), native and Python FMI 2.0, surrogate and cylinder, interleaved in this process:
-    ``python -m harness.bench --compare OLD_DIST NEW_DIST``. {(fmu, shape): (old, new)}, medians."""
+    ``python -m harness.perf.bench --compare OLD_DIST NEW_DIST``. {(fmu, shape): (old, new)}, medians."""
     def one(path, shape):
-        from fmpy import read_model_description
-
         kind = {v.name: v.type for v in read_model_description(str(path)).modelVariables}["shape_model"]
         choice = {"cylinder": 1, "surrogate": 3}[shape] if kind == "Enumeration" else shape  # before issue 30
         with CoSimFMU(path, {"shape_model": choice}, {"u": U_BIAS}) as f:
@@ -289,11 +278,8 @@ def compare(old_dist, new_dist, n=3000, repeats=5):
 
 
 if __name__ == "__main__":
-    import sys
-
     if sys.argv[1:2] == ["--compare"]:
         for (fmu, shape), (o, nw) in compare(sys.argv[2], sys.argv[3]).items():
             print(f"{fmu:28s} {shape:10s} before {o:7.2f} us  after {nw:7.2f} us  after/before {nw / o:5.3f}")
     elif sys.argv[1:2] == ["--floor-pair"]:
-        sys.path.insert(0, str(ROOT))
         print(json.dumps(floor_pair(int(sys.argv[2]))), flush=True)

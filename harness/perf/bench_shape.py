@@ -13,7 +13,7 @@ import time
 
 from tubular_dea import TABLE3, ShapeSolver
 
-from .common import GF
+from ..common import GF, U_BIAS
 
 
 def _median(fn, repeat):
@@ -26,7 +26,7 @@ def _median(fn, repeat):
 
 
 def run(repeat=50, as_json=False, rtol=1e-8):
-    p, F, phi = TABLE3, 20.04 * GF, 2000.0
+    p, F, phi = TABLE3, 20.04 * GF, U_BIAS
     x1 = ShapeSolver(p, rtol=rtol).solve_force(F, phi).x1
     res = {}
     res["force_cold_ms"] = 1e3 * _median(lambda i: ShapeSolver(p, rtol=rtol).solve_force(F, phi), max(5, repeat // 5))

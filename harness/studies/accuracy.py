@@ -20,7 +20,7 @@ sample time is part of the controller), and model exchange with fmpy's CVode
 at several tolerances (open loop). Errors are against the reference on the
 common samples: the maximum, the RMS and the final value of |x1 - x1_ref|;
 the cost is the wall time per simulated second (median of repeated runs in
-one process). The runs are cases of :func:`harness.sweep.run` (a LocalCluster
+one process). The runs are cases of :func:`harness.studies.sweep.run` (a LocalCluster
 by default, one worker per core). Writes out/accuracy/points.csv and one
 log-log plot per scene with the Pareto front marked.
 """
@@ -29,9 +29,16 @@ from __future__ import annotations
 import math
 import statistics
 import time
-import numpy as np
 
-from .common import FMU_PATHS, OUT, U_BIAS, ensure_fmus, pyplot, write_csv
+import numpy as np
+from fmpy import simulate_fmu
+
+from ..common import OUT, U_BIAS, pyplot, safe_name, write_csv
+from ..control.demo_controllers import design
+from ..fmus.catalog import FMU_PATHS, ensure_fmus
+from ..fmus.runner import CoSimFMU
+from ..loops.closed_loop import Experiment, run as close_loop
+from . import sweep
 
 REF = dict(shape_model="exact", shape_rtol=1e-12, cs_tolerance=1e-12)
 REF_CHECK = dict(shape_model="exact", shape_rtol=1e-11, cs_tolerance=1e-11)
@@ -41,7 +48,7 @@ def scenes(quick):
     d = 0.1 if quick else 1.0
     t_step = 0.02 if quick else 0.1
     return {
-        "step": dict(kind="open", duration=d, u=lambda t: 2000.0 if t >= t_step else 0.0),
+        "step": dict(kind="open", duration=d, u=lambda t: U_BIAS if t >= t_step else 0.0),
         "closed 1 Hz": dict(kind="closed", duration=d),
         "large": dict(kind="open", duration=d, u=lambda t: 6000.0 + 5000.0 * math.sin(math.pi * t)),
     }
@@ -64,8 +71,6 @@ def settings(quick):
 
 
 def _run_cs(scene, params, h, fmi2):
-    from .runner import CoSimFMU
-
     n = int(round(scene["duration"] / h))
     every = max(1, int(round(1e-3 / h)))
     if scene["kind"] == "open":
@@ -82,21 +87,16 @@ def _run_cs(scene, params, h, fmi2):
             wall = time.perf_counter() - t0
         t = np.arange(len(xs)) * max(h, 1e-3)
         return t, np.array(xs), wall
-    from .closed_loop import Experiment, run
-    from .design import design
-
     make, info = design("cylinder")  # the same controller for every setting
     exp = Experiment("closed 1 Hz", "sine", scene["duration"], 1e-4, 1.0, noise_std=0.0)
     with CoSimFMU(fmi2, params, {"u": U_BIAS}) as f:
         t0 = time.perf_counter()
-        res = run(f, make("fast")["PI spec FMU"], exp, info["x_op_m"], U_BIAS)
+        res = close_loop(f, make("fast")["PI spec FMU"], exp, info["x_op_m"], U_BIAS)
         wall = time.perf_counter() - t0
     return res.t, res.y, wall
 
 
 def _run_me(scene, params, fmi3):
-    from fmpy import simulate_fmu
-
     if scene["kind"] != "open":
         return None
     d = scene["duration"]
@@ -143,8 +143,6 @@ def pareto(points):
 
 
 def run(quick=False, scheduler=None, workers=None, out=OUT / "accuracy"):
-    from . import sweep
-
     ensure_fmus()
     out.mkdir(parents=True, exist_ok=True)
     names = list(scenes(quick))
@@ -182,7 +180,7 @@ def run(quick=False, scheduler=None, workers=None, out=OUT / "accuracy"):
                title=f"work-precision: {s}")
         ax.legend()
         fig.tight_layout()
-        fig.savefig(out / f"work_precision_{s.replace(' ', '_')}.png", dpi=120)
+        fig.savefig(out / f"work_precision_{safe_name(s)}.png", dpi=120)
         plt.close(fig)
     for r in rows:
         print(f"{r[0]:12s} {r[1]:34s} max {r[2]:9.2e} m  rms {r[3]:9.2e} m  final {r[4]:9.2e} m  "

@@ -7,10 +7,11 @@ import time
 
 import numpy as np
 
-from . import controllers as C
+from ..common import OUT
+from ..control import controllers as C
+from ..control.demo_controllers import FF_NAMES
+from ..fmus.catalog import FMU_PATHS, build_fmus, fmu_for
 from . import experiments as E
-from .common import FMU_PATHS, OUT, build_fmus, fmu_for
-from .design import FF_NAMES
 
 
 def hinf_on_paper_plant():
@@ -25,7 +26,7 @@ def hinf_on_paper_plant():
     return dict(gamma_opt=g_opt, gamma_used=g, max_gain_deviation_vs_eq43=dev,
                 poles_K=sorted(np.real(K.poles()).tolist()), poles_Kr=sorted(np.real(Kr.poles()).tolist()),
                 poles_eq44=sorted(np.real(C.paper_Kr_eq44().poles()).tolist()),
-                M_inf_eq43=sg_paper["M_inf"], M_inf_synth=sg_ours["M_inf"], M_inf_printed=2778.86,
+                M_inf_eq43=sg_paper["M_inf"], M_inf_synth=sg_ours["M_inf"], M_inf_printed=C.PAPER_M_INF,
                 dG_inf=sg_paper["dG_inf"], small_gain_bound=sg_paper["bound"],
                 robustly_stable=sg_ours["robustly_stable"] and sg_paper["robustly_stable"])
 
@@ -55,9 +56,7 @@ def run(quick=False, fmu="native"):
     records += rf
     results += resf
     # Large strokes: the PI tuned at 2 kV against the PI scheduled over voltages (scene files stroke_*.toml).
-    from . import schedule
-
-    records += schedule.run_scenes()
+    records += E.run_strokes()
     # The full shape on the step (the exact solver at every call: slow, so one short experiment).
     rx, resx, info_x = E.run_all(FMU_PATHS["fmi2"], "exact", quick=True, controllers=["PI spec FMU", "Hinf FMU"],
                                  only=lambda e: e.name == "step")
@@ -74,7 +73,7 @@ def run(quick=False, fmu="native"):
     print(f"H-infinity on eq 38: gamma_opt {hinf['gamma_opt']:.4f}; controller at {hinf['gamma_used']:.4f}; "
           f"gain within {100 * hinf['max_gain_deviation_vs_eq43']:.2f} % of eq 43 over 0.01-100 rad/s")
     print(f"  ||K/(1+KG)||inf: eq 43 {hinf['M_inf_eq43']:.2f}, synthesized {hinf['M_inf_synth']:.2f}, "
-          f"printed 2778.86; small-gain bound 1/||dG_b||inf = {hinf['small_gain_bound']:.2f} "
+          f"printed {C.PAPER_M_INF}; small-gain bound 1/||dG_b||inf = {hinf['small_gain_bound']:.2f} "
           f"-> robustly stable: {hinf['robustly_stable']}")
     print(f"  reduced poles: synthesized {hinf['poles_Kr']}, eq 44 {hinf['poles_eq44']}")
     print("Continuous loops, step settling (2 %):")

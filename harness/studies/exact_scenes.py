@@ -12,12 +12,18 @@ from __future__ import annotations
 import math
 import time
 
+from ..common import U_BIAS
+from ..control.demo_controllers import design
+from ..fmus.runner import CoSimFMU
+from ..loops.closed_loop import run as close_loop
+from ..scenes import SCENES_DIR, load
+
 H = 1e-3
 EXACT = {"shape_model": "exact", "shape_rtol": 1e-10}
 
 
 def _step(t):
-    return 2000.0 if t >= 0.1 else 0.0
+    return U_BIAS if t >= 0.1 else 0.0
 
 
 def _sine(t):
@@ -30,17 +36,10 @@ CASES = {"step_2kV": (_step, 1.0), "sine_0.5Hz": (_sine, 2.0), "loop_0.003Hz": (
 
 def run_case(name, fmu_path, duration=None):
     """x1 (m) after every 1 ms step of a case (for the loop: the samples the controller saw), and the wall time."""
-    from harness.runner import CoSimFMU
-
     drive, full = CASES[name]
     duration = full if duration is None else min(duration, full)
     n = int(round(duration / H))
     if drive == "loop":
-        from harness.closed_loop import run as close_loop
-        from harness.common import U_BIAS
-        from harness.design import design
-        from harness.scenes import SCENES_DIR, load
-
         exp = load(SCENES_DIR / "paper_sine_0.003Hz.toml").with_changes(duration=duration).experiment()
         make, info = design("cylinder")
         with CoSimFMU(fmu_path, EXACT, {"u": U_BIAS}) as f:

@@ -1,12 +1,13 @@
 """The paper's closed-loop experiments (section 5) through the FMU.
 
-The experiments are the scene files harness/scenes/paper_*.toml.
+The experiments are the scene files harness/scenes/paper_*.toml; the large strokes
+(:func:`run_strokes`) the scene files stroke_*.toml.
 Operating point: the Table 3 preset with its 20.04 g load, biased at
 u0 = 2 kV (the paper's x3 = 2000 V), amplifier limits 0 ... 10 kV (below
 the 12.85 kV pull-in at this load). References: sines of 0.003 Hz and 1 Hz
 and a step, 0.1 mm amplitude, each with and without taps (force pulses
 F_ext = 0.02 N for 10 ms at the paper's times) and with 2 um RMS laser
-noise. Controllers, each mapping mm to V (see :mod:`harness.controllers`):
+noise. Controllers, each mapping mm to V (see :mod:`harness.control.controllers`):
 
 * ``PID eq40`` -- eq 40 as printed with unit gain;
 * ``PID eq40 x perf`` -- times the paper's performance gain (2e-4 fast, 1.43e-5 slow);
@@ -22,9 +23,7 @@ the summary records (also written to out/summary.json by the demo).
 from __future__ import annotations
 
 import json
-import math
 import time
-from pathlib import Path
 
 import control as ct
 import numpy as np
@@ -32,13 +31,13 @@ from tqdm import tqdm
 
 from tubular_dea import Linearization
 
-from . import controllers as C
-from .closed_loop import run
-from .common import OUT, U_BIAS, pyplot, write_csv
-from .design import controllers_for, design
-from .runner import CoSimFMU
-from .scenes import paper_experiments
-
+from ..common import OUT, U_BIAS, pyplot, safe_name, write_csv
+from ..control import controllers as C
+from ..control.demo_controllers import controllers_for, design
+from ..fmus.runner import CoSimFMU
+from ..loops.closed_loop import run
+from ..loops.metrics import closed_loop_record
+from ..scenes import SCENES_DIR, load, paper_experiments, run_scene, signal_path
 
 
 def linear_checks(info_fmu):
@@ -93,32 +92,40 @@ def run_all(fmu_path, shape_model="cylinder", quick=False, out=OUT / "experiment
                     wall = time.perf_counter() - t0
                 res.extra["shape_model"] = shape_model
                 results.append(res)
-                rec = dict(experiment=exp.name, controller=cname, shape_model=shape_model,
-                           reference_amplitude_m=exp.amplitude, disturbance=bool(exp.taps),
-                           noise_std_m=exp.noise_std, status=res.status, duration_s=float(res.t[-1] + 1e-3),
-                           wall_s=wall, fmu=Path(fmu_path).name, **res.metrics())
-                if exp.kind == "step":
-                    rec.update(step_metrics(res, exp, x_op))
-                if getattr(ctrl, "inverse", None) is not None:  # a 2-DOF run says what it clipped
-                    rec.update(reference_clipped=ctrl.inverse.clipped, amplifier_saturated=ctrl.saturated)
-                records.append(rec)
-                fname = f"{exp.name}__{cname}__{shape_model}".replace(" ", "_").replace("+", "_")
+                records.append(closed_loop_record(exp.name, res, exp, x_op, wall, 1e-3, shape_model, fmu_path,
+                                                  U_BIAS, controller=ctrl))
                 every = max(1, len(res.t) // SIGNAL_ROWS)  # the 300 s loops: every 15th sample (15 ms)
-                write_csv(out / "signals" / f"{fname}.csv", ["t_s", "r_m", "y_m", "u_V", "F_ext_N"],
+                write_csv(out / "signals" / f"{safe_name(f'{exp.name}__{cname}__{shape_model}')}.csv",
+                          ["t_s", "r_m", "y_m", "u_V", "F_ext_N"],
                           zip(*(a[::every] for a in (res.t, res.r, res.y, res.u, res.F_ext))))
     return records, results, info
 
 
-def step_metrics(res, exp, x_op, band=0.02):
-    """Settling time (s after the step, to within ``band`` of the step's size, for good) and overshoot
-    (fraction of the step's size) of a step experiment's true position."""
-    t, y = res.t, res.y
-    after = t >= exp.step_time
-    dev = (y[after] - x_op) / exp.amplitude  # 0 before the step, 1 at the target
-    outside = np.nonzero(np.abs(dev - 1.0) > band)[0]
-    settled = len(outside) == 0 or outside[-1] < len(dev) - 1
-    settling = (t[after][outside[-1] + 1] - exp.step_time if len(outside) else 0.0) if settled else math.nan
-    return dict(settling_s=float(settling), overshoot=float(max(0.0, dev.max() - 1.0)))
+def run_strokes(out=OUT / "experiments"):
+    """The large strokes (:mod:`harness.control.schedule`), the scene files ``stroke_*.toml``: the PI tuned at
+    2 kV against the scheduled PI; RunRecords for the demo's summary, and one plot each."""
+    signals = out / "signals"
+    signals.mkdir(parents=True, exist_ok=True)
+    records = []
+    plt = pyplot()
+    for path in sorted(SCENES_DIR.glob("stroke_*.toml")):
+        scene = load(path)
+        summaries = run_scene(scene, out=signals)
+        fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+        records += summaries
+        for k, s in enumerate(summaries):
+            data = np.loadtxt(signal_path(signals, scene, s["controller"]), delimiter=",", skiprows=1)
+            if k == 0:
+                a1.plot(data[:, 0], data[:, 1] * 1e3, "k--", lw=1, label="reference")
+            a1.plot(data[:, 0], data[:, 2] * 1e3, lw=0.8, label=f"{s['controller']} ({s['status']})")
+            a2.plot(data[:, 0], data[:, 3] / 1e3, lw=0.8)
+        a1.set(ylabel="x1 (mm)", title=f"{scene.name} (surrogate shape)")
+        a2.set(xlabel="time (s)", ylabel="u (kV)")
+        a1.legend(fontsize=7, loc="best")
+        fig.tight_layout()
+        fig.savefig(out / f"{safe_name(scene.name)}.png", dpi=110)
+        plt.close(fig)
+    return records
 
 
 def plot(results, records, out=OUT / "experiments"):
@@ -148,22 +155,21 @@ def plot(results, records, out=OUT / "experiments"):
         fig.legend(*a1.get_legend_handles_labels(), loc="center left", bbox_to_anchor=(0.78, 0.5), fontsize=7,
                    frameon=False)
         fig.tight_layout(rect=(0, 0, 0.78, 1))
-        fname = "".join(ch if ch.isalnum() or ch in "._-" else "_" for ch in name)
-        fig.savefig(out / f"{fname}.png", dpi=110)
+        fig.savefig(out / f"{safe_name(name)}.png", dpi=110)
         plt.close(fig)
     # Figs 14-17: RMS error and effort without and with disturbance, and the strokes beyond the paper.
-    panels = (("no taps (cf. Figs 14-15)", lambda r: not r["disturbance"] and not r["experiment"].startswith("stroke")),
+    panels = (("no taps (cf. Figs 14-15)", lambda r: not r["disturbance"] and not r["scene"].startswith("stroke")),
               ("with taps (cf. Figs 16-17)", lambda r: r["disturbance"]),
-              ("large strokes (beyond the paper)", lambda r: r["experiment"].startswith("stroke")))
+              ("large strokes (beyond the paper)", lambda r: r["scene"].startswith("stroke")))
     for metric, label, fname in (("rms_error_m", "RMS tracking error (um)", "rms_error"),
                                  ("rms_effort_V", "RMS control effort u - u0 (V)", "rms_effort")):
         scale = 1e6 if metric == "rms_error_m" else 1.0
         fig, axes = plt.subplots(1, 3, figsize=(16, 5.5), sharey=True, gridspec_kw=dict(width_ratios=(3, 3, 2)))
         for ax, (title, keep) in zip(axes, panels):
             recs = [r for r in records if keep(r)]
-            exps = sorted({r["experiment"] for r in recs})
+            exps = sorted({r["scene"] for r in recs})
             for j, e in enumerate(exps):  # each experiment's bars side by side, only the controllers it ran
-                here = {_label(r): r[metric] for r in recs if r["experiment"] == e}
+                here = {_label(r): r[metric] for r in recs if r["scene"] == e}
                 present = [c for c in labels if c in here]
                 w = 0.8 / max(1, len(present))
                 for i, c in enumerate(present):
@@ -193,7 +199,7 @@ def _label(record):
 def summary_table(records):
     lines = [f"{'experiment':22s} {'controller':18s} {'shape':8s} {'status':9s} {'RMS e (um)':>11s} {'RMS u-u0 (V)':>13s}"]
     for r in records:
-        lines.append(f"{r['experiment']:22s} {r['controller']:18s} {r['shape_model']:8s} {r['status']:9s} "
+        lines.append(f"{r['scene']:22s} {r['controller']:18s} {r['shape_model']:8s} {r['status']:9s} "
                      f"{r['rms_error_m'] * 1e6:11.2f} {r['rms_effort_V']:13.2f}")
     return "\n".join(lines)
 

@@ -18,7 +18,7 @@ section 4.2). ``summary.json`` says whether every sample the bound covers
 was stable in the nonlinear simulation.
 
 Writes out/montecarlo/results.csv (a row per sample, controller and
-experiment), summary.json and box plots; runs on :mod:`harness.sweep`
+experiment), summary.json and box plots; runs on :mod:`harness.studies.sweep`
 (LocalCluster by default, ``--scheduler serial`` in this process).
 """
 from __future__ import annotations
@@ -26,16 +26,34 @@ from __future__ import annotations
 import json
 import math
 import tomllib
+import warnings
+from dataclasses import replace
 from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
+from fmpy.fmi1 import FMICallException
+from scipy.linalg import LinAlgWarning
 
-from .common import FMU_PATHS, OUT, U_BIAS, ensure_fmus, pyplot, write_csv
+from tubular_dea import TABLE3, Linearization
+from tubular_dea.errors import DomainError
+
+from ..common import OUT, U_BIAS, pyplot, write_csv
+from ..control import controllers as C
+from ..control.demo_controllers import CONTROLLER_NAMES, design
+from ..fmus.catalog import FMU_PATHS, ensure_fmus
+from ..fmus.core import core_model
+from ..fmus.runner import CoSimFMU
+from ..loops.closed_loop import run as close_loop
+from ..scenes import SCENES_DIR, load
+from . import sweep
 
 CONFIG = Path(__file__).with_name("montecarlo.toml")
 PARAMS = ("mu", "eps", "H", "m", "c", "tau")
-COLUMNS = ("sample",) + PARAMS + ("controller", "experiment", "rms_error_m", "rms_effort_V", "stable",
+#: A row's status: "ok" (the loop ran and stayed stable), "unstable" (the plant: the loop diverged, the FMU
+#: discarded a step or refused the sample's parameters) or "error" (the harness failed: the message says
+#: with what exception; such a row counts neither as stable nor as unstable).
+COLUMNS = ("sample",) + PARAMS + ("controller", "experiment", "status", "rms_error_m", "rms_effort_V", "stable",
                                    "small_gain", "covered_by_bound", "message")
 OMEGA = np.logspace(-3, 4, 1500)  # rad/s, for the H-infinity norms
 
@@ -64,9 +82,6 @@ def draw(samples, seed, spread, nominal):
 @lru_cache(maxsize=1)
 def _controllers():
     """The demo's controllers (discrete factories) and their continuous forms, per speed."""
-    from . import controllers as C
-    from .design import CONTROLLER_NAMES, design
-
     make, info = design("cylinder")
     _, K_red, _, _ = C.hinf_mixsyn(C.plant_from_linearization(_lin(info["linearization"])))
     pi_spec = C.PIDGains(**info["pi_spec"])
@@ -84,15 +99,11 @@ def _controllers():
 
 
 def _lin(d):
-    from tubular_dea import Linearization
-
     return Linearization(**d)
 
 
 def experiments(cfg):
     """(name, Experiment, speed) of the two loops, durations from the settings."""
-    from .scenes import SCENES_DIR, load
-
     out = []
     for name, scene, key in (("step", "paper_step.toml", "step_s"), ("sine 0.003 Hz", "paper_sine_0.003Hz.toml",
                                                                       "sine_s")):
@@ -103,12 +114,7 @@ def experiments(cfg):
 
 
 def run_sample(case, paths):
-    """Every controller's loops for one parameter set (a sweep task): a list of row dicts."""
-    from dataclasses import replace
-
-    from .closed_loop import run
-    from .runner import CoSimFMU
-
+    """Every controller's loops for one parameter set (a sweep task): a list of row dicts (:data:`COLUMNS`)."""
     make, _, names = _controllers()
     params, sample = case["params"], case["sample"]
     rows = []
@@ -116,17 +122,20 @@ def run_sample(case, paths):
         exp = replace(exp, seed=exp.seed + sample)  # the sensor's noise, its own per sample
         ctrls = make(speed)
         for cname in names:
-            row = dict(sample=sample, **params, controller=cname, experiment=exp_name, rms_error_m=math.nan,
-                       rms_effort_V=math.nan, stable=False, message="")
+            row = dict(sample=sample, **params, controller=cname, experiment=exp_name, status="unstable",
+                       rms_error_m=math.nan, rms_effort_V=math.nan, stable=False, message="")
             log = []
             try:
                 with CoSimFMU(paths["fmu"], dict(params), {"u": U_BIAS}, logger=log.append) as plant:
-                    res = run(plant, ctrls[cname], exp, plant.get("x1"), U_BIAS)
-            except Exception as exc:  # noqa: BLE001 -- an FMU that refuses the sample is a row, not a crash
+                    res = close_loop(plant, ctrls[cname], exp, plant.get("x1"), U_BIAS)
+            except FMICallException as exc:  # the FMU refused the sample (its parameters, or a call): the plant's
                 row["message"] = f"{type(exc).__name__}: {exc}" + (f" ({log[-1]})" if log else "")
+            except Exception as exc:  # noqa: BLE001 -- the harness failed, not the plant: a row that says so
+                row.update(status="error", message=f"error: {type(exc).__name__}: {exc}")
             else:
                 m = res.metrics()
                 row.update(rms_error_m=m["rms_error_m"], rms_effort_V=m["rms_effort_V"], stable=res.status == "ok",
+                           status="ok" if res.status == "ok" else "unstable",
                            message="" if res.status == "ok" else f"loop {res.status} at t = {res.t[-1]:.3f} s")
             rows.append(row)
     return rows
@@ -138,20 +147,16 @@ def _freq(sys):
 
 def small_gain_columns(rows, samples, nominal, cfg):
     """Section 4.2 for every row: ||M dG||inf and whether |dG| <= |dG_b| (dG_b of the paper) everywhere."""
-    import warnings
-
     with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # python-control's deprecation and conditioning notes
+        # python-control's deprecation notes (FutureWarning: connect() inside augw, when the H-infinity design
+        # is first made in this process) and scipy's conditioning notes on the samples' linearizations
+        for category in (FutureWarning, DeprecationWarning):
+            warnings.filterwarnings("ignore", category=category, module=r"control\.")
+        warnings.filterwarnings("ignore", category=LinAlgWarning)
         _small_gain_columns(rows, samples, nominal, cfg)
 
 
 def _small_gain_columns(rows, samples, nominal, cfg):
-    import control as ct
-
-    from . import controllers as C
-    from .common import core_model
-    from tubular_dea import TABLE3
-
     def plant(p):
         dm = core_model("surrogate", TABLE3.with_(**p))
         x = dm.equilibrium(U_BIAS)
@@ -159,14 +164,16 @@ def _small_gain_columns(rows, samples, nominal, cfg):
 
     _, continuous, _ = _controllers()
     G0 = plant(nominal)
-    bound = np.abs(_freq(ct.tf([0.063], [1.0, 54.0, 900.0])))
+    bound = np.abs(_freq(C.paper_dG_bound()))
     speed = {name: s for name, _, s in experiments(cfg)}
     dG = {}
     for i, p in enumerate(samples):
         try:
             dG[i] = plant(p) - G0
-        except Exception:  # noqa: BLE001 -- no equilibrium at the bias: the bound says nothing
+        except DomainError:  # the physics' refusal: no equilibrium at the bias, the bound says nothing
             dG[i] = None
+        except Exception as exc:  # noqa: BLE001 -- the harness failed: the sample's rows say so
+            dG[i] = f"error: small gain: {type(exc).__name__}: {exc}"
     M = {}
     for r in rows:
         key = (r["controller"], speed[r["experiment"]])
@@ -174,7 +181,10 @@ def _small_gain_columns(rows, samples, nominal, cfg):
             Kf = _freq(continuous[key[1]][key[0]])
             M[key] = Kf / (1.0 + Kf * G0)
         d = dG[r["sample"]]
-        if d is None:
+        if isinstance(d, str):
+            r["small_gain"], r["covered_by_bound"] = math.nan, False
+            r.update(status="error", stable=False, message="; ".join(m for m in (r["message"], d) if m))
+        elif d is None:
             r["small_gain"], r["covered_by_bound"] = math.nan, False
         else:
             r["small_gain"] = float(np.max(np.abs(M[key] * d)))
@@ -182,9 +192,9 @@ def _small_gain_columns(rows, samples, nominal, cfg):
 
 
 def summarize(rows):
-    """Per controller (and per experiment): samples, unstable, p50/p95 RMS error over the stable runs, and
-    the small-gain checks: runs guaranteed stable by ||M dG||inf < 1 that were not, samples the paper's
-    bound covers that were not."""
+    """Per controller (and per experiment): samples, unstable, errors (the harness's, not the plant's), p50/p95
+    RMS error over the stable runs, and the small-gain checks: runs guaranteed stable by ||M dG||inf < 1
+    that were not, samples the paper's bound covers that were not."""
     out = {}
     for cname in dict.fromkeys(r["controller"] for r in rows):
         mine = [r for r in rows if r["controller"] == cname]
@@ -199,20 +209,20 @@ def _stats(rows):
     err = np.array([r["rms_error_m"] for r in rows if r["stable"]])
     guaranteed = [r for r in rows if r["small_gain"] < 1.0]
     covered = [r for r in rows if r["covered_by_bound"]]
-    return dict(samples=len(rows), unstable=sum(not r["stable"] for r in rows),
+
+    def unstable(rs):
+        return sum(r["status"] == "unstable" for r in rs)
+
+    return dict(samples=len(rows), unstable=unstable(rows), errors=sum(r["status"] == "error" for r in rows),
                 rms_error_m_p50=float(np.percentile(err, 50)) if len(err) else math.nan,
                 rms_error_m_p95=float(np.percentile(err, 95)) if len(err) else math.nan,
                 small_gain_guaranteed=len(guaranteed),
-                small_gain_guaranteed_but_unstable=sum(not r["stable"] for r in guaranteed),
-                covered_by_bound=len(covered), covered_but_unstable=sum(not r["stable"] for r in covered))
+                small_gain_guaranteed_but_unstable=unstable(guaranteed),
+                covered_by_bound=len(covered), covered_but_unstable=unstable(covered))
 
 
 def run(samples=None, seed=None, scheduler=None, workers=None, quick=False, out=OUT / "montecarlo", config=CONFIG):
     """The whole study; returns (rows, summary)."""
-    from tubular_dea import TABLE3
-
-    from . import sweep
-
     cfg = load_config(config)
     if quick:
         cfg = {**cfg, "loops": cfg["quick_loops"], "samples": cfg.get("quick_samples", 8)}
@@ -227,7 +237,7 @@ def run(samples=None, seed=None, scheduler=None, workers=None, quick=False, out=
     rows = [r for rs in per_sample for r in rs]
     small_gain_columns(rows, sets, nominal, cfg)
     summary = dict(samples=samples, seed=seed, spread=cfg.get("spread", {}), loops_s=cfg["loops"],
-                   controllers=summarize(rows))
+                   controllers=summarize(rows), errors=[r["message"] for r in rows if r["status"] == "error"][:5])
     out.mkdir(parents=True, exist_ok=True)
     write_csv(out / "results.csv", COLUMNS, [[r[c] for c in COLUMNS] for r in rows])
     (out / "summary.json").write_text(json.dumps(summary, indent=1) + "\n")
@@ -260,3 +270,7 @@ def print_summary(summary):
         print(f"{c:18s} {s['unstable']:>5d}/{s['samples']:<3d} {s['rms_error_m_p50'] * 1e6:9.3f} "
               f"{s['rms_error_m_p95'] * 1e6:9.3f} {s['small_gain_guaranteed']:6d} "
               f"{s['small_gain_guaranteed_but_unstable']:18d} {s['covered_by_bound']:9d} {s['covered_but_unstable']:22d}")
+    errors = sum(s["errors"] for s in summary["controllers"].values())
+    if errors:  # the harness failed on these rows, not the plant: neither stable nor unstable
+        print(f"{errors} row(s) are harness errors, not the plant's (results.csv, status 'error'); first: "
+              f"{summary['errors'][0]}")

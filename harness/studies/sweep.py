@@ -24,7 +24,12 @@ from __future__ import annotations
 import hashlib
 import os
 import tempfile
+import warnings
 from pathlib import Path
+
+from tqdm import tqdm
+
+from tubular_dea.threads import one_blas_thread
 
 CONNECT_TIMEOUT = 5.0  # s
 
@@ -64,7 +69,7 @@ def _task(fn, case, blobs):
 
 def client_for(scheduler=None, workers=None):
     """A ``distributed.Client`` for ``scheduler`` (None: a new LocalCluster of ``workers`` processes)."""
-    from distributed import Client, LocalCluster
+    from distributed import Client, LocalCluster  # lazy: dask.distributed is heavy, and "serial" needs none
 
     if scheduler is None:
         n = workers or os.cpu_count() or 1
@@ -87,8 +92,6 @@ def run(fn, cases, scheduler=None, files=None, desc="sweep", workers=None, retri
     again up to this many times; a worker's death is the scheduler's to
     recover. ``client``: an existing ``distributed.Client`` to use.
     """
-    from tqdm import tqdm
-
     cases = list(cases)
     if scheduler == "serial":
         paths = {k: Path(v) for k, v in (files or {}).items()}
@@ -96,7 +99,7 @@ def run(fn, cases, scheduler=None, files=None, desc="sweep", workers=None, retri
     own = client is None
     client = client or client_for(scheduler, workers)
     try:
-        from distributed import as_completed
+        from distributed import as_completed  # lazy, as in client_for
 
         blobs = client.scatter(_blobs(files), broadcast=True)
         futures = client.map(_task, [fn] * len(cases), cases, blobs=blobs, pure=False, retries=retries)
@@ -115,11 +118,7 @@ def run(fn, cases, scheduler=None, files=None, desc="sweep", workers=None, retri
 
 def _run_serial(fn, case, paths):
     """fn(case, paths) with BLAS on one thread and python-control's per-run notes silenced."""
-    import warnings
-
-    from threadpoolctl import threadpool_limits
-
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        with threadpool_limits(1, user_api="blas"):
+        with one_blas_thread():
             return fn(case, paths)

@@ -1,0 +1,238 @@
+"""The scene schema: a TOML file says what one experiment needs, and only that is simulated.
+
+A scene maps onto the FMU's parameters, so that what is switched off costs
+nothing: ``electrical_model = "ideal"`` integrates no RC circuit, the
+``cylinder`` and ``uniaxial`` shape models never call the shape solver,
+and shape outputs (``r_min``) are computed only when recorded. The FMU
+output ``n_shape_solves`` counts the shape solves.
+
+Keys (every one optional but ``name``; defaults in :data:`SCHEMA`)::
+
+    name = "..."   duration = 2.0 (s)   step = 1e-3 (s)   fmu = "auto" (native where it can) | "fmi2" | "fmi3" | "native"
+    [plant]    shape_model, electrical_model, damping (N s/m), gravity (m/s2), load (kg), tau (s),
+               x1_0 (m), v_0 (m/s)  -- given initial states instead of the equilibrium
+    [input]    kind = constant | step | sine | ramp, u0, u1 (V), t_step (s), amplitude (V),
+               frequency (Hz), rate (V/s)                      -- open loop
+    [control]  controllers = [...], speed = slow | fast, reference = sine | step,
+               amplitude (m), frequency (Hz), t_step (s)       -- closed loop about u0 = input.u0
+    [disturbance] taps = [t, ...] (s), force (N), duration (s)
+    [sensor]   noise (m RMS), seed
+    [record]   outputs = [x1, v, phi, F_el, stretch, r_min, n_shape_solves]
+
+``python -m harness scene FILE`` runs one; ``python -m harness scene-bench``
+times every shipped scene and what each effect costs.
+"""
+from __future__ import annotations
+
+import copy
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+from tubular_dea import ELECTRICAL_MODELS, SHAPE_MODELS
+
+from ..common import U_BIAS
+from ..control.demo_controllers import ALL_CONTROLLERS
+from ..fmus.catalog import FMU_PATHS, fmu_key
+from ..loops.closed_loop import Experiment
+
+#: The shipped scene files (package data of harness.scenes).
+SCENES_DIR = Path(__file__).resolve().parent
+OUTPUTS = ("x1", "v", "phi", "F_el", "stretch", "r_min", "n_shape_solves")
+
+
+class SceneError(ValueError):
+    """A scene file with an unknown key, an unknown effect or a value out of range."""
+
+
+def _pos(x):
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) and x > 0
+
+
+def _nonneg(x):
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) and x >= 0
+
+
+def _finite(x):
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+# key -> (default, check, description of the allowed values)
+SCHEMA = {
+    "": {
+        "name": (None, lambda x: isinstance(x, str) and x, "a non-empty string"),
+        "description": ("", lambda x: isinstance(x, str), "a string"),
+        "duration": (2.0, _pos, "a duration > 0 in s"),
+        "step": (1e-3, lambda x: _pos(x) and x <= 1.0, "a communication step in (0, 1] s"),
+        "fmu": ("auto", lambda x: x == "auto" or x in FMU_PATHS, "auto or one of " + ", ".join(FMU_PATHS)),
+    },
+    "plant": {
+        "shape_model": ("surrogate", lambda x: x in SHAPE_MODELS, "one of " + ", ".join(SHAPE_MODELS)),
+        "electrical_model": ("rc", lambda x: x in ELECTRICAL_MODELS, "one of " + ", ".join(ELECTRICAL_MODELS)),
+        "damping": (None, _nonneg, "c >= 0 in N s/m"),
+        "gravity": (None, _nonneg, "g >= 0 in m/s2"),
+        "load": (None, _pos, "a mass > 0 in kg"),
+        "tau": (None, _pos, "a time constant > 0 in s"),
+        "x1_0": (None, _pos, "an initial position > 0 in m"),
+        "v_0": (None, _finite, "a finite initial velocity in m/s"),
+    },
+    "input": {
+        "kind": ("constant", lambda x: x in ("constant", "step", "sine", "ramp"), "constant, step, sine or ramp"),
+        "u0": (U_BIAS, _finite, "a finite voltage in V"),
+        "u1": (0.0, _finite, "a finite voltage in V"),
+        "t_step": (0.0, _nonneg, "a time >= 0 in s"),
+        "amplitude": (0.0, _finite, "a finite voltage amplitude in V"),
+        "frequency": (1.0, _pos, "a frequency > 0 in Hz"),
+        "rate": (0.0, _finite, "a finite ramp rate in V/s"),
+    },
+    "control": {
+        "controllers": (None, lambda x: isinstance(x, list) and x and all(c in ALL_CONTROLLERS for c in x),
+                        "a non-empty list from " + ", ".join(ALL_CONTROLLERS)),
+        "speed": ("fast", lambda x: x in ("slow", "fast"), "slow or fast"),
+        "reference": ("step", lambda x: x in ("sine", "step"), "sine or step"),
+        "amplitude": (1e-4, _finite, "a finite amplitude in m"),
+        "frequency": (1.0, _pos, "a frequency > 0 in Hz"),
+        "t_step": (0.5, _nonneg, "a time >= 0 in s"),
+    },
+    "disturbance": {
+        "taps": ([], lambda x: isinstance(x, list) and all(_nonneg(t) for t in x), "a list of times >= 0 in s"),
+        "force": (0.02, _finite, "a finite force in N"),
+        "duration": (0.01, _pos, "a duration > 0 in s"),
+    },
+    "sensor": {
+        "noise": (0.0, _nonneg, "a noise level >= 0 in m RMS"),
+        "seed": (0, lambda x: isinstance(x, int) and not isinstance(x, bool), "an integer"),
+    },
+    "record": {
+        "outputs": (["x1"], lambda x: isinstance(x, list) and x and all(o in OUTPUTS for o in x),
+                    "a non-empty list from " + ", ".join(OUTPUTS)),
+    },
+}
+
+
+@dataclass
+class Scene:
+    name: str
+    values: dict  # section -> key -> value, defaults filled in
+    path: Path | None = None
+    raw: dict | None = None  # as given
+
+    def __getitem__(self, key):
+        section, _, k = key.rpartition(".")
+        return self.values[section][k]
+
+    @property
+    def closed_loop(self) -> bool:
+        return self.values["control"]["controllers"] is not None
+
+    def fmu_path(self, fmus=None):
+        """auto (the default): the native FMU where it has what the scene needs (its shape model; r_min
+        and the exact solver's continuation past the surrogate's table are the Python FMUs'), else the
+        Python FMI 2.0 FMU. ``fmus``: where the FMUs are, by FMU_PATHS's names (a sweep's worker)."""
+        if self["fmu"] == "auto":
+            key = fmu_key(self["plant.shape_model"], "python" if "r_min" in self["record.outputs"] else "native")
+        else:
+            key = self["fmu"]
+        return (fmus or FMU_PATHS)[key]
+
+    def experiment(self) -> Experiment:
+        """The closed-loop experiment this scene describes (reference, taps, sensor noise)."""
+        c, d, s = self.values["control"], self.values["disturbance"], self.values["sensor"]
+        return Experiment(self.name, c["reference"], self["duration"], c["amplitude"], c["frequency"],
+                          step_time=c["t_step"], taps=tuple(d["taps"]), tap_force=d["force"],
+                          tap_duration=d["duration"], noise_std=s["noise"], seed=s["seed"])
+
+    def fmu_parameters(self):
+        p = self.values["plant"]
+        params = {"shape_model": p["shape_model"], "electrical_model": p["electrical_model"]}
+        for key, fmu_name in (("damping", "c"), ("gravity", "g"), ("load", "m"), ("tau", "tau")):
+            if p[key] is not None:
+                params[fmu_name] = p[key]
+        if p["x1_0"] is not None:
+            params.update(init_equilibrium=False, x1_0=p["x1_0"], v_0=p["v_0"] or 0.0,
+                          phi_0=self["input.u0"])
+        return params
+
+    def with_changes(self, **changes):
+        """A copy with ``section.key = value`` changes (validated again)."""
+        raw = copy.deepcopy(self.raw or {})
+        for dotted, value in changes.items():
+            section, _, k = dotted.rpartition(".")
+            (raw.setdefault(section, {}) if section else raw)[k] = value
+        return parse(raw, self.path)
+
+
+def parse(data: dict, path=None) -> Scene:
+    """Validate a scene dictionary (as read from TOML); SceneError names the key and the allowed values."""
+    where = f" in {path}" if path else ""
+    values = {}
+    top = SCHEMA[""]
+    for key in data:
+        if key not in top and key not in SCHEMA:
+            raise SceneError(f"unknown key {key!r}{where}; allowed: {', '.join(list(top) + list(SCHEMA)[1:])}")
+    for section, spec in SCHEMA.items():
+        given = data if section == "" else data.get(section, {})
+        if section and not isinstance(given, dict):
+            raise SceneError(f"[{section}]{where} must be a table")
+        out = {}
+        for key, value in given.items():
+            if section == "" and key in SCHEMA:
+                continue
+            if key not in spec:
+                raise SceneError(f"unknown key {section + '.' if section else ''}{key!r}{where}; "
+                                 f"allowed: {', '.join(spec)}")
+            default, check, allowed = spec[key]
+            if not check(value):
+                raise SceneError(f"{section + '.' if section else ''}{key} = {value!r}{where}: "
+                                 f"expected {allowed}")
+            out[key] = value
+        for key, (default, _, allowed) in spec.items():
+            if key not in out:
+                if default is None and section == "" and key == "name":
+                    raise SceneError(f"missing key 'name'{where}: {allowed}")
+                out[key] = list(default) if isinstance(default, list) else default
+        values[section] = out
+    if data.get("control") and not values["control"]["controllers"]:
+        raise SceneError(f"control.controllers{where}: expected {SCHEMA['control']['controllers'][2]}")
+    _check_times(values, where)
+    return Scene(values[""]["name"], values, path, data)
+
+
+def _check_times(values, where):
+    """A communication step longer than the scene is a mistake. An input step or a tap after the end is not: a
+    shortened scene (``--duration``, the demo's ``--quick``, a sweep's short loops) just ends before it; only a
+    closed-loop scene run for its step response needs its reference step (:func:`run_closed_loop`)."""
+    duration, step = values[""]["duration"], values[""]["step"]
+    if step > duration:
+        raise SceneError(f"step = {step!r} s is longer than duration = {duration!r} s{where}: nothing would be "
+                         "simulated")
+
+
+def load(path) -> Scene:
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError(f"{path}: not valid TOML: {exc}") from None
+    except OSError as exc:
+        raise SceneError(f"{path}: cannot read the scene file: {exc.strerror}") from None
+    return parse(data, path)
+
+
+def shipped():
+    return [load(p) for p in sorted(SCENES_DIR.glob("*.toml"))]
+
+
+def paper_experiments(quick=False):
+    """The paper's experiments, the scene files paper_*.toml: [(Experiment, speed)].
+
+    ``quick`` shortens the 300 s runs to 60 s.
+    """
+    out = []
+    for path in sorted(SCENES_DIR.glob("paper_*.toml")):
+        scene = load(path)
+        if quick and scene["duration"] > 60.0:
+            scene = scene.with_changes(duration=60.0)
+        out.append((scene.experiment(), scene["control.speed"]))
+    return out

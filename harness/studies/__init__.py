@@ -1,0 +1,5 @@
+"""Studies built on the scenes and loops: :mod:`~harness.studies.demo` (``harness demo``),
+:mod:`~harness.studies.experiments` (the paper's closed loops and the large strokes),
+:mod:`~harness.studies.accuracy` (``harness accuracy``), :mod:`~harness.studies.montecarlo`
+(``harness montecarlo``, settings in ``montecarlo.toml``), :mod:`~harness.studies.exact_scenes`
+(the exact shape's speed scenes) and :mod:`~harness.studies.sweep` (the sweeps on dask.distributed)."""
