@@ -144,6 +144,7 @@ class Plant:
         self.tolerance = tolerance
         self._substep = None
         self._fsal = None
+        self._integrate = integrator(len(self.y))  # generated for the model's number of states
 
     @property
     def x1(self) -> float:
@@ -188,14 +189,9 @@ class Plant:
             raise StepInputError(f"communication step must be finite and > 0, got {h!r}")
         spring = self.model.spring
         warm = spring.warm_start() if spring.has_warm_start else None
-        try:
-            y, phi, substep, fsal = integrate(self.model, self.y, self.phi, h, u, F_ext, self.tolerance,
-                                              self._substep, self._fsal)
-            if not all(map(math.isfinite, y)):
-                raise ConvergenceError(f"the step by {h:.3g} s gave a non-finite state")
-            if y[0] <= 0.0:
-                raise ContactError(f"the step by {h:.3g} s would take the bottom disk to x1 = {y[0]:.6g} m, "
-                                   "through the top disk (x1 <= 0): the model has no contact")
+        try:  # the integrator also refuses a non-finite end state and x1 <= 0 (ContactError)
+            y, phi, substep, fsal = self._integrate(self.model, self.y, self.phi, h, u, F_ext, self.tolerance,
+                                                    self._substep, self._fsal)
         except BaseException:
             if spring.has_warm_start:  # a rejected step leaves no trace, in the solver's warm start neither
                 spring.set_warm_start(warm)
@@ -231,14 +227,18 @@ def integrate(model, y, phi0, h, u, F_ext, rtol, substep=None, fsal=None):
     operation, the hand-unrolled stepper it replaced (the stored
     trajectories are unchanged to the bit).
     """
-    n = len(y)
-    fn = _INTEGRATORS.get(n)
-    if fn is None:
-        fn = _INTEGRATORS[n] = _compile(n)
-    return fn(model, y, phi0, h, u, F_ext, rtol, substep, fsal)
+    return integrator(len(y))(model, y, phi0, h, u, F_ext, rtol, substep, fsal)
 
 
 _INTEGRATORS = {}
+
+
+def integrator(n: int):
+    """The integrator of n states (:func:`integrate`'s body), generated once per n."""
+    fn = _INTEGRATORS.get(n)
+    if fn is None:
+        fn = _INTEGRATORS[n] = _compile(n)
+    return fn
 
 
 def _lin(coefs, names):
@@ -362,6 +362,11 @@ def integrator_source(n: int) -> str:
           "            if n_reject > MAX_REJECTIONS:",
           "                raise ConvergenceError('internal integration: too many rejected sub-steps')",
           "            hs *= max(REJECT_SHRINK, SAFETY * err ** REJECT_EXPONENT)",
+          f"    if not ({' and '.join(f'math.isfinite(y{j})' for j in J)}):",
+          "        raise ConvergenceError(f'the step by {h:.3g} s gave a non-finite state')",
+          "    if y0 <= 0.0:",
+          "        raise ContactError(f'the step by {h:.3g} s would take the bottom disk to x1 = {y0:.6g} m, '",
+          "                           'through the top disk (x1 <= 0): the model has no contact')",
           "    phi = u + d0 * exp(-h * inv_tau)",
           "    # k_7 is the derivative at the new state for this membrane voltage and F_ext: reusable while",
           "    # none of them changes (with the ideal source the membrane voltage is the next step's u).",
