@@ -13,7 +13,7 @@ import pytest
 
 from tubular_dea import TABLE3, analytic_linearization
 
-from harness.runner import CoSimFMU, StepDiscarded
+from harness.fmus.runner import CoSimFMU, StepDiscarded
 
 
 @pytest.fixture(scope="module", params=[2, 3], ids=["fmi2", "fmi3"])
@@ -376,7 +376,8 @@ def test_model_exchange_refuses_states_outside_the_model(native):
 def test_the_structural_parameters_have_one_spelling_on_fmpys_command_line(built_fmus, kind, tmp_path):
     # issue 30: the native FMUs declared an Enumeration, and `fmpy simulate --start-values shape_model
     # cylinder` failed with "invalid literal for int()"; now every FMU takes the item's name
-    from harness.common import FMU_PATHS, core_model
+    from harness.fmus.catalog import FMU_PATHS
+    from harness.fmus.core import core_model
 
     out = tmp_path / "out.csv"
     p = subprocess.run([str(Path(sys.executable).with_name("fmpy")), "simulate", str(FMU_PATHS[kind]),
