@@ -37,3 +37,47 @@ def test_the_installed_project_builds_the_fmus_outside_the_source_tree(built_fmu
     from harness.fmus.core import core_model
 
     assert x1 == pytest.approx(core_model("surrogate").equilibrium(2000.0), abs=1e-12)  # at rest
+
+
+def _free_port():
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_a_sweep_runs_on_workers_that_have_the_project_installed_and_no_checkout(built_fmus, tmp_path):
+    # issue 25, item 5: the README's cluster how-to, as a new user runs it. Before, the workers could not
+    # import harness ("Scheduler and Client have different environments"): only tubular_dea was installed.
+    site, work = tmp_path / "site", tmp_path / "work"
+    work.mkdir()
+    p = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(site), str(ROOT)],
+                       capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr[-2000:]
+    env = {**os.environ, "PYTHONPATH": str(site), "TUBULAR_DEA_DIST": str(built_fmus[0].parent),
+           "TUBULAR_DEA_CACHE": str(ROOT / "build")}
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    procs = [subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
+                               "--port", str(port), "--dashboard-address", ":0"], cwd=work, env=env,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        procs.append(subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
+                                       "--nworkers", "1", "--no-dashboard"], cwd=work, env=env,
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        probe = ("import sys, json; from distributed import Client; c = Client(sys.argv[1], timeout=60); "
+                 "c.wait_for_workers(1, timeout=60); "
+                 "print(json.dumps(c.submit(lambda: __import__('harness').__file__, pure=False).result()))")
+        p = subprocess.run([sys.executable, "-c", probe, address], cwd=work, env=env, capture_output=True, text=True,
+                           timeout=180)
+        assert p.returncode == 0, p.stderr[-2000:]
+        assert json.loads(p.stdout.strip().splitlines()[-1]).startswith(str(site))  # the installed copy
+        p = subprocess.run([sys.executable, "-m", "harness", "montecarlo", "--quick", "--samples", "2", "--scheduler",
+                            address], cwd=work, env=env, capture_output=True, text=True, timeout=900)
+        assert p.returncode == 0, p.stdout[-2000:] + p.stderr[-2000:]
+        assert "error" not in p.stdout.lower() and "2 samples" in p.stdout, p.stdout[-2000:]
+    finally:
+        for proc in procs[::-1]:
+            proc.terminate()
+            proc.wait(timeout=30)
