@@ -240,32 +240,51 @@ def instance(fmu2):
     f.close()
 
 
+@pytest.fixture(scope="module")
+def after_one_step_from_rest(fmu2):
+    """x1, v, phi after one 1 ms step at 2 kV from the instance's start, in an instance of its own."""
+    with CoSimFMU(fmu2, {"shape_model": "surrogate"}, {"u": 2000.0}) as f:
+        f.step(1e-3)
+        return f.get("x1", "v", "phi")
+
+
+#: Steps every FMU must discard whatever the state: a non-finite input (a terminal Discard).
+MUST_DISCARD = [(math.nan, 0.0, 1e-3), (math.inf, 0.0, 1e-3), (-math.inf, 0.0, 1e-2)]
+
+
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(seq=st.lists(st.tuples(st.one_of(st.floats(-25000, 25000), st.just(math.nan), st.just(math.inf)),
                               st.floats(-0.5, 0.5),
-                              st.sampled_from([1e-4, 1e-3, 1e-2])), min_size=1, max_size=8))
-def test_fmu_steps_are_finite_or_discarded_bounded_in_time_and_roll_back_exactly(instance, seq):
+                              st.sampled_from([1e-4, 1e-3, 1e-2])), min_size=0, max_size=8),
+       last=st.sampled_from(MUST_DISCARD))
+def test_fmu_steps_are_finite_or_discarded_bounded_in_time_and_roll_back_exactly(instance, after_one_step_from_rest,
+                                                                                seq, last):
     f = instance
     start = f.get_state()
     x_start = f.get("x1", "v", "phi")
-    trace = []
-    for u, F, h in seq:
+    discarded = False
+    for u, F, h in [*seq, last]:  # ends with a step that must be discarded, unless one was already
+        before = f.get("x1", "v", "phi")
         f.set(u=u, F_ext=F)
         t0 = time.perf_counter()
         try:
             f.step(h)
-            ok = True
         except StepDiscarded:
-            ok = False
+            discarded = True
         assert time.perf_counter() - t0 < 5.0  # no step hangs
         vals = f.get("x1", "v", "phi")
         assert all(math.isfinite(v) for v in vals)
-        trace.append((ok, vals))
-        if not ok:
+        if discarded:  # the FMU kept the last good state, bit for bit
+            assert vals == before, (u, F, h, before, vals)
             break
+    assert discarded, f"{last} was not discarded"
     f.set_state(start)
     assert f.get("x1", "v", "phi") == x_start
+    # recovered: from the restored state the FMU steps on exactly as a fresh instance does from rest
     f.set(u=2000.0, F_ext=0.0)
+    f.step(1e-3)
+    assert f.get("x1", "v", "phi") == after_one_step_from_rest
+    f.set_state(start)
 
 
 @settings(max_examples=40, deadline=None, derandomize=True)

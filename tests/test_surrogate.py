@@ -8,6 +8,7 @@ from tubular_dea import TABLE1, TABLE3
 from tubular_dea.surrogate import SurrogateSpring, accuracy
 from tubular_dea.surrogate_table import A_RANGE, SurrogateTable
 
+from harness.fmus.catalog import FMU_PATHS
 from harness.fmus.runner import CoSimFMU
 
 FORCE_BOUND = 1e-4  # of max(|F|, T_FLOOR * 2 pi R H mu), T_FLOOR * 2 pi R H mu = 2.1 gf for Table 3
@@ -55,13 +56,21 @@ def test_outside_the_table_the_exact_solver_serves_and_says_so(built_fmus, table
         assert f.get_int("n_shape_solves") > 0
 
 
-def test_every_fmu_defaults_to_the_surrogate(built_fmus):
+@pytest.mark.parametrize("kind", list(FMU_PATHS))
+def test_every_fmu_defaults_to_the_surrogate(built_fmus, kind):
+    # all four FMUs, the two native ones included: the declared start value, and the behaviour without it
     from fmpy import read_model_description
 
-    for path in built_fmus:
-        md = read_model_description(str(path))
-        var = next(v for v in md.modelVariables if v.name == "shape_model")
-        assert var.start == "surrogate"
+    path = FMU_PATHS[kind]
+    md = read_model_description(str(path))
+    var = next(v for v in md.modelVariables if v.name == "shape_model")
+    assert var.start == "surrogate", (path.name, var.start)
+    x1 = {}
+    for shape in (None, "surrogate", "cylinder"):
+        with CoSimFMU(path, {} if shape is None else {"shape_model": shape}, {"u": 2000.0}) as f:
+            f.step(1e-3)
+            x1[shape] = f.get("x1")
+    assert x1[None] == x1["surrogate"] and abs(x1[None] - x1["cylinder"]) > 1e-4, (path.name, x1)
 
 
 def test_the_table_never_extends_past_stretch_2_or_the_limit_point(table):

@@ -101,7 +101,7 @@ def test_a_sample_the_fmu_refuses_is_a_row_with_its_message(built_fmus):
     rows = sweep.run(montecarlo.run_sample, [dict(sample=0, params=bad, cfg={"loops": {"step_s": 0.1, "sine_s": 0.1}})],
                      scheduler="serial", files={"fmu": FMU_PATHS["native"]})[0]
     assert len(rows) == 12
-    assert all(not r["stable"] and "tau" in r["message"] for r in rows), rows[0]["message"]
+    assert all(not r["stable"] and r["status"] == "unstable" and "tau" in r["message"] for r in rows), rows[0]["message"]
 
 
 def test_the_spread_is_a_settings_file_value_checked_by_name(tmp_path):
@@ -112,3 +112,19 @@ def test_the_spread_is_a_settings_file_value_checked_by_name(tmp_path):
     cfg.write_text(TINY.replace("mu = 0.1", "mu = 1.5"))
     with pytest.raises(ValueError, match="spread.mu"):
         montecarlo.load_config(cfg)
+
+
+def test_a_harness_failure_is_an_error_row_not_an_unstable_plant(built_fmus, monkeypatch):
+    from harness.fmus.catalog import FMU_PATHS
+
+    def broken(*args, **kwargs):
+        raise TypeError("a coding error in the loop")
+
+    monkeypatch.setattr(montecarlo, "close_loop", broken)
+    nominal = {k: getattr(_nominal(), k) for k in montecarlo.PARAMS}
+    rows = montecarlo.run_sample(dict(sample=0, params=nominal, cfg={"loops": {"step_s": 0.1, "sine_s": 0.1}}),
+                                 {"fmu": FMU_PATHS["native"]})
+    assert all(r["status"] == "error" and r["message"] == "error: TypeError: a coding error in the loop"
+               for r in rows), rows[0]
+    stats = montecarlo.summarize([{**r, "small_gain": float("nan"), "covered_by_bound": False} for r in rows])
+    assert all(s["errors"] == 2 and s["unstable"] == 0 for s in stats.values())

@@ -110,3 +110,12 @@ def test_at_9_kV_the_scheduled_pi_keeps_the_specification_where_the_fixed_one_ov
 def test_a_design_point_past_pull_in_is_a_clear_error():
     with pytest.raises(ValueError, match="no design point at 13500 V"):
         schedule.design_points("surrogate", voltages=(2000.0, 13500.0))
+
+
+def test_a_design_point_that_fails_for_another_reason_is_not_called_pull_in(monkeypatch):
+    def broken(*args, **kwargs):
+        raise TypeError("a coding error in the linearization")
+
+    monkeypatch.setattr(schedule, "linearize_co_simulation", broken)
+    with pytest.raises(TypeError, match="a coding error"):
+        schedule.design_points("surrogate", voltages=(2000.0,), fmu_path="any.fmu")
