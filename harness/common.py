@@ -2,8 +2,7 @@
 plots; and the constants of :mod:`harness.constants`.
 
 The FMU catalog (which FMU runs what, where the FMUs are) is :mod:`harness.fmus.catalog`, the physics
-core's model :mod:`harness.fmus.core`; ``FMU_PATHS`` and ``core_model`` are also importable from here
-for the tests written against the flat harness (``tests/test_native_*.py``).
+core's model :mod:`harness.fmus.core`.
 """
 from __future__ import annotations
 
@@ -11,8 +10,6 @@ import csv
 from pathlib import Path
 
 from .constants import GF, U_BIAS, U_MAX, U_MIN  # noqa: F401 -- re-exported
-from .fmus.catalog import FMU_PATHS, ROOT, TREE  # noqa: F401 -- re-exported, see above
-from .fmus.core import core_model  # noqa: F401 -- re-exported, see above
 
 #: Where the commands write (relative to the working directory).
 OUT = Path("out")
