@@ -1,5 +1,5 @@
 """Tests by layer (markers in pyproject.toml): ``pytest -m "not fmu"`` runs the core's and the build's
-unit tests without building anything; ``make test`` runs everything.
+unit tests without building anything (about 15 s); ``make test`` runs everything.
 
 A test is marked ``fmu`` here when it uses the ``built_fmus`` fixture (the FMUs, and with them the
 surrogate's table), ``host`` when it runs the FMUs in native hosts (libcosim, ecos, a C host).
@@ -13,6 +13,22 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 GF = 9.80665e-3  # N per gram-force
+
+
+@pytest.fixture(autouse=True)
+def _build_products_need_the_fmu_mark(request, monkeypatch):
+    """A test without the fmu mark may not build the surrogate's table (a minute): it fails at once
+    instead, so that ``pytest -m "not fmu"`` stays the quick unit layer and the marks stay right."""
+    if request.node.get_closest_marker("fmu") is not None:
+        return
+    import harness.fmus.core
+    import tubular_dea_build.fmus
+
+    def refuse():
+        raise RuntimeError("this test needs the surrogate's table, a build product: mark it pytest.mark.fmu")
+
+    monkeypatch.setattr(tubular_dea_build.fmus, "surrogate_table", refuse)
+    monkeypatch.setattr(harness.fmus.core, "surrogate_table", refuse)
 
 
 def pytest_collection_modifyitems(config, items):

@@ -147,7 +147,13 @@ def test_implicit_gradient_matches_finite_differences(solver3):
 def test_converges_over_the_required_range(p):
     s = ShapeSolver(p)
     for F_gf in (1.0, 20.04, 200.0):
-        phi_pull, _ = s.pull_in_voltage(F_gf * GF) if p is TABLE1 or F_gf >= 20 else (None, None)
+        if p is TABLE1 and F_gf == 1.0:
+            # where the points go, not what is checked: Table 1's pull-in at 1 gf is 10 518.8 V
+            # (ShapeSolver.pull_in_voltage; its continuation from the slack end takes 30 s, so it is
+            # not recomputed in the unit layer; the pull-in itself is checked at 20 gf against the notes)
+            phi_pull = 10518.78
+        else:
+            phi_pull, _ = s.pull_in_voltage(F_gf * GF) if p is TABLE1 or F_gf >= 20 else (None, None)
         phis = [0.0, 3000.0] + ([0.9 * phi_pull, 0.99 * phi_pull] if phi_pull else [])
         for phi in phis:
             sol = s.solve_force(F_gf * GF, phi)

@@ -107,7 +107,8 @@ def test_at_9_kV_the_scheduled_pi_keeps_the_specification_where_the_fixed_one_ov
     assert out["PI spec 2 kV (fixed)"]["overshoot"] > 0.05
 
 
-def test_a_design_point_past_pull_in_is_a_clear_error():
+@pytest.mark.fmu  # the native FMU and the surrogate's table (build products)
+def test_a_design_point_past_pull_in_is_a_clear_error(built_fmus):
     with pytest.raises(ValueError, match="no design point at 13500 V"):
         schedule.design_points("surrogate", voltages=(2000.0, 13500.0))
 
