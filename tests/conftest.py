@@ -12,7 +12,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
-GF = 9.80665e-3  # N per gram-force
+from harness.constants import GF  # noqa: E402,F401 -- N per gram-force, for the tests (one definition)
 
 
 @pytest.fixture(autouse=True)

@@ -11,6 +11,7 @@ import pytest
 from tubular_dea import TABLE3, DynamicModel
 
 from harness.analysis import freqresp, linearize as L
+from harness.fmus.catalog import ROOT
 
 
 @pytest.fixture(scope="module")
@@ -47,7 +48,7 @@ def test_exact_shape_reports_the_difference_the_shape_makes(fmus):
 
 def test_command_prints_one_json_object_with_the_required_keys(fmus, tmp_path):
     out = subprocess.run([sys.executable, "-m", "harness", "linearize", "--json"], capture_output=True,
-                         text=True, check=True, cwd=str(L.Path(L.__file__).resolve().parents[1]))
+                         text=True, check=True, cwd=str(ROOT))  # not harness/: its control/ shadows python-control
     data = json.loads(out.stdout)
     assert {"operating_point", "analytic", "model_exchange", "co_simulation"} <= set(data)
     for key in ("analytic", "model_exchange", "co_simulation"):

@@ -115,8 +115,8 @@ class SurrogateTable:
 
     @classmethod
     def load(cls, path):
-        d = np.load(path)
-        return cls(d["a"], d["e_star"], float(d["e_max"]), d["lam_lo"], d["lam_hi"], d["dt_lo"], d["t"])
+        with np.load(path) as d:  # closes the file (an open NpzFile held it for the instance's life)
+            return cls(d["a"], d["e_star"], float(d["e_max"]), d["lam_lo"], d["lam_hi"], d["dt_lo"], d["t"])
 
     def covers(self, aspect_ratio: float) -> bool:
         return A_RANGE[0] <= aspect_ratio <= A_RANGE[1]

@@ -103,6 +103,7 @@ def _model_lines():
     for i, x in enumerate(dynamics.STATES):
         out.append(f"#define DEA_S_{x.name} {i}")
     integrated = [i for i, x in enumerate(dynamics.STATES) if x.integrated]
+    internal = [x for x in dynamics.STATES if x.integrated][2:]  # beyond x1 and v
     out += ["static const int DEA_INTEGRATED[DEA_N_INTEGRATED] = {" + ", ".join(map(str, integrated)) + "};",
             "static const unsigned DEA_STATE_VRS[DEA_N_STATES] = {"
             + ", ".join(f"VR_{x.name}" for x in dynamics.STATES) + "};",
@@ -112,8 +113,10 @@ def _model_lines():
             + ", ".join(f'"{x.name}"' for x in dynamics.STATES) + "};",
             _c_array("DEA_STATE_NOMINAL_IN_L", [x.nominal_in_L for x in dynamics.STATES]),
             _c_array("DEA_STATE_NOMINAL_ABS", [x.nominal_abs for x in dynamics.STATES]),
-            "/* absolute tolerance of each integrated state, in L (x1: 1, v: VELOCITY_SCALE, then internal) */",
-            _c_array("DEA_ATOL_IN_L", [1.0, st.VELOCITY_SCALE]), ""]
+            "/* each integrated state's absolute tolerance per unit tolerance: L * IN_L + ABS (x1: L, v: L *",
+            " * VELOCITY_SCALE, an internal state its nominal value; stepping.integrator_source) */",
+            _c_array("DEA_ATOL_IN_L", [1.0, st.VELOCITY_SCALE] + [x.nominal_in_L for x in internal]),
+            _c_array("DEA_ATOL_ABS", [0.0, 0.0] + [x.nominal_abs for x in internal]), ""]
     out.append("/* the String parameters' codes: 1 + the item's index in tubular_dea's lists */")
     for name, (_, items) in ENUMS.items():
         for k, item in enumerate(items, start=1):

@@ -368,7 +368,8 @@ DeaResult dea_step(DeaModel *m, double h) {
     double y[N], yn[N], k[STAGES][N], atol[N];
     for (int j = 0; j < N; j++) {
         y[j] = m->x[DEA_INTEGRATED[j]];
-        atol[j] = rtol * m->L * DEA_ATOL_IN_L[j];
+        atol[j] = rtol * m->L * DEA_ATOL_IN_L[j];  /* x1, v: the Python stepper's operations exactly */
+        if (DEA_ATOL_ABS[j] != 0.0) atol[j] += rtol * DEA_ATOL_ABS[j];
     }
     double s = 0.0, hs = m->has_substep ? m->substep : fmin(h, DEA_FIRST_SUBSTEP), substep = m->substep;
     int has_substep = m->has_substep;  /* hs is cut to h by the loop */
