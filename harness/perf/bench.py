@@ -251,20 +251,34 @@ def floor_pair(n):
     return {"floor": statistics.median(f), "default": statistics.median(d), "cylinder": statistics.median(c)}
 
 
+def _per_step_one(path, shape, n):
+    """Per-step cost (us) of one FMU at one shape model: 200 steps to settle, then n timed."""
+    kind = {v.name: v.type for v in read_model_description(str(path)).modelVariables}["shape_model"]
+    choice = {"cylinder": 1, "surrogate": 3}[shape] if kind == "Enumeration" else shape  # before issue 30
+    with CoSimFMU(path, {"shape_model": choice}, {"u": U_BIAS}) as f:
+        for k in range(200):
+            f.advance(1e-3, U_BIAS, 0.0)
+        t0 = time.perf_counter()
+        for k in range(n):
+            f.advance(1e-3, U_BIAS + 500.0 * ((k // 100) % 2), 0.0)
+        return (time.perf_counter() - t0) / n * 1e6
+
+
 def compare(old_dist, new_dist, n=3000, repeats=5):
     """Per-step cost (us) of the FMUs in two folders (before and after a change, each built from its
-    checkout), native and Python FMI 2.0, surrogate and cylinder, interleaved in this process:
-    ``python -m harness.perf.bench --compare OLD_DIST NEW_DIST``. {(fmu, shape): (old, new)}, medians."""
+    checkout), native and Python FMI 2.0, surrogate and cylinder, interleaved:
+    ``python -m harness.perf.bench --compare OLD_DIST NEW_DIST``. {(fmu, shape): (old, new)}, medians.
+
+    The native FMUs run in this process (each binary is its own). The Python FMUs each run in a fresh
+    process: two builds of them in one process would share the first one's modules (``tubular_dea``:
+    Python imports a module once), so both would run the same core (before issue 25 this function
+    compared them in one process, and its Python rows measured one core twice)."""
     def one(path, shape):
-        kind = {v.name: v.type for v in read_model_description(str(path)).modelVariables}["shape_model"]
-        choice = {"cylinder": 1, "surrogate": 3}[shape] if kind == "Enumeration" else shape  # before issue 30
-        with CoSimFMU(path, {"shape_model": choice}, {"u": U_BIAS}) as f:
-            for k in range(200):
-                f.advance(1e-3, U_BIAS, 0.0)
-            t0 = time.perf_counter()
-            for k in range(n):
-                f.advance(1e-3, U_BIAS + 500.0 * ((k // 100) % 2), 0.0)
-            return (time.perf_counter() - t0) / n * 1e6
+        if "native" in path.name:
+            return _per_step_one(path, shape, n)
+        out = subprocess.run([sys.executable, "-m", "harness.perf.bench", "--one", str(path), shape, str(n)],
+                             capture_output=True, text=True, check=True)
+        return float(out.stdout.strip().splitlines()[-1])
 
     cases = [(fmu, shape) for fmu in ("TubularDEA_native_fmi2.fmu", "TubularDEA.fmu") for shape in ("surrogate",
                                                                                                "cylinder")]
@@ -281,5 +295,7 @@ if __name__ == "__main__":
     if sys.argv[1:2] == ["--compare"]:
         for (fmu, shape), (o, nw) in compare(sys.argv[2], sys.argv[3]).items():
             print(f"{fmu:28s} {shape:10s} before {o:7.2f} us  after {nw:7.2f} us  after/before {nw / o:5.3f}")
+    elif sys.argv[1:2] == ["--one"]:  # compare's Python FMU, in its own process
+        print(_per_step_one(Path(sys.argv[2]), sys.argv[3], int(sys.argv[4])))
     elif sys.argv[1:2] == ["--floor-pair"]:
         print(json.dumps(floor_pair(int(sys.argv[2]))), flush=True)
