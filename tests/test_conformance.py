@@ -25,7 +25,8 @@ from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Model, FMU2Slave
 
-from tubular_dea import TABLE1, DynamicModel, Parameters
+from tubular_dea import TABLE1, Parameters
+from tubular_dea.springs import FD_PHI_FLOOR, FD_STEP
 from tubular_dea_build.fmus import surrogate_table
 from tubular_dea_fmu.instance import StepRejected, TubularDEAModel
 from tubular_dea_fmu.variables import PHYSICAL, SURROGATE_TABLE, VARIABLES
@@ -168,15 +169,34 @@ def test_model_exchange_and_directional_derivatives_agree(case, native, resource
         knowns = ["x1", "v", "phi", "u", "F_ext"]
         got = np.array([[c.f.getDirectionalDerivative([c.vr[f"der_{s}"]], [c.vr[k]], [1.0])[0] for k in knowns]
                         for s in ("x1", "v", "phi")])
-        # the cylinder's gradient is eq 34 differentiated in both, the rest closed forms (the core differences
-        # them at 1e-6 of their scale: exact but for rounding); the others' force gradient central differences
-        # with the same step in both
-        rtol = 1e-7 if params["shape_model"] == "cylinder" else 1e-6
-        np.testing.assert_allclose(got, np.hstack([A, B]), rtol=rtol, atol=1e-9 * np.abs(A).max())
-        lin = dm.jacobian(x[0], dm.membrane_voltage(x[2], u))
+        expected = np.hstack([A, B])
+        # The precision of the path: the cylinder's gradient is eq 34 differentiated in both (rounding only).
+        # The uniaxial and surrogate gradients are central differences with the same steps in both
+        # (springs.FD_STEP), over forces that C and Python evaluate in another order of operations (the
+        # surrogate's slice at L/R goes through BLAS in Python): a quotient divides their difference by its
+        # step. So the bound of those columns is the two forces' largest difference over the stencil,
+        # measured here, over the step (2e-15 N over 2e-4 V at 2 kV: 1e-6 of f3).
+        rtol = 1e-7
+        atol = np.full(5, 1e-12) * np.abs(expected).max(axis=0).clip(min=1e-300)
         ideal = params.get("electrical_model") == "ideal"
-        assert got[1, :3 if not ideal else 2].tolist()[:2] == pytest.approx([lin.f1, lin.f2], rel=rtol)
-        assert got[1, 3 if ideal else 2] == pytest.approx(lin.f3, rel=rtol)
+        if params["shape_model"] != "cylinder":
+            phi_m = dm.membrane_voltage(x[2], u)
+            dx, dp = FD_STEP * x[0], FD_STEP * max(abs(phi_m), FD_PHI_FLOOR * dm.p.voltage_scale)
+            diff = 0.0
+            for x1s, ph in ((x[0] + dx, phi_m), (x[0] - dx, phi_m), (x[0], phi_m + dp), (x[0], phi_m - dp)):
+                c.f.setContinuousStates((ctypes.c_double * 3)(x1s, x[1], x[2] if ideal else ph), 3)
+                c.f.setReal([c.vr["u"]], [ph if ideal else u])
+                diff = max(diff, abs(c.get("F_el")[0] - dm.spring.force(x1s, ph)))
+            c.f.setContinuousStates((ctypes.c_double * 3)(*x), 3)
+            c.f.setReal([c.vr["u"]], [u])
+            atol[0] += 2 * diff / (dm.p.m * dx)
+            atol[3 if ideal else 2] += 2 * diff / (dm.p.m * dp)
+        assert np.all(np.abs(got - expected) <= rtol * np.abs(expected) + atol), (got, expected, atol)
+        lin = dm.jacobian(x[0], dm.membrane_voltage(x[2], u))  # eq 32's f1, f2, f3
+        j3 = 3 if ideal else 2
+        assert abs(got[1, 0] - lin.f1) <= rtol * abs(lin.f1) + atol[0]
+        assert got[1, 1] == pytest.approx(lin.f2, rel=rtol)
+        assert abs(got[1, j3] - lin.f3) <= rtol * abs(lin.f3) + atol[j3]
     finally:
         c.close()
 
