@@ -14,6 +14,15 @@
  * dea_variables.h from it (tubular_dea_build/native.py); a test fails if one is typed here. */
 #define PI DEA_PI
 enum { BISECTIONS = 200 };  /* C's own cap on a bisection's halvings (2^-200: far below any tolerance) */
+/* The stepper's loops over stages and states have constant trip counts: unrolled, they cost what the
+ * hand-unrolled stages did (0.125 against 0.12 us a cylinder step; 0.17 us as loops). */
+#if defined(__clang__)
+#define UNROLL _Pragma("unroll 8")
+#elif defined(__GNUC__) && __GNUC__ >= 8
+#define UNROLL _Pragma("GCC unroll 8")
+#else
+#define UNROLL
+#endif  /* C's own cap on a bisection's halvings (2^-200: far below any tolerance) */
 
 static DeaResult fail(const DeaModel *cm, DeaResult r, const char *fmt, ...) {
     DeaModel *m = (DeaModel *)cm;  /* the message buffer is the only thing a const call writes */
@@ -388,11 +397,14 @@ DeaResult dea_step(DeaModel *m, double h) {
         double proposed = hs;
         if (last) hs = h - s;
         const double ph_end = u + d0 * exp(-(s + hs) * inv_tau);
+        UNROLL
         for (int i = 1; i < STAGES; i++) {  /* stages 2..7 (7: the solution, FSAL), as stepping.py orders them */
             const double *a = DEA_DP_A[i - 1];
+            UNROLL
             for (int j = 0; j < N; j++) {
                 if (i == 1) { yn[j] = y[j] + hs * a[0] * k[0][j]; continue; }
                 double acc = a[0] * k[0][j];
+                UNROLL
                 for (int l = 1; l < i; l++)
                     if (a[l] != 0.0) acc += a[l] * k[l][j];
                 yn[j] = y[j] + hs * acc;
@@ -402,8 +414,10 @@ DeaResult dea_step(DeaModel *m, double h) {
             if ((r = rates(m, yn, ph, F_ext, k[i])) != DEA_OK) goto stage_failed;
         }
         double sum = 0.0;
+        UNROLL
         for (int j = 0; j < N; j++) {
             double e = DEA_DP_E[0] * k[0][j];
+            UNROLL
             for (int l = 1; l < STAGES; l++)
                 if (DEA_DP_E[l] != 0.0) e += DEA_DP_E[l] * k[l][j];
             e *= hs;
