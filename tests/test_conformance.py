@@ -247,12 +247,13 @@ def test_the_native_surrogate_gives_the_paper_table1_strain(native):
         c.close()
 
 
-def test_physical_parameters_have_their_bounds_in_both_modeldescriptions(native, built_fmus):
-    md = native[0]
-    bounds = {v.name: (v.min, v.max) for v in md.modelVariables}
+@pytest.mark.parametrize("fmu", ["TubularDEA.fmu", "TubularDEA_fmi3.fmu", "TubularDEA_native_fmi2.fmu",
+                                 "TubularDEA_native_fmi3.fmu"])
+def test_the_parameters_bounds_are_in_every_modeldescription(fmu, built_fmus):
+    # the variable table's min and max (tubular_dea.params' bounds), in both standards, Python and native
+    bounds = {v.name: (v.min, v.max) for v in read_model_description(str(built_fmus[0].parent / fmu)).modelVariables}
     for name in PHYSICAL:
-        assert bounds[name][0] == "0.0"
-    assert bounds["cs_tolerance"] == ("1e-14", "0.01")
-    md3 = read_model_description(str(built_fmus[0].parent / "TubularDEA_native_fmi3.fmu"))
-    assert {v.name: v.max for v in md3.modelVariables}["shape_rtol"] == "0.0001"
+        assert float(bounds[name][0]) == 0.0
+    assert [float(b) for b in bounds["cs_tolerance"]] == [1e-14, 1e-2]
+    assert [float(b) for b in bounds["shape_rtol"]] == [1e-14, 1e-4]
 

@@ -22,6 +22,18 @@ from tubular_dea_fmu.instance import StepRejected, TubularDEAModel
 from tubular_dea_fmu.variables import (DEFAULT_EXPERIMENT, DEPENDENCIES, DESCRIPTION, INPUTS, UNITS, VARIABLES, VERSION)
 
 
+_BOUNDS = {v.name: (v.min, v.max) for v in VARIABLES}
+
+
+def _set_bounds(element, name):
+    """The variable table's min and max (the parameters' bounds) on a Real's element."""
+    low, high = _BOUNDS.get(name, (None, None))
+    if element is not None and low is not None:
+        element.set("min", repr(low))
+    if element is not None and high is not None:
+        element.set("max", repr(high))
+
+
 _KINDS = {"real": Real, "string": String, "boolean": Boolean, "integer": Integer}
 _OUT_GETTERS = {"phi": "phi_out"}
 
@@ -129,6 +141,7 @@ class TubularDEA(Fmi2Slave):
             unit = self._units.get(sv.get("name"))
             if unit:
                 sv.find("Real").set("unit", unit)
+            _set_bounds(sv.find("Real"), sv.get("name"))
         structure = root.find("ModelStructure")
         by_index = {i: n for n, i in index.items()}
         for unknown in structure.find("Outputs"):  # co-simulation: only inputs count as direct dependencies

@@ -92,6 +92,13 @@ class TubularDEA(Fmi3Slave, ModelExchange):
         for el in root.find("ModelStructure"):
             if el.tag in ("Output", "ContinuousStateDerivative"):
                 el.set("dependencies", " ".join(str(vr[d]) for d in DEPENDENCIES[name[int(el.get("valueReference"))]]))
+        bounds = {v.name: (v.min, v.max) for v in VARIABLES}
+        for el in root.find("ModelVariables"):  # the table's min and max: the parameters' bounds
+            low, high = bounds.get(el.get("name"), (None, None))
+            if low is not None:
+                el.set("min", repr(low))
+            if high is not None:
+                el.set("max", repr(high))
         return root
 
     @staticmethod
