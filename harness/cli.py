@@ -9,6 +9,8 @@ serve, ...).
 from __future__ import annotations
 
 import argparse
+import math
+import subprocess
 import sys
 import warnings
 from dataclasses import dataclass
@@ -51,7 +53,10 @@ def _fmus_args(p):
 
 
 def _fmus(a):
-    build_fmus(a.out or DIST)
+    try:
+        build_fmus(a.out or DIST)
+    except subprocess.CalledProcessError as exc:  # the build said why on stderr
+        return exc.returncode or 1
 
 
 # -- analyses --------------------------------------------------------------------------------------
@@ -94,7 +99,9 @@ def _scene_args(p):
 def _scene(a):
     try:
         scene = load(a.file)
-        if a.duration:
+        if a.duration is not None:
+            if not (math.isfinite(a.duration) and a.duration > 0.0):
+                raise SceneError(f"--duration must be finite and > 0 s, got {a.duration!r}")
             scene = scene.with_changes(duration=a.duration)
         if a.fmu:
             scene = scene.with_changes(fmu="native" if a.fmu == "native" else "fmi2")

@@ -39,3 +39,24 @@ def test_command_writes_one_json_record(built_fmus):
     rec = json.loads(p.stdout.strip().splitlines()[-1])
     assert rec["voltage_V"] == 6000.0 and rec["fmu"] == "TubularDEA_native_fmi2.fmu"
     assert json.loads((ROOT / "out" / "design" / "design_cylinder_6000V.json").read_text()) == rec
+
+
+def test_the_poles_keep_their_imaginary_parts(built_fmus):
+    # against an independent representation: the roots of the reduced controller's denominator (the same
+    # record's transfer function); before, the real parts alone made a complex pair look like a double pole
+    import numpy as np
+
+    rec = design_fmu.design("native", 3000.0, "cylinder")
+    reported = [complex(re, im) for re, im in rec["hinf_reduced"]["poles"]]  # sorted by (real, imag)
+    roots = sorted(np.roots(rec["hinf_reduced"]["den"]), key=lambda p: (p.real, p.imag))
+    assert np.allclose(reported, roots, rtol=1e-6, atol=1e-9)
+    full = [complex(re, im) for re, im in rec["hinf"]["poles"]]
+    assert any(p.imag != 0.0 for p in full)  # the full controller has a complex pair at 3 kV
+    assert all(min(abs(p.conjugate() - q) for q in full) < 1e-9 * max(1.0, abs(p)) for p in full)  # pairs
+
+
+@pytest.mark.parametrize("fmu", ["missing.fmu", "README.md"])
+def test_an_fmu_path_that_is_no_fmu_is_a_clear_error(fmu):
+    p = subprocess.run([sys.executable, "-m", "harness", "design", "--fmu", fmu], cwd=ROOT, capture_output=True,
+                       text=True, timeout=300)
+    assert p.returncode == 2 and "not an FMU file" in p.stdout and "Traceback" not in p.stderr

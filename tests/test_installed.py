@@ -81,3 +81,11 @@ def test_a_sweep_runs_on_workers_that_have_the_project_installed_and_no_checkout
         for proc in procs[::-1]:
             proc.terminate()
             proc.wait(timeout=30)
+
+
+def test_fmus_into_a_folder_that_cannot_be_made_is_one_clear_message(tmp_path):
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    p = subprocess.run([sys.executable, "-m", "harness", "fmus", "--out", str(blocker / "dist")],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode != 0 and "cannot write the FMUs to" in p.stderr and "Traceback" not in p.stderr

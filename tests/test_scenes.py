@@ -123,3 +123,14 @@ def test_a_missing_scene_file_or_a_refused_plant_is_a_scene_error_not_a_tracebac
                            text=True, timeout=300, cwd=S.SCENES_DIR.parents[1])
         assert p.returncode == 2 and "scene error: the FMU refused" in p.stderr and "14000" in p.stderr, \
             (fmu, p.stderr[-800:])
+
+
+def test_a_bad_duration_on_the_command_line_is_named_as_such():
+    import subprocess
+    import sys
+
+    from harness.fmus.catalog import ROOT
+
+    p = subprocess.run([sys.executable, "-m", "harness", "scene", "harness/scenes/paper_step.toml", "--duration",
+                        "-1"], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert p.returncode == 2 and "--duration must be finite and > 0" in p.stderr and "Traceback" not in p.stderr

@@ -112,7 +112,9 @@ class SurrogateSpring:
     def __init__(self, params: Parameters, table: SurrogateTable | None = None, path=None, rtol=1e-10):
         if table is None:
             if path is None:
-                raise ValueError("the surrogate needs its table (table= or path=); build_fmu.py builds it")
+                raise ValueError("the surrogate needs its table (table= or path=): "
+                                 "tubular_dea_build.fmus.surrogate_table() builds it once (about a minute), "
+                                 "caches it and returns its path, as the FMU build does")
             table = _load(path)
         self.p = params
         self.table = table

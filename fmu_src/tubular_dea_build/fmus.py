@@ -186,7 +186,12 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--dest", "--out", default=str(DEFAULT_DEST), help="folder for the FMUs (default: %(default)s)")
     args = ap.parse_args(argv)
-    build(Path(args.dest))
+    dest = Path(args.dest)
+    try:
+        dest.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:  # a file there, no permission, a read-only file system: said, not a traceback
+        raise SystemExit(f"cannot write the FMUs to {dest}: {exc.strerror or exc}") from None
+    build(dest)
 
 
 if __name__ == "__main__":

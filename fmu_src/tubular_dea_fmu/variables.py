@@ -64,7 +64,9 @@ def _derivative_vars():
 
 def _physical(name, description):
     low, strict = LOWER_BOUNDS[name]
-    return Var(name, "real", "parameter", "fixed", getattr(TABLE3, name), PARAMETER_UNITS[name], description,
+    # FMI's min is inclusive: a bound the value itself may not reach is said in the description too
+    text = f"{description} (> {low:g}: {low:g} itself is refused)" if strict else f"{description} (>= {low:g})"
+    return Var(name, "real", "parameter", "fixed", getattr(TABLE3, name), PARAMETER_UNITS[name], text,
                min=low, min_strict=strict)
 
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 import math
+import zipfile
 from pathlib import Path
 
 import control as ct
@@ -38,7 +39,15 @@ def _fmu_path(fmu, shape_model):
         return FMU_PATHS["native"]
     if fmu == "python":
         return FMU_PATHS["fmi2"]
-    return Path(fmu)
+    path = Path(fmu)
+    if not path.is_file() or not zipfile.is_zipfile(path):
+        raise DesignError(f"--fmu {fmu}: not an FMU file (give native, python or the path of an .fmu)")
+    return path
+
+
+def _poles(sys):
+    """The poles as [real, imaginary] pairs (1/s), by real part: a complex pair stays a pair."""
+    return [[float(p.real), float(p.imag)] for p in sorted(np.atleast_1d(sys.poles()), key=lambda p: (p.real, p.imag))]
 
 
 def _tf(sys):
@@ -76,8 +85,8 @@ def design(fmu=None, voltage=U_BIAS, shape_model="cylinder"):
         "x_op_m": float(x0[0]), "linearization": {"f1": lin.f1, "f2": lin.f2, "f3": lin.f3, "inv_rc": lin.inv_rc},
         "plant_mm_per_V": _tf(G), "plant_dc_mm_per_V": float(ct.dcgain(G)),
         "hinf": {"gamma_opt": gamma_opt, "gamma_used": gamma, "order": int(K.nstates),
-                 "poles": sorted(np.real(K.poles()).tolist())},
-        "hinf_reduced": {**_tf(Kr), "poles": sorted(np.real(Kr.poles()).tolist())},
+                 "poles": _poles(K)},
+        "hinf_reduced": {**_tf(Kr), "poles": _poles(Kr)},
         "margins_reduced": _margins(Kr * G), "margins_full": _margins(K * G),
         "closed_loop_stable": bool(np.all(np.real(closed.poles()) < 0.0)),
         "small_gain": sg,

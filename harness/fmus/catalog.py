@@ -58,6 +58,9 @@ def fmu_for(shape_model, choice="native"):
 def ensure_fmus(quiet=False):
     """Build the FMUs (tubular_dea_build, in a separate process) unless they are all in DIST."""
     if not all(p.exists() for p in FMU_PATHS.values()):
+        print(f"building the FMUs into {DIST} (first use: about a minute with the surrogate's table; "
+              "`tubular-dea fmus --out DIR` builds them elsewhere, TUBULAR_DEA_DIST=DIR finds them there)",
+              file=sys.stderr)
         build_fmus(DIST, quiet=quiet)
     return FMU_PATHS
 

@@ -240,7 +240,7 @@ static DeaResult check_parameters(DeaModel *m) {
     if (m->shape_model == DEA_EXACT) {
         snprintf(m->message, DEA_MESSAGE, "initialization failed: shape_model exact is not in the native FMU "
                  "(it solves the shape's boundary value problem at every call); use the Python FMUs "
-                 "(dist/TubularDEA.fmu, dist/TubularDEA_fmi3.fmu) for it");
+                 "(TubularDEA.fmu, TubularDEA_fmi3.fmu, built beside this one) for it");
         return DEA_INVALID;
     }
     if (m->shape_model < DEA_CYLINDER || m->shape_model > DEA_SURROGATE)
