@@ -17,7 +17,7 @@ from ..control.demo_controllers import SCHEDULE_NAMES, controllers_for, design
 from ..fmus.runner import CoSimFMU, StepDiscarded
 from ..loops.closed_loop import run as close_loop
 from ..loops.metrics import closed_loop_record, run_record
-from .schema import SCENES_DIR, Scene, SceneError, load
+from .schema import Scene, SceneError
 
 
 def signal_path(out, scene: Scene, controller=None) -> Path:
@@ -119,12 +119,6 @@ def run_closed_loop(scene: Scene, out=None, fmus=None):
                       zip(res.t, res.r, res.y, res.u, res.F_ext))
     return summaries
 
-
-def run_scene(scene: Scene, out=OUT / "scenes", fmus=None):
-    out.mkdir(parents=True, exist_ok=True)
-    if scene.closed_loop:
-        return run_closed_loop(scene, out, fmus)
-    return [run_open_loop(scene, out, fmus=fmus)[0]]
 
 def run_scene(scene: Scene, out=OUT / "scenes", fmus=None):
     """Run a scene (open or closed loop), its signals written under ``out``: a list of RunRecords."""
