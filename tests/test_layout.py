@@ -176,6 +176,21 @@ def test_the_harness_has_no_import_cycle():
     assert cycle is None, "import cycle: " + " -> ".join(cycle)
 
 
+def test_fmu_src_has_no_import_cycle_either():
+    # the core, the shipped glue and the build (fmu_src/ is the import root there)
+    src = ROOT / "fmu_src"
+    modules = {}
+    for p in sorted(src.rglob("*.py")):
+        parts = list(p.relative_to(src).with_suffix("").parts)
+        if parts[-1] == "__init__":
+            parts.pop()
+        modules[".".join(parts)] = (p, ast.parse(p.read_text(), str(p)))
+    graph = import_graph(modules)
+    assert len(graph) > 20 and "tubular_dea.stepping" in graph["tubular_dea"]
+    cycle = find_cycle(graph)
+    assert cycle is None, "import cycle: " + " -> ".join(cycle)
+
+
 def test_no_function_level_import_of_a_project_module_in_the_harness():
     found = function_level_project_imports()
     assert not found, "function-level imports of project modules (move them to the module's top):\n" + \
