@@ -61,7 +61,7 @@ class TubularDEAModel:
         self.plant: Plant | None = None
         self._rmin = (None, None)  # (key, r_min)
         self.domain_message = None
-        self._retry = None  # a retryable Discard's (t, h, u, F_ext, x1, v, phi): the same call fails again
+        self._retry = None  # a retryable Discard's (t, h, u, F_ext, *states): the same call fails again
         self.resources = None  # the FMU's resources folder (the surrogate table lives there)
         self.error = None  # set when initialization failed: every later step reports it
         self.report = lambda message: None
@@ -294,7 +294,7 @@ class TubularDEAModel:
             raise StepRejected("doStep after terminate: refused", error=True)
         if self.plant is None:
             raise StepRejected("doStep called before initialization (exitInitializationMode)", error=True)
-        if self._retry is not None and (t, h, self.u, self.F_ext, self.x1, self.v, self.phi) == self._retry:
+        if self._retry is not None and (t, h, self.u, self.F_ext, *self.plant.states) == self._retry:
             # a host that retries the very step it was told to shorten (fmpy does, for ever) is asked to stop
             raise StepRejected(f"step from t = {t:.9g} s by {h:.3g} s: the same step, from the same state with "
                                "the same inputs, was discarded before and would be again (take a shorter step): "
@@ -307,7 +307,7 @@ class TubularDEAModel:
                     self.plant.step(h, self.u, self.F_ext)
         except StepInputError as exc:  # a non-finite input no smaller step avoids; a bad step size it does
             terminal = not (math.isfinite(self.u) and math.isfinite(self.F_ext))
-            self._retry = None if terminal else (t, h, self.u, self.F_ext, self.x1, self.v, self.phi)
+            self._retry = None if terminal else (t, h, self.u, self.F_ext, *self.plant.states)
             raise StepRejected(f"step at t = {t:.6g} s refused: {exc}" + ("; the simulation cannot go on with it"
                                                                          if terminal else ""),
                                terminal=terminal) from None
@@ -316,7 +316,7 @@ class TubularDEAModel:
                                f"step avoids it: the simulation cannot go on{self._unit_hints()}",
                                terminal=True) from None
         except ConvergenceError as exc:
-            self._retry = (t, h, self.u, self.F_ext, self.x1, self.v, self.phi)
+            self._retry = (t, h, self.u, self.F_ext, *self.plant.states)
             raise StepRejected(f"step from t = {t:.9g} s by {h:.3g} s rejected, state kept: {exc}") from None
         except Exception as exc:  # noqa: BLE001 -- an unexpected failure must not become fmiFatal
             raise StepRejected(f"step from t = {t:.9g} s rejected, state kept: {_internal(exc)}",
