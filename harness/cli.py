@@ -9,6 +9,7 @@ serve, ...).
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import subprocess
 import sys
@@ -94,6 +95,18 @@ def _scene_args(p):
     p.add_argument("--fmu", choices=CHOICES, help="override the scene's FMU (default: native where it has the "
                    "shape model)")
     p.add_argument("--duration", type=float, help="override the scene's duration (s)")
+    p.add_argument("--json", action="store_true", help="print the runs' summaries as one JSON list (NaN as null)")
+
+
+def _plain(value):
+    """A summary's value for strict JSON: NaN and infinities as None (JSON has neither)."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
 
 
 def _scene(a):
@@ -108,7 +121,7 @@ def _scene(a):
     except SceneError as exc:
         print(f"scene error: {exc}", file=sys.stderr)
         return 2
-    ensure_fmus()
+    ensure_fmus(quiet=a.json)
     try:
         summaries = run_scene(scene)
     except SceneError as exc:
@@ -118,6 +131,9 @@ def _scene(a):
         print(f"scene error: the FMU refused the scene's parameters or initial input: {exc.reason}",
               file=sys.stderr)
         return 2
+    if a.json:
+        print(json.dumps(_plain(list(summaries)), allow_nan=False))
+        return 0
     for s in summaries:
         print({k: v for k, v in s.items() if k != "messages"})
         for m in s.get("messages", []):

@@ -134,3 +134,17 @@ def test_a_bad_duration_on_the_command_line_is_named_as_such():
     p = subprocess.run([sys.executable, "-m", "harness", "scene", "harness/scenes/paper_step.toml", "--duration",
                         "-1"], cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert p.returncode == 2 and "--duration must be finite and > 0" in p.stderr and "Traceback" not in p.stderr
+
+
+def test_scene_json_is_one_strict_json_list(built_fmus):
+    import json
+    import subprocess
+    import sys
+
+    from harness.fmus.catalog import ROOT
+
+    p = subprocess.run([sys.executable, "-m", "harness", "scene", "harness/scenes/open_step_2kV.toml", "--duration",
+                        "0.1", "--json"], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr[-2000:]
+    runs = json.loads(p.stdout, parse_constant=lambda c: pytest.fail(f"{c} is not JSON"))
+    assert len(runs) == 1 and runs[0]["status"] == "ok" and runs[0]["simulated_s"] == pytest.approx(0.1)
