@@ -22,7 +22,7 @@ enum { BISECTIONS = 200 };  /* C's own cap on a bisection's halvings (2^-200: fa
 #define UNROLL _Pragma("GCC unroll 8")
 #else
 #define UNROLL
-#endif  /* C's own cap on a bisection's halvings (2^-200: far below any tolerance) */
+#endif
 
 static DeaResult fail(const DeaModel *cm, DeaResult r, const char *fmt, ...) {
     DeaModel *m = (DeaModel *)cm;  /* the message buffer is the only thing a const call writes */
