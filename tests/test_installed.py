@@ -12,12 +12,19 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def test_the_installed_project_builds_the_fmus_outside_the_source_tree(built_fmus, tmp_path):
-    site, work = tmp_path / "site", tmp_path / "work"
-    work.mkdir()
+@pytest.fixture(scope="module")
+def site(tmp_path_factory):
+    """The project pip-installed (--target, no dependencies) into a folder of its own, once for the module."""
+    site = tmp_path_factory.mktemp("site")
     p = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(site), str(ROOT)],
                        capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stderr[-2000:]
+    return site
+
+
+def test_the_installed_project_builds_the_fmus_outside_the_source_tree(built_fmus, site, tmp_path):
+    work = tmp_path / "work"
+    work.mkdir()
     assert (site / "bin" / "tubular-dea").exists()  # the console script
     # the installed copies only: the source tree is not on the path, the caches are the session's (no rebuild)
     env = {**os.environ, "PYTHONPATH": str(site), "TUBULAR_DEA_CACHE": str(ROOT / "build")}
@@ -47,14 +54,11 @@ def _free_port():
         return s.getsockname()[1]
 
 
-def test_a_sweep_runs_on_workers_that_have_the_project_installed_and_no_checkout(built_fmus, tmp_path):
+def test_a_sweep_runs_on_workers_that_have_the_project_installed_and_no_checkout(built_fmus, site, tmp_path):
     # issue 25, item 5: the README's cluster how-to, as a new user runs it. Before, the workers could not
     # import harness ("Scheduler and Client have different environments"): only tubular_dea was installed.
-    site, work = tmp_path / "site", tmp_path / "work"
+    work = tmp_path / "work"
     work.mkdir()
-    p = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(site), str(ROOT)],
-                       capture_output=True, text=True, timeout=600)
-    assert p.returncode == 0, p.stderr[-2000:]
     env = {**os.environ, "PYTHONPATH": str(site), "TUBULAR_DEA_DIST": str(built_fmus[0].parent),
            "TUBULAR_DEA_CACHE": str(ROOT / "build")}
     port = _free_port()
