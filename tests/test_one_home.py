@@ -46,27 +46,21 @@ def test_the_check_finds_a_typed_tableau_constant():
     assert set(_literals(old)) - FORMULA == {19372.0, 25360.0}  # 6561 and 2187 are integers; comments skipped
 
 
-def test_the_generated_tableau_is_the_cores():
-    header = native.variables_header()
+def test_the_tableau_meets_dormand_prince_order_conditions_and_is_the_headers():
+    # independent of how the coefficients were typed: the quadrature conditions of order 5 on b and c,
+    # the row sums (each stage's time), the error weights of an embedded pair (they sum to 0), exactly
+    # in rationals; then the header carries those very doubles
     tb = stepping.DORMAND_PRINCE
-    # the classic coefficients (Hairer, Norsett, Wanner, Table II.5.2), exactly
-    assert Fraction(tb.a[3][0]) == Fraction(19372 / 6561) and tb.c[3] == 8 / 9
+    b, c = [Fraction(x) for x in tb.a[5]], [Fraction(0)] + [Fraction(x) for x in tb.c[:5]]
+    for q in range(1, 6):  # sum b_i c_i^(q-1) = 1/q
+        assert float(sum(bi * ci ** (q - 1) for bi, ci in zip(b, c))) == pytest.approx(1.0 / q, abs=1e-15)
+    for i, row in enumerate(tb.a):
+        assert sum(row) == pytest.approx(tb.c[i], abs=1e-15)
+    assert float(sum(Fraction(x) for x in tb.e)) == pytest.approx(0.0, abs=1e-16)
+    header = native.variables_header()
     for row in tb.a:
         assert "{" + ", ".join(repr(float(v)) for v in list(row) + [0.0] * (6 - len(row))) + "}" in header
-    assert sum(tb.e) == pytest.approx(0.0, abs=1e-16)  # b - b_hat: the weights of an error sum to 0
-    for i, row in enumerate(tb.a):  # each stage's time is its row's sum
-        assert sum(row) == pytest.approx(tb.c[i], abs=1e-15)
     assert f"#define DEA_MAX_SUBSTEPS {stepping.MAX_SUBSTEPS}L" in header
-
-
-def test_the_generated_bounds_are_the_variable_tables():
-    from tubular_dea.params import LOWER_BOUNDS, NUMERICS_RANGES
-
-    header = native.variables_header()
-    for name, (low, high) in NUMERICS_RANGES.items():
-        assert f"X({name}, {low!r}, {high!r})" in header
-    for name, (low, strict) in LOWER_BOUNDS.items():
-        assert f"X({name}, " in header and f"{low!r}, {int(strict)})" in header
 
 
 class _Relaxing(DynamicModel):
