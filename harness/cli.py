@@ -219,7 +219,8 @@ def _design_args(p):
 
 
 def _design(a):
-    ensure_fmus(quiet=a.json)
+    if a.fmu in (None, "native", "python"):  # the catalog's FMUs; an FMU's path needs no build
+        ensure_fmus(quiet=a.json)
     return design.run(a.fmu, a.voltage, a.shape_model, as_json=a.json)
 
 

@@ -18,8 +18,10 @@ from harness.constants import GF  # noqa: E402,F401 -- N per gram-force, for the
 @pytest.fixture(autouse=True)
 def _build_products_need_the_fmu_mark(request, monkeypatch):
     """A test without the fmu mark may not build the surrogate's table (a minute): it fails at once
-    instead, so that ``pytest -m "not fmu"`` stays the quick unit layer and the marks stay right."""
+    instead, so that ``pytest -m "not fmu"`` stays the quick unit layer and the marks stay right. One that
+    builds the FMUs in a subprocess (a command that calls ensure_fmus) fails after it, naming the cause."""
     if request.node.get_closest_marker("fmu") is not None:
+        yield
         return
     import harness.fmus.core
     import tubular_dea_build.fmus
@@ -29,6 +31,10 @@ def _build_products_need_the_fmu_mark(request, monkeypatch):
 
     monkeypatch.setattr(tubular_dea_build.fmus, "surrogate_table", refuse)
     monkeypatch.setattr(harness.fmus.core, "surrogate_table", refuse)
+    dist = ROOT / "dist"
+    had_dist = dist.exists()
+    yield
+    assert had_dist or not dist.exists(), "this test built the FMUs into dist/: mark it pytest.mark.fmu"
 
 
 def pytest_collection_modifyitems(config, items):
