@@ -22,6 +22,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from . import viscoelastic
 from .models import ELECTRICAL_MODELS, make_spring
 from .params import Parameters
 
@@ -53,6 +54,15 @@ STATES = (
 )
 
 
+def branch_states(n: int) -> tuple:
+    """The two states of Maxwell branch n (:mod:`tubular_dea.viscoelastic`): A_n's axial and thickness
+    entries, dimensionless, 1 when unstrained, lambda^-2 and lambda^2 when relaxed at stretch lambda."""
+    return (StateSpec(f"visco_a1_{n}", "1", "1/s", f"Branch {n}'s internal variable a1 (A_{n}'s axial entry: "
+                      "1 unstrained, (x1/L)^-2 relaxed); state", 0.0, 1.0),
+            StateSpec(f"visco_a3_{n}", "1", "1/s", f"Branch {n}'s internal variable a3 (A_{n}'s thickness entry: "
+                      "1 unstrained, (x1/L)^2 relaxed); state", 0.0, 1.0))
+
+
 class DynamicModel:
     """Right-hand side, static equilibrium and linearization of eqs 29-31.
 
@@ -80,10 +90,15 @@ class DynamicModel:
         self._g = params.g
         self._inv_tau = 1.0 / params.tau
         self._ideal = electrical_model == "ideal"
-
-    #: The states in their declared order (:data:`STATES`); a model with internal states declares them
-    #: after these (integrated: the stepper's Dormand-Prince method takes them with x1 and v).
-    states = STATES
+        self._inv_L = 1.0 / params.L
+        #: the branches that are on: (n, 2 pi R H G_n, 1/tau_n)
+        self.branches = tuple((n, 2.0 * math.pi * params.R * params.H * G, 1.0 / tau) for n, G, tau in params.branches)
+        #: The states in their declared order: :data:`STATES`, then two per branch that is on
+        #: (integrated: the stepper's Dormand-Prince method takes them with x1 and v).
+        self.states = STATES + tuple(spec for n, _, _ in self.branches for spec in branch_states(n))
+        if self.branches:
+            self.branch_factor = viscoelastic.energy_factor(self.spring)
+            self.rates = viscoelastic.rates_function(self)  # generated: the stepper calls it at every stage
 
     @property
     def state_names(self) -> tuple:
@@ -99,15 +114,30 @@ class DynamicModel:
         return self.integrated_states[2:]
 
     @property
-    def internal_atol_in_L(self) -> tuple:
-        """The internal states' absolute tolerances in L: their nominal values."""
+    def internal_atol(self) -> tuple:
+        """The internal states' absolute tolerances per unit tolerance, (in L, absolute) pairs: their
+        nominal values (the stepper's atol = tolerance * (L * in_L + absolute), as the native FMUs')."""
         specs = {s.name: s for s in self.states}
-        return tuple((specs[n].nominal_in_L * self.p.L + specs[n].nominal_abs) / self.p.L
-                     for n in self.internal_states)
+        return tuple((specs[n].nominal_in_L, specs[n].nominal_abs) for n in self.internal_states)
 
     def internal_rest(self, x1: float) -> tuple:
-        """The internal states at rest at x1 (none in the elastic model)."""
-        return ()
+        """The internal states at rest at x1: each branch relaxed there, (lambda^-2, lambda^2) (none in the
+        elastic model). The tube has hung at x1 for ever; at x1 = L the branches are unstrained."""
+        lam = x1 * self._inv_L
+        return tuple(a for _ in self.branches for a in viscoelastic.relaxed(lam))
+
+    def branch_force(self, x1: float, z) -> float:
+        """The branches' axial force sum F_n, N (:mod:`tubular_dea.viscoelastic`), z = (a1, a3) per branch."""
+        if not self.branches:
+            return 0.0
+        lam = x1 * self._inv_L
+        rho, drho = self.branch_factor(lam)
+        i3 = 1.0 / (lam * lam * lam)
+        F = 0.0
+        for j, (_, coef, _) in enumerate(self.branches):
+            a1, a3 = z[2 * j], z[2 * j + 1]
+            F += coef * (rho * (lam * a1 - a3 * i3) + drho * viscoelastic.psi(lam, a1, a3))
+        return F
 
     def rates(self, F_el: float, x1: float, v: float, *internal_and_F_ext):
         """(dv/dt, d(internal)/dt ...): the integrated states' derivatives beyond dx1/dt = v.

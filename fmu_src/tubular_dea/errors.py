@@ -57,6 +57,10 @@ class ContactError(DomainError):
     limit = "contact of the disks (x1 <= 0)"
 
 
+class BranchStateError(DomainError):
+    """A viscoelastic branch's internal variable is not positive (A_n must stay positive definite)."""
+
+
 class ConvergenceError(RuntimeError):
     """The shape solver did not converge although no physical limit was detected."""
 

@@ -49,12 +49,18 @@ STRETCH_MAX = 6.0
 
 #: SI unit of each physical parameter.
 UNITS = {"R": "m", "H": "m", "L": "m", "mu": "Pa", "eps": "F/m", "m": "kg", "c": "N.s/m", "tau": "s",
-         "g": "m/s2"}
+         "g": "m/s2", "visco_G1": "Pa", "visco_tau1": "s", "visco_G2": "Pa", "visco_tau2": "s",
+         "visco_G3": "Pa", "visco_tau3": "s"}
 
-#: Lower bound of each physical parameter, (bound, strict): c and g may be 0, the others must be > 0.
+#: The viscoelastic (Maxwell) branches' parameters, (G_n, tau_n) for n = 1, 2, 3
+#: (:mod:`tubular_dea.viscoelastic`); G_n = 0, the default, switches branch n off.
+BRANCHES = (("visco_G1", "visco_tau1"), ("visco_G2", "visco_tau2"), ("visco_G3", "visco_tau3"))
+
+#: Lower bound of each physical parameter, (bound, strict): c, g and the branches' moduli may be 0, the
+#: others (the relaxation times too) must be > 0.
 #: The FMUs' variable table carries them as ``min`` (tubular_dea_fmu.variables), the native FMUs' check
 #: is generated from it.
-LOWER_BOUNDS = {n: (0.0, n not in ("c", "g")) for n in UNITS}
+LOWER_BOUNDS = {n: (0.0, n not in ("c", "g", *(G for G, _ in BRANCHES))) for n in UNITS}
 
 #: Ranges of the numerical parameters: the stepper's relative tolerance (below 1e-14 the error estimate
 #: is rounding; above 1e-2 the sub-steps say nothing) and the exact shape solver's (its Chebyshev tail
@@ -116,6 +122,11 @@ class Parameters:
         RC time constant of the electrical circuit, s (eq 31).
     g : float
         Gravitational acceleration, m/s^2 (may be 0, not negative).
+    visco_G1, visco_G2, visco_G3 : float
+        Moduli of the viscoelastic Maxwell branches, Pa (>= 0; 0, the default, switches the branch
+        off). ``mu`` is then the equilibrium (long-term) modulus (:mod:`tubular_dea.viscoelastic`).
+    visco_tau1, visco_tau2, visco_tau3 : float
+        Their relaxation times, s (> 0); the defaults are Wang et al.'s for VHB 4910.
     """
 
     R: float = 8.2e-3
@@ -127,6 +138,12 @@ class Parameters:
     c: float = 12.4962 * 20.04e-3
     tau: float = 1.0 / 3.5038
     g: float = G0
+    visco_G1: float = 0.0
+    visco_tau1: float = 0.6074
+    visco_G2: float = 0.0
+    visco_tau2: float = 6.56
+    visco_G3: float = 0.0
+    visco_tau3: float = 61.25
 
     def __post_init__(self):
         for f in fields(self):
@@ -160,6 +177,17 @@ class Parameters:
     def weight(self) -> float:
         """m g, N: the load's weight."""
         return self.m * self.g
+
+    @property
+    def branches(self) -> tuple:
+        """((n, G_n, tau_n), ...) of the branches that are on (G_n > 0), n from 1."""
+        return tuple((n + 1, getattr(self, G), getattr(self, t)) for n, (G, t) in enumerate(BRANCHES)
+                     if getattr(self, G) > 0.0)
+
+    @property
+    def short_time_modulus(self) -> float:
+        """mu + sum of G_n, Pa: the unrelaxed modulus (every branch strained as the equilibrium network)."""
+        return self.mu + sum(G for _, G, _ in self.branches)
 
     def e(self, phi: float) -> float:
         """Phi*^2 = eps Phi^2 / (mu H^2), the dimensionless electrostatic loading."""

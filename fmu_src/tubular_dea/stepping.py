@@ -273,7 +273,10 @@ def integrator_source(n: int) -> str:
          "    inv_tau = 1.0 / p.tau",
          "    atol0 = rtol * p.L",
          "    atol1 = rtol * p.L * VELOCITY_SCALE"]
-    L += [f"    atol{j} = rtol * p.L * model.internal_atol_in_L[{j - 2}]" for j in range(2, n)]
+    for j in range(2, n):  # the native stepper's operations: rtol * L * in_L, then + rtol * abs where abs != 0
+        L += [f"    atol{j} = rtol * p.L * model.internal_atol[{j - 2}][0]",
+              f"    if model.internal_atol[{j - 2}][1] != 0.0:",
+              f"        atol{j} += rtol * model.internal_atol[{j - 2}][1]"]
     L += ["    s = 0.0",
           "    hs = substep if substep is not None else min(h, FIRST_SUBSTEP)  # the loop cuts it to h",
           "    if fsal is not None and fsal[0] == y and fsal[1] == phi_start and fsal[2] == F_ext:",

@@ -1,18 +1,20 @@
-"""Maxwell branches of a viscoelastic membrane on the cylinder kinematics (groundwork of issue 26).
+"""Maxwell branches of a viscoelastic membrane (issue 26): the law, its lumping onto every shape model.
 
 The elastic model (eqs 17-31) has one modulus and a fictitious damper; VHB relaxes over seconds to
 minutes, and the paper's own experiments need two moduli (13.2 kPa quasi-static, Table 1; 76.5 kPa
 dynamic, Table 3: ``docs/paper-notes.md``). The law here is that of Wang, Decker, Henann and Chester,
 "Modeling of dielectric viscoelastomers with application to electromechanical instabilities",
-J. Mech. Phys. Solids 95 (2016): an equilibrium network in parallel with Maxwell branches n, each
-with an internal tensor A_n (the identity when unstrained),
+J. Mech. Phys. Solids 95 (2016): an equilibrium network (here the neo-Hookean membrane of eq 17 with
+mu = G_eq) in parallel with Maxwell branches n, each with an internal tensor A_n (the identity when
+unstrained),
 
     dA_n/dt = (C^-1 - A_n) / tau_n,        sigma_n = G_n (F A_n F^T - tr(A_n C)/3 I) - p I,
 
-C = F^T F. This module has the branch law on the uniform cylinder's kinematics and its closed
-forms; it is not yet a state of the FMUs (issue 26 wires it in).
+C = F^T F. The parameters are ``visco_G1..3`` and ``visco_tau1..3`` (:data:`tubular_dea.params.BRANCHES`);
+G_n = 0 switches branch n off: it has no states and the model is the elastic one, operation for
+operation.
 
-Derivation (cylinder: axial stretch lambda = x1/L, hoop 1, thickness 1/lambda by incompressibility):
+Cylinder kinematics (axial stretch lambda = x1/L, hoop 1, thickness 1/lambda by incompressibility):
 
 * F = diag(lambda, 1, 1/lambda), C^-1 = diag(lambda^-2, 1, lambda^2). The evolution keeps A_n
   diagonal, A_n = diag(a1, a2, a3), and from rest a2 = 1 for ever:
@@ -23,15 +25,53 @@ Derivation (cylinder: axial stretch lambda = x1/L, hoop 1, thickness 1/lambda by
   the pressure, so sigma_11 = G_n (lambda^2 a1 - a3 lambda^-2); the axial force is sigma_11 on the
   current wall section 2 pi R H / lambda:
 
-      F_n = 2 pi R H G_n (lambda a1 - a3 lambda^-3).
+      F_n = 2 pi R H G_n (lambda a1 - a3 lambda^-3)  =  2 pi R H G_n d(psi)/d(lambda),
 
+  with the branch's free energy per unit volume and G_n (the form of Wang et al.'s, with A_n for
+  the inverse viscous stretch) psi(lambda, a) = (lambda^2 a1 + a3 lambda^-2 - ln(a1 a3) - 2)/2.
 * Limits: unstrained (a1 = a3 = 1) it is 2 pi R H G_n (lambda - lambda^-3), eq 34's neo-Hookean
-  cylinder at 0 V with mu = G_n; relaxed (a1 = lambda^-2, a3 = lambda^2) it is 0. At a held stretch
-  the law is linear: a(t) = a_inf + (a(0) - a_inf) exp(-t/tau_n), so F_n(t) = F_n(0) exp(-t/tau_n)
-  (:func:`relax_held`: also the exact update of a step over which the stretch is held, stable for a
-  tau_n however small against the step, as the RC circuit's).
+  cylinder at 0 V with mu = G_n; relaxed (a1 = lambda^-2, a3 = lambda^2) psi = 0 and F_n = 0. At a
+  held stretch the law is linear: a(t) = a_inf + (a(0) - a_inf) exp(-t/tau_n), so
+  F_n(t) = F_n(0) exp(-t/tau_n) (:func:`relax_held`).
+* Passivity: d(psi)/d(a1) a1' = -(a1 lambda^2 - 1)^2 / (2 tau a1 lambda^2) <= 0, and the same for
+  a3: at a held stretch the branch's energy only decreases.
 * Creep under a held load is set by retardation times, not by the relaxation times: for one branch
   at small strain (a standard linear solid) tau_n (G_eq + G_n) / G_eq (:func:`retardation_time`).
+
+The lumping onto the full shape (surrogate, exact) and the free uniaxial state. The branches'
+internal tensors are really fields along the meridian; here each branch keeps the one (a1, a3) of
+the cylinder kinematics of the end-to-end stretch lambda = x1/L, and its energy is scaled by the
+shape model's own 0-V energy against the cylinder's:
+
+    Psi_n = 2 pi R H L G_n rho(lambda) psi(lambda, a),   rho = W_s(lambda) / w_c(lambda),
+
+W_s(lambda) = integral from 1 to lambda of t_s(l, 0) dl, t_s = F_el/(2 pi R H mu) the shape model's
+dimensionless force at 0 V (it depends on lambda and L/R only), and w_c = (lambda - 1/lambda)^2/2 the
+cylinder's (w_c' = lambda - lambda^-3). The branch's force is Psi_n's gradient:
+
+    F_n = 2 pi R H G_n [rho(lambda) (lambda a1 - a3 lambda^-3) + rho'(lambda) psi(lambda, a)].
+
+What is exact, for every shape model:
+
+* the cylinder: rho = 1, Wang et al.'s law itself;
+* fully relaxed (a = C^-1's entries): psi = 0 and d(psi)/d(lambda) = 0, so F_n = 0: the elastic
+  model with mu = G_eq, the full shape's equilibrium included;
+* unrelaxed at 0 V (a1 = a3 = 1): psi = w_c, so F_n = 2 pi R H G_n (rho w_c)' = 2 pi R H G_n t_s:
+  at 0 V the neo-Hookean shape's force is proportional to mu, and the total is the elastic model's
+  with mu = G_eq + sum G_n;
+* passivity: rho > 0, so Psi_n decreases at a held stretch as psi does; with c = 0 the energy
+  (kinetic, gravity, elastic and the branches' Psi_n) only decreases.
+
+What is lumped: under voltage the shape of a tube whose stiffness is G_eq + sum G_n differs from
+that of G_eq (the electrostatic part acts on a stiffer shape), and the true branches' fields would
+follow it; here the branch force is that of the 0-V shape factor added to the elastic model's force
+at the voltage. For the cylinder the electrostatic force does not depend on mu, so nothing is lost;
+for the full shape the difference is measured in ``tests/test_viscoelastic.py`` (unrelaxed at the
+operating voltage against the full shape at G_eq + sum G_n). The free uniaxial state's rho is a
+closed form (W_u = lambda^2/2 + 1/lambda - 3/2: rho = lambda (lambda + 2)/(lambda + 1)^2).
+
+A membrane carries no compression: the disk sees max(0, F_el + sum F_n) (a branch may push while the
+network still pulls, after the tube was relaxed long and then shortened).
 
 The preset :data:`VHB_4910` is Wang et al.'s fit (also used, labelled VHB 4910, in the FEniCS
 examples of Stewart and Anand's coupled-theories course, example 08, with relative permittivity
@@ -44,6 +84,8 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+
+from .params import BRANCHES, Parameters
 
 
 @dataclass(frozen=True)
@@ -91,3 +133,176 @@ def relax_held(lam: float, a1: float, a3: float, tau: float, t: float) -> tuple:
 def retardation_time(G_eq: float, G: float, tau: float) -> float:
     """The creep time constant of one branch at small strain, s: tau (G_eq + G) / G_eq."""
     return tau * (G_eq + G) / G_eq
+
+
+def psi(lam: float, a1: float, a3: float) -> float:
+    """The branch's free energy per unit volume and G_n (dimensionless): 0 when relaxed, w_c unstrained."""
+    return 0.5 * (lam * lam * a1 + a3 / (lam * lam) - math.log(a1 * a3) - 2.0)
+
+
+def uniaxial_rho(lam: float) -> tuple:
+    """(rho, rho') of the free uniaxial state: W_u/w_c = lambda (lambda + 2)/(lambda + 1)^2, 2/(lambda + 1)^3.
+
+    W_u = integral from 1 to lambda of (l - l^-2) dl (the free uniaxial force at 0 V); below lambda = 1
+    (a shortened, slack tube) the factor keeps its value at 1 (3/4) and slope 0.
+    """
+    if lam < 1.0:
+        return 0.75, 0.0
+    s = 1.0 / (lam + 1.0)
+    return lam * (lam + 2.0) * s * s, 2.0 * s * s * s
+
+
+def with_material(params: Parameters, material: ViscoMaterial) -> Parameters:
+    """``params`` with a material's equilibrium modulus as mu and its branches (the geometry, mass,
+    permittivity, damping and circuit kept): e.g. ``with_material(TABLE1, VHB_4910)``."""
+    if len(material.branches) > len(BRANCHES):
+        raise ValueError(f"the model has {len(BRANCHES)} branches, the material {len(material.branches)}")
+    values = {"mu": material.G_eq}
+    for (G_name, tau_name), (G, tau) in zip(BRANCHES, material.branches):
+        values[G_name], values[tau_name] = G, tau
+    for G_name, _ in BRANCHES[len(material.branches):]:
+        values[G_name] = 0.0
+    return params.with_(**values)
+
+
+#: Materials by name (scenes' ``plant.material``, ``harness design --material``).
+MATERIALS = {"vhb4910": VHB_4910}
+
+
+def material(name: str) -> ViscoMaterial:
+    try:
+        return MATERIALS[name.lower().replace("-", "").replace("_", "").replace(" ", "")]
+    except KeyError:
+        raise ValueError(f"unknown material {name!r}; choose one of {sorted(MATERIALS)}") from None
+
+
+# -- the shape models' energy factor rho(lambda) = W_s / w_c ---------------------------------------------
+#: The stretch up to which a tabulated energy factor is built from the spring's own 0-V force (the exact
+#: shape's); above it the branches have no lumping here (a DomainError, as outside the spring's domain).
+RHO_LAM_MAX = 3.0
+RHO_NODES = 40  # Chebyshev points of t_s(lambda, 0) on [1, RHO_LAM_MAX] (measured: 1e-10 against direct solves)
+RHO_S_MIN = 0.01  # s = sqrt(lambda - 1) of the lowest point solved (strain 1e-4; g is continued below)
+RHO_SAMPLES = 400  # where the cubic that the hot path evaluates is fitted to the Chebyshev series
+
+
+class TabulatedRho:
+    """(rho, rho') of a shape model from its own 0-V force: rho = W_s/w_c (module docstring).
+
+    The full shape's force at 0 V is not analytic at lambda = 1: near the undeformed tube the disks'
+    boundary layers make t_s = 3 (lambda - 1)(1 + alpha sqrt(lambda - 1) + ...) (measured: t_s/t_c
+    0.75016, 0.75052, 0.7519 at strains 1e-5, 1e-4, 1e-3), so a polynomial in lambda converges
+    slowly there. In s = sqrt(lambda - 1) it is smooth: g(s) = t_s/s^2 is interpolated on Chebyshev
+    points of [0.01, sqrt(lam_max - 1)] (nearer the undeformed tube the solver needs too many points;
+    the interpolant continues g over the last 0.7 % of the interval), and
+
+        W_s = 2 s^4 Q(s),  Q(s) = integral from 0 to 1 of g(s u) u^3 du,
+        w_c = s^4 (s^2 + 2)^2 / (2 (1 + s^2)^2),   so   rho = 4 Q (1 + s^2)^2 / (s^2 + 2)^2,
+
+    sampled and fitted with a not-a-knot cubic in s for the hot path; rho' = (d rho/ds)/(2 s). rho
+    has a term linear in s, so rho' grows like 1/sqrt(lambda - 1) near the undeformed tube (the
+    branch force rho' psi stays finite: psi vanishes there unless the branch was relaxed elsewhere).
+    """
+
+    def __init__(self, t0, lam_max=RHO_LAM_MAX, n=RHO_NODES, samples=RHO_SAMPLES):
+        import numpy as np
+        from numpy.polynomial import chebyshev as C
+        from scipy.interpolate import CubicSpline
+
+        self.lam_max = lam_max
+        s_max = math.sqrt(lam_max - 1.0)
+        mid, half = 0.5 * (s_max + RHO_S_MIN), 0.5 * (s_max - RHO_S_MIN)
+        xk = np.cos(np.pi * (np.arange(n) + 0.5) / n)  # Gauss points in s from RHO_S_MIN
+        sk = mid + half * xk
+        g = np.array([t0(1.0 + sq * sq) / (sq * sq) for sq in sk])
+        coef = C.chebfit(xk, g, n - 1)
+        u, w = np.polynomial.legendre.leggauss(n)
+        u, w = 0.5 * (u + 1.0), 0.5 * w
+        ss = 0.5 * s_max * (1.0 - np.cos(np.pi * np.arange(samples) / (samples - 1)))  # Lobatto points in s
+        Q = (C.chebval((ss[:, None] * u[None, :] - mid) / half, coef) * u ** 3 * w).sum(axis=1)
+        q = 1.0 + ss * ss
+        rho = 4.0 * Q * q * q / ((q + 1.0) ** 2)
+        spline = CubicSpline(ss, rho)
+        self.x = ss.tolist()
+        self.c = np.asarray(spline.c.T).tolist()
+        self.n = samples - 2
+        self.rho1 = float(rho[0])
+
+    def __call__(self, lam):
+        from bisect import bisect_right
+
+        if lam <= 1.0:
+            return self.rho1, 0.0  # a shortened (slack) tube: the factor's value at 1, no slope
+        if lam > self.lam_max:
+            from .errors import DomainError
+            raise DomainError(f"stretch {lam:.6g} is above {self.lam_max:g}, where the branches' lumping onto "
+                              "the full shape is tabulated")
+        s = math.sqrt(lam - 1.0)
+        i = min(bisect_right(self.x, s) - 1, self.n)
+        d = s - self.x[i]
+        c0, c1, c2, c3 = self.c[i]
+        return ((c0 * d + c1) * d + c2) * d + c3, ((3.0 * c0 * d + 2.0 * c1) * d + c2) / (2.0 * s)
+
+
+def cylinder_rho(lam: float) -> tuple:
+    """(rho, rho') of the cylinder: (1, 0), Wang et al.'s law itself."""
+    return 1.0, 0.0
+
+
+def energy_factor(spring):
+    """The function lambda -> (rho, rho') of a spring (module docstring): closed forms for the cylinder
+    and the free uniaxial state, the spring's own (``branch_factor``) where it has one, else tabulated
+    from its 0-V force (:class:`TabulatedRho`)."""
+    name = getattr(spring, "name", None)
+    if name == "cylinder":
+        return cylinder_rho
+    if name == "uniaxial":
+        return uniaxial_rho
+    own = getattr(spring, "branch_factor", None)
+    if own is not None:
+        return own
+    fs, L = spring.p.force_scale, spring.p.L
+    return TabulatedRho(lambda lam: spring.force(lam * L, 0.0) / fs)
+
+
+def rates_source(n_branches: int, cylinder: bool) -> str:
+    """Python source of the rates of x1, v's acceleration and n_branches branches (DynamicModel.rates):
+    unrolled, plain floats, the constants bound at definition (the stepper calls it at every stage)."""
+    J = range(1, n_branches + 1)
+    zs = ", ".join(f"a1_{j}, a3_{j}" for j in J)
+    L = [f"def rates(F_el, x1, v, {zs}, F_ext):",
+         "    lam = x1 * inv_L",
+         "    l2 = lam * lam",
+         "    il2 = 1.0 / l2",
+         "    i3 = il2 / lam"]
+    L.append(f"    if not ({' and '.join(f'a1_{j} > 0.0 and a3_{j} > 0.0' for j in J)}):")
+    L.append(f"        _refuse(({zs},))")
+    if cylinder:
+        terms = [f"coef{j} * (lam * a1_{j} - a3_{j} * i3)" for j in J]
+    else:
+        L.append("    rho, drho = factor(lam)")
+        terms = [f"coef{j} * (rho * (lam * a1_{j} - a3_{j} * i3) + drho * 0.5 * (l2 * a1_{j} + a3_{j} * il2 "
+                 f"- log(a1_{j} * a3_{j}) - 2.0))" for j in J]
+    L.append(f"    F = F_el + {' + '.join(terms)}")
+    rates = ", ".join(f"(il2 - a1_{j}) * inv_tau{j}, (l2 - a3_{j}) * inv_tau{j}" for j in J)
+    L.append(f"    return g + (F_ext - (F if F > 0.0 else 0.0) - c * v) * inv_m, {rates}")
+    return "\n".join(L) + "\n"
+
+
+def rates_function(model):
+    """The generated rates of a DynamicModel with branches (its ``rates``: dv/dt, then da1/dt, da3/dt of
+    each branch that is on); a branch state that is not positive raises BranchStateError."""
+    from .errors import BranchStateError
+
+    def refuse(z):
+        bad = [(n, z[2 * j], z[2 * j + 1]) for j, (n, _, _) in enumerate(model.branches)
+               if not (z[2 * j] > 0.0 and z[2 * j + 1] > 0.0)]
+        raise BranchStateError("; ".join(f"branch {n}: a1 = {a1!r}, a3 = {a3!r}" for n, a1, a3 in bad)
+                               + ": A_n must stay positive definite")
+
+    ns = {"inv_L": 1.0 / model.p.L, "g": model.p.g, "c": model.p.c, "inv_m": 1.0 / model.p.m,
+          "log": math.log, "factor": model.branch_factor, "_refuse": refuse}
+    for j, (_, coef, inv_tau) in enumerate(model.branches, start=1):
+        ns[f"coef{j}"], ns[f"inv_tau{j}"] = coef, inv_tau
+    src = rates_source(len(model.branches), model.branch_factor is cylinder_rho)
+    exec(compile(src, f"<tubular_dea.viscoelastic rates of {len(model.branches)} branches>", "exec"), ns)
+    return ns["rates"]

@@ -18,6 +18,7 @@ from tubular_dea.params import NUMERICS_RANGES, STRETCH_MAX, unit_hints
 from tubular_dea.stepping import PlantState
 from tubular_dea.surrogate_table import A_RANGE
 from tubular_dea.threads import OneBlasThread
+from tubular_dea.viscoelastic import relaxed
 
 from .variables import (COMPUTED, P, PARAMETERS, PHYSICAL, STATES, SURROGATE_TABLE, VARIABLES, X1_MAX_IN_L)
 
@@ -56,7 +57,10 @@ class TubularDEAModel:
         for v in VARIABLES:
             if v.start is not None and v.name not in STATES:
                 setattr(self, v.name, v.start)
-        self._pending = {n: P.L if n == "x1" else 0.0 for n in STATES}  # states before initialization
+        # states before initialization: the undeformed tube at rest, its branches unstrained (A_n = I)
+        self._pending = {n: P.L if n == "x1" else (1.0 if n.startswith("visco_") else 0.0) for n in STATES}
+        self._held = {}  # the states of the branches that are off (visco_G = 0): kept, derivative 0
+        self._index = {}  # the plant's states by name (x1, v, phi and the branches that are on)
         self.time = 0.0
         self.plant: Plant | None = None
         self._rmin = (None, None)  # (key, r_min)
@@ -107,7 +111,14 @@ class TubularDEAModel:
         if not 0.0 < x1 <= X1_MAX_IN_L * self.L:
             return (f"x1 = {x1!r} m is outside (0, {X1_MAX_IN_L:g} L]: the disk would be at or above the top "
                     f"disk, or the tube no tube; refused, state kept")
-        self.plant.states = values
+        bad = [f"{n} = {x!r}" for n, x in zip(STATES, values) if n.startswith("visco_") and not x > 0.0]
+        if bad:
+            return (f"{', '.join(bad)}: a branch's internal variables must be > 0 (A_n positive definite); "
+                    "refused, state kept")
+        named = dict(zip(STATES, values))
+        self.plant.states = [named[n] for n in self._index]
+        for n in self._held:
+            self._held[n] = named[n]
         return None
 
     # -- initialization -------------------------------------------------------
@@ -190,6 +201,9 @@ class TubularDEAModel:
         if hints:  # accepted, but a value looks like another unit: said at once, not only at the first refusal
             self.warnings.append(f"parameters accepted, but{hints[1:]}")
         self.plant = Plant(dyn, x1, v, phi, tolerance=self.cs_tolerance)
+        self._index = {n: i for i, n in enumerate(dyn.state_names)}
+        rest = dict(zip(STATES[3:], [a for _ in range(len(STATES[3:]) // 2) for a in relaxed(x1 / params.L)]))
+        self._held = {n: rest[n] for n in STATES if n not in self._index}  # relaxed where they are, for ever
         solves_shapes = self.shape_model == "exact" or (self.shape_model == "surrogate" and not dyn.spring.covered)
         self._blas = OneBlasThread() if solves_shapes else None  # None: no BLAS on the hot path
 
@@ -236,6 +250,15 @@ class TubularDEAModel:
             return 0.0
 
     @property
+    def F_visc(self):
+        if self.plant is None or not self.plant.model.branches:
+            return 0.0
+        try:
+            return self.plant.model.branch_force(self.x1, self.plant.y[2:])
+        except DomainError:
+            return math.nan
+
+    @property
     def n_shape_solves(self):
         return int(self.plant.model.spring.n_solves) if self.plant is not None else 0
 
@@ -274,9 +297,14 @@ class TubularDEAModel:
             return [0.0] * len(STATES)
         try:
             if self._blas is None:
-                return list(plant.derivatives(self.u, self.F_ext))
-            with self._blas:
-                return list(plant.derivatives(self.u, self.F_ext))
+                der = plant.derivatives(self.u, self.F_ext)
+            else:
+                with self._blas:
+                    der = plant.derivatives(self.u, self.F_ext)
+            if self._held:  # the branches that are off keep their states
+                der = dict(zip(self._index, der))
+                return [der.get(n, 0.0) for n in STATES]
+            return list(der)
         except DomainError as exc:
             self.domain_message = (f"t = {self.time:.6g} s: x1 = {self.x1!r} m, phi = {self._phi_eff()!r} V "
                                    f"is outside the model's domain ({exc}): no derivatives there")
@@ -329,17 +357,20 @@ class TubularDEAModel:
         """The FMU state as lists, floats and strings only: the wrappers serialize it as JSON (the exact shape
         model's warm start included), and the same plain form is restored in this process or another."""
         plant = self.plant.snapshot().to_plain() if self.plant is not None else None
-        return [self.time, self.u, self.F_ext, plant, dict(self._pending), self.phase]
+        return [self.time, self.u, self.F_ext, plant, dict(self._pending), self.phase, dict(self._held)]
 
     def set_state(self, state):
         """Restore a state of get_state; returns the refusal (nothing changed) or None."""
-        if not isinstance(state, (list, tuple)) or len(state) != 6:
+        if not isinstance(state, (list, tuple)) or len(state) != 7:
             return "setFMUstate: not a state of this FMU: refused"
         if state[5] != self.phase:
             return (f"setFMUstate: the state was taken in another phase ({state[5]}) than the instance's "
                     f"({self.phase}): refused")
-        self.time, self.u, self.F_ext, plant, pending, _ = state
+        self.time, self.u, self.F_ext, plant, pending, _, held = state
+        if set(held) != set(self._held):
+            return "setFMUstate: the state was taken with other viscoelastic branches on: refused"
         self._pending = dict(pending)
+        self._held = dict(held)
         if plant is not None and self.plant is not None:
             self.plant.restore(PlantState.from_plain(plant, CollocationState.from_plain))
         self._rmin = (None, None)
@@ -355,7 +386,10 @@ def _state(index, name):
         plant = self.plant
         if plant is None:
             return self._pending[name]
-        return getattr(plant, name) if direct else plant.states[index]
+        if direct:
+            return getattr(plant, name)
+        i = self._index.get(name)
+        return self._held[name] if i is None else plant.states[i]
 
     def set_(self, value):
         plant = self.plant
@@ -363,9 +397,11 @@ def _state(index, name):
             self._pending[name] = value
         elif direct:
             setattr(plant, name, value)
+        elif name in self._held:
+            self._held[name] = value
         else:
             states = list(plant.states)
-            states[index] = value
+            states[self._index[name]] = value
             plant.states = states
 
     return property(get, set_, doc=f"State {name}: the plant's once initialized")

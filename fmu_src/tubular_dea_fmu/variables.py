@@ -12,8 +12,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from tubular_dea import SHAPE_MODELS, __version__
-from tubular_dea.dynamics import STATES as STATE_SPECS
-from tubular_dea.params import LOWER_BOUNDS, NUMERICS_RANGES, TABLE3
+from tubular_dea.dynamics import STATES as BASE_STATES
+from tubular_dea.dynamics import branch_states
+from tubular_dea.params import BRANCHES, LOWER_BOUNDS, NUMERICS_RANGES, TABLE3
 from tubular_dea.params import UNITS as PARAMETER_UNITS
 
 UNITS = {
@@ -27,6 +28,7 @@ UNITS = {
     "N.s/m": dict(kg=1, s=-1),
     "V": dict(kg=1, m=2, s=-3, A=-1),
     "V/s": dict(kg=1, m=2, s=-4, A=-1),
+    "1/s": dict(s=-1),
     "Pa": dict(kg=1, m=-1, s=-2),
     "F/m": dict(kg=-1, m=-3, s=4, A=2),
     "1": dict(),
@@ -49,6 +51,12 @@ class Var:
     min: float | None = None  # the modelDescription's min; min_strict: the value itself is refused too
     max: float | None = None
     min_strict: bool = False
+
+
+#: The FMUs' continuous states: the core's (x1, v, phi) and two per viscoelastic branch, all three
+#: declared (the number of states is fixed by the modelDescription); a branch that is off (visco_G = 0)
+#: keeps its states where initialization put them (derivative 0).
+STATE_SPECS = BASE_STATES + tuple(spec for n in range(1, len(BRANCHES) + 1) for spec in branch_states(n))
 
 
 def _state_vars():
@@ -84,7 +92,11 @@ VARIABLES = (
     # outputs: the continuous states (declared in the core), then what is computed from them
     *_state_vars(),
     Var("F_el", "real", "output", "continuous", None, "N",
-        "Axial force of the membrane on the bottom disk, upward (0 when the membrane is slack)"),
+        "Axial force of the membrane's equilibrium network (with the voltage) on the bottom disk, upward (0 when "
+        "slack); the disk sees max(0, F_el + F_visc)"),
+    Var("F_visc", "real", "output", "continuous", None, "N",
+        "Axial force of the viscoelastic branches on the bottom disk, upward (0 when every visco_G is 0 or the "
+        "branches are relaxed; negative when they push, after a long hold at a larger stretch)"),
     Var("stretch", "real", "output", "continuous", None, "1", "End-to-end stretch x1/L"),
     Var("r_min", "real", "output", "continuous", None, "m",
         "Smallest radius of the tube (R for the cylinder model); computed only when read"),
@@ -94,12 +106,16 @@ VARIABLES = (
     _physical("R", "Undeformed tube radius (and the disks' radius)"),
     _physical("H", "Undeformed membrane thickness"),
     _physical("L", "Undeformed membrane length between the disks"),
-    _physical("mu", "Shear modulus (neo-Hookean, eq 17)"),
+    _physical("mu", "Shear modulus (neo-Hookean, eq 17): with viscoelastic branches the equilibrium (long-term) "
+              "modulus"),
     _physical("eps", "Permittivity of the membrane"),
     _physical("m", "Moving mass: the load on the bottom disk"),
     _physical("c", "Lumped viscous damping of the disk (eq 30)"),
     _physical("tau", "RC time constant of the circuit (eq 31)"),
     _physical("g", "Gravitational acceleration"),
+    *(v for n, (G, tau) in enumerate(BRANCHES, start=1) for v in (
+        _physical(G, f"Modulus of viscoelastic (Maxwell) branch {n}, Wang et al. 2016; 0 switches it off"),
+        _physical(tau, f"Relaxation time of viscoelastic branch {n}"))),
     # structural parameters
     Var("shape_model", "string", "parameter", "fixed", "surrogate", None,
         "Membrane spring: " + ", ".join(SHAPE_MODELS) + " (cylinder: eq 34, the paper's linearization; uniaxial: "
@@ -119,20 +135,23 @@ VARIABLES = (
     *_derivative_vars(),
 )
 
-PHYSICAL = ("R", "H", "L", "mu", "eps", "m", "c", "tau", "g")
+PHYSICAL = ("R", "H", "L", "mu", "eps", "m", "c", "tau", "g", *(n for b in BRANCHES for n in b))
 
 #: Direct dependencies of each output and derivative on the states and inputs (ModelStructure).
 #: electrical_model is a structural parameter: with ``ideal`` phi follows u, so phi, F_el and r_min
 #: list u too (conservative for ``rc``); x1, v and stretch never depend on an input directly, so a
 #: host sees no algebraic loop when it feeds x1 back to u.
+_BRANCH_STATES = tuple(s.name for s in STATE_SPECS[len(BASE_STATES):])
 DEPENDENCIES = {
     "x1": ("x1",), "v": ("v",), "phi": ("phi", "u"), "F_el": ("x1", "phi", "u"), "stretch": ("x1",),
-    "r_min": ("x1", "phi", "u"), "n_shape_solves": (),
-    "der_x1": ("v",), "der_v": ("x1", "v", "phi", "u", "F_ext"), "der_phi": ("phi", "u"),
+    "r_min": ("x1", "phi", "u"), "n_shape_solves": (), "F_visc": ("x1", *_BRANCH_STATES),
+    "der_x1": ("v",), "der_v": ("x1", "v", "phi", "u", "F_ext", *_BRANCH_STATES), "der_phi": ("phi", "u"),
+    **{b: (b,) for b in _BRANCH_STATES},
+    **{f"der_{b}": ("x1", b) for b in _BRANCH_STATES},
 }
 INPUTS = tuple(v.name for v in VARIABLES if v.causality == "input")
 STATES = tuple(s.name for s in STATE_SPECS)
-COMPUTED = ("phi_out", "F_el", "stretch", "r_min", "n_shape_solves")  # outputs computed when read
+COMPUTED = ("phi_out", "F_el", "F_visc", "stretch", "r_min", "n_shape_solves")  # outputs computed when read
 PARAMETERS = tuple(v.name for v in VARIABLES if v.causality == "parameter")
 #: The largest x1 a model-exchange importer may set, in lengths L: beyond it the tube is no tube.
 X1_MAX_IN_L = 100.0
