@@ -29,7 +29,7 @@ from tubular_dea import TABLE1, Parameters
 from tubular_dea.springs import FD_PHI_FLOOR, FD_STEP
 from tubular_dea_build.fmus import surrogate_table
 from tubular_dea_fmu.instance import StepRejected, TubularDEAModel
-from tubular_dea_fmu.variables import PHYSICAL, SURROGATE_TABLE, VARIABLES
+from tubular_dea_fmu.variables import PHYSICAL, STATES, SURROGATE_TABLE, VARIABLES
 
 pytestmark = pytest.mark.fmu
 
@@ -44,6 +44,14 @@ CASES = {
     "surrogate_table1": ({"shape_model": "surrogate", **T1}, 0.0),
     "cylinder_free_start": ({"shape_model": "cylinder", "init_equilibrium": False, "x1_0": 0.085, "v_0": 0.01,
                              "phi_0": 500.0}, 1500.0),
+    # viscoelastic branches (issue 26), moduli and times unlike the VHB preset's; the uniaxial case leaves
+    # branch 2 off (its states held), the free start begins with the branches unstrained at x1_0 = L
+    "cylinder_visco": ({"shape_model": "cylinder", "mu": 20e3, "visco_G1": 31e3, "visco_tau1": 0.15,
+                        "visco_G2": 17e3, "visco_tau2": 2.3, "visco_G3": 9e3, "visco_tau3": 40.0}, 2000.0),
+    "uniaxial_visco": ({"shape_model": "uniaxial", "mu": 60e3, "visco_G1": 40e3, "visco_tau1": 0.08,
+                        "visco_G3": 12e3, "visco_tau3": 5.0}, 1000.0),
+    "cylinder_visco_free_start": ({"shape_model": "cylinder", "mu": 20e3, "visco_G1": 31e3, "visco_tau1": 0.3,
+                                   "init_equilibrium": False, "x1_0": 0.08}, 0.0),
 }
 #: name -> parameters both implementations refuse at initialization (with a message)
 REFUSALS = {
@@ -54,6 +62,9 @@ REFUSALS = {
     "thick_wall": {"H": 0.3 * 8.2e-3}, "stretch_beyond_lock": {"init_equilibrium": False, "x1_0": 7 * 0.08},
     "x1_0_nonpositive": {"init_equilibrium": False, "x1_0": 0.0},
     "no_equilibrium": {"shape_model": "cylinder", "u": 1.01 * Parameters().voltage_scale},
+    "negative_visco_G": {"visco_G2": -1.0}, "nan_visco_G": {"visco_G1": float("nan")},
+    "inf_visco_G": {"visco_G3": float("inf")}, "zero_visco_tau": {"visco_G1": 1e4, "visco_tau1": 0.0},
+    "negative_visco_tau": {"visco_tau2": -1.0}, "inf_visco_tau": {"visco_tau3": float("inf")},
 }
 KINDS = {v.name: v.kind for v in VARIABLES}
 TOL = 1e-12
@@ -114,7 +125,7 @@ def python(params, u, resources):
 
 
 def _py_outputs(m, names):
-    der = dict(zip(("der_x1", "der_v", "der_phi"), m.derivatives()))
+    der = dict(zip([f"der_{n}" for n in STATES], m.derivatives()))
     return [der[n] if n in der else m.phi_out if n == "phi" else getattr(m, n) for n in names]
 
 
@@ -129,7 +140,7 @@ def test_outputs_and_steps_agree(case, native, resources):
     assert err is None
     c = Native(native, params, u)
     try:
-        names = ["x1", "v", "phi", "F_el", "stretch", "der_x1", "der_v", "der_phi"]
+        names = ["x1", "v", "phi", "F_el", "F_visc", "stretch", *STATES[3:], *(f"der_{n}" for n in STATES)]
         if params["shape_model"] in ("cylinder", "uniaxial"):  # the native FMU has r_min for these
             names.append("r_min")
         np.testing.assert_allclose(c.get(*names), _py_outputs(py, names), rtol=TOL, atol=TOL)
@@ -140,11 +151,12 @@ def test_outputs_and_steps_agree(case, native, resources):
             py.u, py.F_ext = uk, F
             c.f.doStep(k * 1e-3, 1e-3)
             py.step(k * 1e-3, 1e-3)
-            xs.append((c.get("x1", "v", "phi"), (py.x1, py.v, py.phi_out)))
+            xs.append((c.get("x1", "v", "phi", *STATES[3:]), (py.x1, py.v, py.phi_out, *(getattr(py, n) for n in STATES[3:]))))
         xs = np.array(xs)
         assert np.ptp(xs[:, 1, 0]) > 1e-3  # the large sine moves the disk by millimetres
         assert np.max(np.abs(xs[:, 0, 0] - xs[:, 1, 0])) <= TOL
         np.testing.assert_allclose(xs[:, 0, 2], xs[:, 1, 2], rtol=TOL)
+        np.testing.assert_allclose(xs[:, 0, 3:], xs[:, 1, 3:], rtol=TOL)  # the branches' states
     finally:
         c.close()
 
@@ -156,20 +168,30 @@ def test_model_exchange_and_directional_derivatives_agree(case, native, resource
     c = Native(native, params, u, me=True)
     try:
         c.f.enterContinuousTimeMode()
-        x = [1.02 * py.x1, -0.03, 0.9 * u + 50.0]  # a state off the equilibrium
-        c.f.setContinuousStates((ctypes.c_double * 3)(*x), 3)
+        nx = len(STATES)
+        # a state off the equilibrium; the branches (on or off) off their relaxed values
+        x = [1.02 * py.x1, -0.03, 0.9 * u + 50.0] + [getattr(py, n) * (0.97 if "a1" in n else 1.02)
+                                                       for n in STATES[3:]]
+        c.f.setContinuousStates((ctypes.c_double * nx)(*x), nx)
         assert py.set_states(x) is None
-        der = (ctypes.c_double * 3)()
-        c.f.getDerivatives(der, 3)
+        der = (ctypes.c_double * nx)()
+        c.f.getDerivatives(der, nx)
         np.testing.assert_allclose(list(der), py.derivatives(), rtol=TOL, atol=TOL)
-        # the whole Jacobian by directional derivatives (the C glue's rows of dea_jacobian) against the core's
-        # DynamicModel.linearize over the declared states and the inputs, and eq 32's f1, f2, f3
+        # the whole Jacobian by directional derivatives (the C glue's rows of dea_jacobian, analytic for the
+        # branches) against the core's DynamicModel.linearize over the model's states and the inputs (the
+        # held states of branches that are off: zero rows and columns), and eq 32's f1, f2, f3
         dm = py.plant.model
-        A, B = dm.linearize(x, u)
-        knowns = ["x1", "v", "phi", "u", "F_ext"]
+        named = dict(zip(STATES, x))
+        A_m, B = dm.linearize([named[n] for n in dm.state_names], u)
+        index = [STATES.index(n) for n in dm.state_names]
+        A = np.zeros((nx, nx))
+        A[np.ix_(index, index)] = A_m
+        B_full = np.zeros((nx, 2))
+        B_full[index] = B
+        knowns = [*STATES, "u", "F_ext"]
         got = np.array([[c.f.getDirectionalDerivative([c.vr[f"der_{s}"]], [c.vr[k]], [1.0])[0] for k in knowns]
-                        for s in ("x1", "v", "phi")])
-        expected = np.hstack([A, B])
+                        for s in STATES])
+        expected = np.hstack([A, B_full])
         # The precision of the path: the cylinder's gradient is eq 34 differentiated in both (rounding only).
         # The uniaxial and surrogate gradients are central differences with the same steps in both
         # (springs.FD_STEP), over forces that C and Python evaluate in another order of operations (the
@@ -177,23 +199,25 @@ def test_model_exchange_and_directional_derivatives_agree(case, native, resource
         # step. So the bound of those columns is the two forces' largest difference over the stencil,
         # measured here, over the step (2e-15 N over 2e-4 V at 2 kV: 1e-6 of f3).
         rtol = 1e-7
-        atol = np.full(5, 1e-12) * np.abs(expected).max(axis=0).clip(min=1e-300)
+        atol = np.full(nx + 2, 1e-12) * np.abs(expected).max(axis=0).clip(min=1e-300)
         ideal = params.get("electrical_model") == "ideal"
         if params["shape_model"] != "cylinder":
             phi_m = dm.membrane_voltage(x[2], u)
             dx, dp = FD_STEP * x[0], FD_STEP * max(abs(phi_m), FD_PHI_FLOOR * dm.p.voltage_scale)
             diff = 0.0
             for x1s, ph in ((x[0] + dx, phi_m), (x[0] - dx, phi_m), (x[0], phi_m + dp), (x[0], phi_m - dp)):
-                c.f.setContinuousStates((ctypes.c_double * 3)(x1s, x[1], x[2] if ideal else ph), 3)
+                c.f.setContinuousStates((ctypes.c_double * nx)(x1s, x[1], x[2] if ideal else ph, *x[3:]), nx)
                 c.f.setReal([c.vr["u"]], [ph if ideal else u])
                 diff = max(diff, abs(c.get("F_el")[0] - dm.spring.force(x1s, ph)))
-            c.f.setContinuousStates((ctypes.c_double * 3)(*x), 3)
+            c.f.setContinuousStates((ctypes.c_double * nx)(*x), nx)
             c.f.setReal([c.vr["u"]], [u])
             atol[0] += 2 * diff / (dm.p.m * dx)
-            atol[3 if ideal else 2] += 2 * diff / (dm.p.m * dp)
+            atol[nx + 0 if ideal else 2] += 2 * diff / (dm.p.m * dp)
         assert np.all(np.abs(got - expected) <= rtol * np.abs(expected) + atol), (got, expected, atol)
+        if dm.branches:
+            return  # eq 32's f1 is the elastic spring's alone
         lin = dm.jacobian(x[0], dm.membrane_voltage(x[2], u))  # eq 32's f1, f2, f3
-        j3 = 3 if ideal else 2
+        j3 = nx if ideal else 2
         assert abs(got[1, 0] - lin.f1) <= rtol * abs(lin.f1) + atol[0]
         assert got[1, 1] == pytest.approx(lin.f2, rel=rtol)
         assert abs(got[1, j3] - lin.f3) <= rtol * abs(lin.f3) + atol[j3]

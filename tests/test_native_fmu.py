@@ -287,16 +287,18 @@ def test_directional_derivatives_agree_with_central_differences(native, shape):
         fmu.enterContinuousTimeMode()
     else:
         fmu.enterContinuousTimeMode()
-    x = (c_double * 3)()
-    fmu.getContinuousStates(x, 3)
+    nx = len(md.derivatives)  # x1, v, phi and the (off) viscoelastic branches' states, held
+    x = (c_double * nx)()
+    fmu.getContinuousStates(x, nx)
+    rest = list(x[3:])
     x0 = [x[0] * 1.01, 0.002, 3500.0]  # off the equilibrium: every term of eqs 29-31 is active
-    der = (c_double * 3)()
+    der = (c_double * nx)()
 
     def f(xs):
-        x[:] = xs
-        fmu.setContinuousStates(x, 3)
-        (fmu.getContinuousStateDerivatives if _version(native) == 3 else fmu.getDerivatives)(der, 3)
-        return np.array(der[:])
+        x[:] = list(xs) + rest
+        fmu.setContinuousStates(x, nx)
+        (fmu.getContinuousStateDerivatives if _version(native) == 3 else fmu.getDerivatives)(der, nx)
+        return np.array(der[:3])
 
     steps = [1e-7 * x0[0], 1e-7, 1e-4]
     for j, name in enumerate(("x1", "v", "phi")):
@@ -359,14 +361,18 @@ def test_model_exchange_refuses_states_outside_the_model(native):
     fmu.enterInitializationMode()
     fmu.exitInitializationMode()
     fmu.enterContinuousTimeMode()
-    x, kept = (c_double * 3)(), (c_double * 3)()
-    fmu.getContinuousStates(kept, 3)
-    for bad in ([float("nan"), 0.0, 0.0], [0.0, 0.0, 0.0], [-0.01, 0.0, 0.0], [1e308, 0.0, 0.0]):
+    nx = len(md.derivatives)
+    x, kept = (c_double * nx)(), (c_double * nx)()
+    fmu.getContinuousStates(kept, nx)
+    branches = [1.0] * (nx - 3)
+    for bad in ([float("nan"), 0.0, 0.0] + branches, [0.0, 0.0, 0.0] + branches, [-0.01, 0.0, 0.0] + branches,
+                [1e308, 0.0, 0.0] + branches, [kept[0], 0.0, 0.0, 0.0] + branches[1:],
+                [kept[0], 0.0, 0.0] + branches[:-1] + [-1.0]):  # a branch's A_n not positive definite
         x[:] = bad
         with pytest.raises(FMICallException) as err:
-            fmu.setContinuousStates(x, 3)
+            fmu.setContinuousStates(x, nx)
         assert err.value.status == 3
-        fmu.getContinuousStates(x, 3)
+        fmu.getContinuousStates(x, nx)
         assert x[:] == kept[:]
     fmu.terminate()
     fmu.freeInstance()

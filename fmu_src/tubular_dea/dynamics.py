@@ -93,12 +93,14 @@ class DynamicModel:
         self._inv_L = 1.0 / params.L
         #: the branches that are on: (n, 2 pi R H G_n, 1/tau_n)
         self.branches = tuple((n, 2.0 * math.pi * params.R * params.H * G, 1.0 / tau) for n, G, tau in params.branches)
-        #: The states in their declared order: :data:`STATES`, then two per branch that is on
-        #: (integrated: the stepper's Dormand-Prince method takes them with x1 and v).
-        self.states = STATES + tuple(spec for n, _, _ in self.branches for spec in branch_states(n))
         if self.branches:
+            self.states = type(self).states + tuple(spec for n, _, _ in self.branches for spec in branch_states(n))
             self.branch_factor = viscoelastic.energy_factor(self.spring)
             self.rates = viscoelastic.rates_function(self)  # generated: the stepper calls it at every stage
+
+    #: The states in their declared order (:data:`STATES`); with viscoelastic branches on, two per branch
+    #: follow (integrated: the stepper's Dormand-Prince method takes them with x1 and v).
+    states = STATES
 
     @property
     def state_names(self) -> tuple:

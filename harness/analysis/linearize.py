@@ -63,14 +63,17 @@ def linearize_model_exchange(fmu3_path, u0=U0, F_ext=0.0, shape_model="cylinder"
         fmu.exitInitializationMode()
         fmu.enterContinuousTimeMode()
         x0 = np.array(fmu.getFloat64([vr["x1"], vr["v"], vr["phi"]]))
-        states, der = (c_double * 3)(), (c_double * 3)()
+        nx = len(md.derivatives)  # x1, v, phi, then the viscoelastic branches' states (held here)
+        states, der = (c_double * nx)(), (c_double * nx)()
+        fmu.getContinuousStates(states, nx)
+        rest = list(states[3:])
 
         def deriv(x, u):
             fmu.setFloat64([vr["u"]], [u])
-            states[:] = list(x)
-            fmu.setContinuousStates(states, 3)
-            fmu.getContinuousStateDerivatives(der, 3)
-            return np.array(der[:])
+            states[:] = list(x) + rest
+            fmu.setContinuousStates(states, nx)
+            fmu.getContinuousStateDerivatives(der, nx)
+            return np.array(der[:3])
 
         eps3 = np.finfo(float).eps ** (1.0 / 3.0)  # ~6e-6
         scales = np.array([x0[0], 0.01, max(abs(x0[2]), 100.0)])

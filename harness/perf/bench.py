@@ -222,13 +222,14 @@ def _model_exchange(fmi3, quick):
     fmu.exitInitializationMode()
     fmu.enterContinuousTimeMode()
     n = 1000 if quick else 5000
-    buf = (c_double * 3)()
-    states = (c_double * 3)()
-    fmu.getContinuousStates(states, 3)
+    nx = len(md.derivatives)  # x1, v, phi and the viscoelastic branches' states
+    buf = (c_double * nx)()
+    states = (c_double * nx)()
+    fmu.getContinuousStates(states, nx)
     t0 = time.perf_counter()
     for k in range(n):
-        fmu.setContinuousStates(states, 3)
-        fmu.getContinuousStateDerivatives(buf, 3)
+        fmu.setContinuousStates(states, nx)
+        fmu.getContinuousStateDerivatives(buf, nx)
     per_call = (time.perf_counter() - t0) / n * 1e6
     fmu.terminate()
     fmu.freeInstance()

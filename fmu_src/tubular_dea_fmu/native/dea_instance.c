@@ -171,6 +171,10 @@ DiStatus di_get_reals(DeaInstance *c, const unsigned vr[], size_t n, double valu
         else if (js >= 0) value[i] = c->m.x[js];
         else if (p) value[i] = *p;
         else if (vr[i] == VR_F_el) value[i] = spring_force(c);
+        else if (vr[i] == VR_F_visc) {
+            double F = 0.0;
+            value[i] = c->phase != DI_RUNNING || dea_branch_force(&c->m, &F) == DEA_OK ? F : NAN;
+        }
         else if (vr[i] == VR_stretch) value[i] = c->m.x[DEA_S_x1] / c->m.L;
         else if (vr[i] == VR_r_min) value[i] = r_min(c);
         else if (vr[i] == VR_time && c->has_time_variable) value[i] = c->time;
@@ -398,6 +402,10 @@ DiStatus di_set_states(DeaInstance *c, const double x[], size_t nx, const char *
     if (!(x[DEA_S_x1] > 0.0 && x[DEA_S_x1] <= DEA_X1_MAX_IN_L * c->m.L))
         return di_error(c, "%s: x1 = %g m is outside (0, %g L]: the disk would be at or above the top disk, or "
                         "the tube no tube; refused, state kept", fn, x[DEA_S_x1], DEA_X1_MAX_IN_L);
+    for (int j = DEA_S_BRANCH0; j < DEA_N_STATES; j++)
+        if (!(x[j] > 0.0))
+            return di_error(c, "%s: %s = %g: a branch's internal variables must be > 0 (A_n positive definite); "
+                            "refused, state kept", fn, DEA_STATE_NAMES[j], x[j]);
     memcpy(c->m.x, x, sizeof c->m.x);
     return DI_OK;
 }

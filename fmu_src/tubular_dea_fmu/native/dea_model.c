@@ -1,6 +1,7 @@
 /* The tubular DEA's lumped model in C99 (see dea_model.h): springs, eqs 29-31, time stepping. */
 #include "dea_model.h"
 
+#include <float.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -42,6 +43,7 @@ void dea_defaults(DeaModel *m) {
     m->electrical_model = DEA_START_electrical_model;
     m->init_equilibrium = DEA_START_init_equilibrium;
     m->x[DEA_S_x1] = m->L;
+    for (int j = DEA_S_BRANCH0; j < DEA_N_STATES; j++) m->x[j] = 1.0;  /* the branches unstrained (A_n = I) */
 }
 
 void dea_free(DeaModel *m) {
@@ -261,6 +263,32 @@ DeaResult dea_initialize(DeaModel *m) {
     m->inv_tau = 1.0 / m->tau;
     m->voltage_scale = m->H * sqrt(m->mu / m->eps);
     m->has_substep = m->has_fsal = 0;
+    /* the branches that are on (DynamicModel.branches) and the states the stepper integrates */
+    const double G[DEA_N_BRANCHES] = {
+#define DEA_BRANCH_G(G, tau) m->G,
+        DEA_BRANCH_PARAMS(DEA_BRANCH_G)
+#undef DEA_BRANCH_G
+    }, tau[DEA_N_BRANCHES] = {
+#define DEA_BRANCH_TAU(G, tau) m->tau,
+        DEA_BRANCH_PARAMS(DEA_BRANCH_TAU)
+#undef DEA_BRANCH_TAU
+    };
+    m->n_branch = 0;
+    m->n_int = 2;
+    m->int_index[0] = DEA_S_x1;
+    m->int_index[1] = DEA_S_v;
+    for (int b = 0; b < DEA_N_BRANCHES; b++) {
+        if (!(G[b] > 0.0)) continue;
+        m->br_slot[m->n_branch] = b;
+        m->br_coef[m->n_branch] = 2.0 * PI * m->R * m->H * G[b];
+        m->br_inv_tau[m->n_branch] = 1.0 / tau[b];
+        m->n_branch++;
+        m->int_index[m->n_int++] = DEA_S_BRANCH0 + 2 * b;
+        m->int_index[m->n_int++] = DEA_S_BRANCH0 + 2 * b + 1;
+    }
+    if (m->n_branch && m->shape_model == DEA_SURROGATE)
+        return fail(m, DEA_INVALID, "initialization failed: viscoelastic branches with the surrogate shape model "
+                    "are not in the native FMU yet: use the cylinder or uniaxial shape model, or the Python FMUs");
     dea_free(m);
     if (m->shape_model == DEA_SURROGATE && !(m->sur = dea_surrogate_new(m->L / m->R)))
         return fail(m, DEA_INVALID, "initialization failed: L/R = %.6g lies outside the surrogate's table "
@@ -282,6 +310,13 @@ DeaResult dea_initialize(DeaModel *m) {
                         "finite, got x1_0 = %.17g, v_0 = %.17g", m->x1_0, m->v_0);
         m->x[DEA_S_x1] = m->x1_0; m->x[DEA_S_v] = m->v_0; m->x[DEA_S_phi] = dea_membrane_voltage(m, m->phi_0, m->u);
     }
+    {  /* every branch relaxed at the initial state (the tube has hung there for ever): C^-1's entries */
+        const double lam = m->x[DEA_S_x1] * m->inv_L;
+        for (int b = 0; b < DEA_N_BRANCHES; b++) {
+            m->x[DEA_S_BRANCH0 + 2 * b] = pow(lam, -2.0);
+            m->x[DEA_S_BRANCH0 + 2 * b + 1] = lam * lam;
+        }
+    }
     if (!(m->x[DEA_S_x1] <= DEA_STRETCH_MAX * m->L))  /* tubular_dea.params.STRETCH_MAX */
         return fail(m, DEA_INVALID, "initialization failed: the initial state's stretch x1/L = %.4g (x1 = %.6g m) is "
                     "beyond %g, where the elastomer's chains lock and the neo-Hookean model says nothing",
@@ -301,44 +336,141 @@ static double acceleration(const DeaModel *m, double F_el, double v, double F_ex
     return m->g + (F_ext - F_el - m->c * v) * m->inv_m;
 }
 
-/* The integrated states' derivatives (x1, v, then any internal states) at a stage with membrane voltage
- * ph: dx1/dt = v (eq 29), dv/dt of eq 30 (DynamicModel.rates). A force outside the domain: its result. */
-static DeaResult rates(const DeaModel *m, const double y[DEA_N_INTEGRATED], double ph, double F_ext,
-                       double k[DEA_N_INTEGRATED]) {
+/* The branches' energy factor rho(lambda) = W_s/w_c and its first two derivatives (viscoelastic.py: 1 for the
+ * cylinder, the free uniaxial state's closed form; the surrogate's is tabulated). */
+static DeaResult branch_factor(const DeaModel *m, double lam, double f[3]) {
+    if (m->shape_model == DEA_CYLINDER) { f[0] = 1.0; f[1] = f[2] = 0.0; return DEA_OK; }
+    if (m->shape_model == DEA_UNIAXIAL) {  /* viscoelastic.uniaxial_rho: lambda (lambda + 2)/(lambda + 1)^2 */
+        int slack = lam < 1.0;
+        double l = slack ? 1.0 : lam, s = 1.0 / (l + 1.0);
+        f[0] = l * (l + 2.0) * s * s;
+        f[1] = slack ? 0.0 : 2.0 * s * s * s;
+        f[2] = slack ? 0.0 : -3.0 * f[1] * s;
+        return DEA_OK;
+    }
+    return fail(m, DEA_DOMAIN, "viscoelastic branches with the surrogate shape model are not in the native FMU yet");
+}
+
+/* The branches' force at x1 and a (a1, a3 of each branch that is on), and the total the disk sees; a branch
+ * state that is not positive is outside the domain (viscoelastic.rates_function). */
+static DeaResult branches(const DeaModel *m, double x1, const double *a, double F_el, double *F_visc,
+                          double *F_total) {
+    const double lam = x1 * m->inv_L, l2 = lam * lam, il2 = 1.0 / l2, i3 = il2 / lam;
+    double f[3], F = F_el, Fv = 0.0;
+    DeaResult r = branch_factor(m, lam, f);
+    if (r != DEA_OK) return r;
+    for (int b = 0; b < m->n_branch; b++) {
+        const double a1 = a[2 * b], a3 = a[2 * b + 1];
+        if (!(a1 > 0.0 && a3 > 0.0))
+            return fail(m, DEA_DOMAIN, "branch %d: a1 = %.17g, a3 = %.17g: A_n must stay positive definite",
+                        m->br_slot[b] + 1, a1, a3);
+        const double term = m->shape_model == DEA_CYLINDER ? m->br_coef[b] * (lam * a1 - a3 * i3)
+            : m->br_coef[b] * (f[0] * (lam * a1 - a3 * i3) + f[1] * 0.5 * (l2 * a1 + a3 * il2 - log(a1 * a3) - 2.0));
+        F += term;
+        Fv += term;
+    }
+    *F_visc = Fv;
+    *F_total = F > 0.0 ? F : 0.0;  /* a membrane carries no compression */
+    return DEA_OK;
+}
+
+/* The integrated states' derivatives (x1, v, then the branches that are on) at a stage with membrane voltage
+ * ph: dx1/dt = v (eq 29), dv/dt of eq 30, each branch's relaxation (DynamicModel.rates). A force outside the
+ * domain: its result. */
+static DeaResult rates(const DeaModel *m, const double *y, double ph, double F_ext, double *k) {
     double F;
     DeaResult r = dea_force(m, y[0], ph, &F);
     if (r != DEA_OK) return r;
     k[0] = y[1];
+    if (m->n_branch) {
+        double Fv;
+        if ((r = branches(m, y[0], y + 2, F, &Fv, &F)) != DEA_OK) return r;
+        const double lam = y[0] * m->inv_L, l2 = lam * lam, il2 = 1.0 / l2;
+        for (int b = 0; b < m->n_branch; b++) {
+            k[2 + 2 * b] = (il2 - y[2 + 2 * b]) * m->br_inv_tau[b];
+            k[3 + 2 * b] = (l2 - y[3 + 2 * b]) * m->br_inv_tau[b];
+        }
+    }
     k[1] = acceleration(m, F, y[1], F_ext);
     return DEA_OK;
 }
 
+DeaResult dea_branch_force(const DeaModel *m, double *F) {
+    double a[2 * DEA_N_BRANCHES], total;
+    *F = 0.0;
+    if (!m->n_branch) return DEA_OK;
+    for (int j = 0; j < 2 * m->n_branch; j++) a[j] = m->x[m->int_index[2 + j]];
+    return branches(m, m->x[DEA_S_x1], a, 0.0, F, &total);
+}
+
 DeaResult dea_derivatives(DeaModel *m, double der[DEA_N_STATES]) {
-    double y[DEA_N_INTEGRATED], k[DEA_N_INTEGRATED];
-    for (int j = 0; j < DEA_N_INTEGRATED; j++) y[j] = m->x[DEA_INTEGRATED[j]];
+    const int N = m->n_int;
+    double y[DEA_N_INTEGRATED] = {0.0}, k[DEA_N_INTEGRATED] = {0.0};
+    for (int j = 0; j < DEA_N_STATES; j++) der[j] = 0.0;  /* a branch that is off keeps its states */
+    for (int j = 0; j < N; j++) y[j] = m->x[m->int_index[j]];
     DeaResult r = rates(m, y, dea_membrane_voltage(m, m->x[DEA_S_phi], m->u), m->F_ext, k);
     if (r != DEA_OK)  /* outside the domain there is no force: the caller answers Discard */
-        for (int j = 0; j < DEA_N_INTEGRATED; j++) k[j] = j == 0 ? y[1] : NAN;
-    for (int j = 0; j < DEA_N_INTEGRATED; j++) der[DEA_INTEGRATED[j]] = k[j];
+        for (int j = 0; j < N; j++) k[j] = j == 0 ? y[1] : NAN;
+    for (int j = 0; j < N; j++) der[m->int_index[j]] = k[j];
     der[DEA_S_phi] = m->electrical_model == DEA_IDEAL ? 0.0 : (m->u - m->x[DEA_S_phi]) * m->inv_tau;
     return r;
+}
+
+/* The branches' force's gradient: d/dx1 and d/d(a1, a3) of each branch on (0 where the total is clipped). */
+static DeaResult branch_gradient(const DeaModel *m, double F_el, double *dFdx, double *dFda) {
+    double a[2 * DEA_N_BRANCHES], f[3], Fv, Ft;
+    const int nb = m->n_branch;
+    *dFdx = 0.0;
+    for (int j = 0; j < 2 * nb; j++) { a[j] = m->x[m->int_index[2 + j]]; dFda[j] = 0.0; }
+    const double x1 = m->x[DEA_S_x1], lam = x1 * m->inv_L, l2 = lam * lam, il2 = 1.0 / l2, i3 = il2 / lam;
+    DeaResult r = branches(m, x1, a, F_el, &Fv, &Ft);
+    if (r != DEA_OK || !(Ft > 0.0)) return r;
+    if ((r = branch_factor(m, lam, f)) != DEA_OK) return r;
+    for (int b = 0; b < nb; b++) {  /* F_n = coef (rho psi_l + rho' psi), psi_l = lam a1 - a3 lam^-3 */
+        const double a1 = a[2 * b], a3 = a[2 * b + 1], c = m->br_coef[b];
+        const double psi = 0.5 * (l2 * a1 + a3 * il2 - log(a1 * a3) - 2.0), psi_l = lam * a1 - a3 * i3;
+        const double psi_ll = a1 + 3.0 * a3 * il2 * il2;
+        *dFdx += c * (2.0 * f[1] * psi_l + f[0] * psi_ll + f[2] * psi) * m->inv_L;
+        dFda[2 * b] = c * (f[0] * lam + f[1] * 0.5 * (l2 - 1.0 / a1));
+        dFda[2 * b + 1] = c * (-f[0] * i3 + f[1] * 0.5 * (il2 - 1.0 / a3));
+    }
+    return DEA_OK;
 }
 
 /* Columns: the states in their declared order, then u and F_ext (eqs 29-31 differentiated; the
  * spring's gradient). With the ideal source the membrane voltage is u, not the state phi. */
 DeaResult dea_jacobian(DeaModel *m, double J[DEA_N_STATES][DEA_N_STATES + 2]) {
     const int U = DEA_N_STATES, FE = DEA_N_STATES + 1, ideal = m->electrical_model == DEA_IDEAL;
-    double F, Fx, Fp;
+    double F, Fx, Fp, Bx = 0.0, Ba[2 * DEA_N_BRANCHES];
     memset(J, 0, sizeof(double) * DEA_N_STATES * (DEA_N_STATES + 2));
     DeaResult r = dea_force_gradient(m, m->x[DEA_S_x1], dea_membrane_voltage(m, m->x[DEA_S_phi], m->u), &F, &Fx,
                                      &Fp);
-    if (r != DEA_OK) Fx = Fp = 0.0;
+    if (r != DEA_OK) F = Fx = Fp = 0.0;
+    if (m->n_branch) {
+        DeaResult rb = branch_gradient(m, F, &Bx, Ba);
+        if (rb != DEA_OK) { r = rb; Bx = 0.0; for (int j = 0; j < 2 * m->n_branch; j++) Ba[j] = 0.0; }
+        double a[2 * DEA_N_BRANCHES], Fv, Ft;
+        for (int j = 0; j < 2 * m->n_branch; j++) a[j] = m->x[m->int_index[2 + j]];
+        if (rb == DEA_OK && branches(m, m->x[DEA_S_x1], a, F, &Fv, &Ft) == DEA_OK && !(Ft > 0.0))
+            Fx = Fp = 0.0;  /* clipped: the disk sees no force, and no gradient */
+    }
     J[DEA_S_x1][DEA_S_v] = 1.0;
-    J[DEA_S_v][DEA_S_x1] = -Fx * m->inv_m;
+    J[DEA_S_v][DEA_S_x1] = -(Fx + Bx) * m->inv_m;
     J[DEA_S_v][DEA_S_v] = -m->c * m->inv_m;
     J[DEA_S_v][ideal ? U : DEA_S_phi] = -Fp * m->inv_m;
     J[DEA_S_v][FE] = m->inv_m;
     if (!ideal) { J[DEA_S_phi][DEA_S_phi] = -m->inv_tau; J[DEA_S_phi][U] = m->inv_tau; }
+    const double lam = m->x[DEA_S_x1] * m->inv_L;
+    for (int b = 0; b < m->n_branch; b++) {  /* a1' = (lam^-2 - a1)/tau, a3' = (lam^2 - a3)/tau */
+        const int i1 = m->int_index[2 + 2 * b], i3 = m->int_index[3 + 2 * b];
+        const double it = m->br_inv_tau[b];
+        J[DEA_S_v][i1] = -Ba[2 * b] * m->inv_m;
+        J[DEA_S_v][i3] = -Ba[2 * b + 1] * m->inv_m;
+        J[i1][DEA_S_x1] = -2.0 * it * m->inv_L / (lam * lam * lam);
+        J[i1][i1] = -it;
+        J[i3][DEA_S_x1] = 2.0 * it * lam * m->inv_L;
+        J[i3][i3] = -it;
+    }
     return r;
 }
 
@@ -360,12 +492,20 @@ int dea_output_gradient(DeaModel *m, unsigned vr, double row[DEA_N_STATES + 2]) 
         row[ideal ? U : DEA_S_phi] = Fp;
         return 1;
     }
+    if (vr == VR_F_visc) {  /* the branches' own force: its gradient whatever the total (a huge F_el: no clip) */
+        double Bx, Ba[2 * DEA_N_BRANCHES];
+        if (!m->n_branch || branch_gradient(m, DBL_MAX, &Bx, Ba) != DEA_OK) return 1;
+        row[DEA_S_x1] = Bx;
+        for (int j = 0; j < 2 * m->n_branch; j++) row[m->int_index[2 + j]] = Ba[j];
+        return 1;
+    }
     return 0;
 }
 
 /* -- time stepping (stepping.py: Plant.step and integrate), for any number of integrated states ------ */
 DeaResult dea_step(DeaModel *m, double h) {
-    enum { N = DEA_N_INTEGRATED, STAGES = 7 };
+    enum { STAGES = 7 };
+    const int N = m->n_int;  /* x1, v and the branches that are on: with none, the elastic model's two */
     const double u = m->u, F_ext = m->F_ext;
     DeaResult r;
     if (!isfinite(u) || !isfinite(F_ext))
@@ -376,9 +516,10 @@ DeaResult dea_step(DeaModel *m, double h) {
     const double phi_start = dea_membrane_voltage(m, m->x[DEA_S_phi], u), d0 = phi_start - u;
     double y[N], yn[N], k[STAGES][N], atol[N];
     for (int j = 0; j < N; j++) {
-        y[j] = m->x[DEA_INTEGRATED[j]];
-        atol[j] = rtol * m->L * DEA_ATOL_IN_L[j];  /* x1, v: the Python stepper's operations exactly */
-        if (DEA_ATOL_ABS[j] != 0.0) atol[j] += rtol * DEA_ATOL_ABS[j];
+        const int i = m->int_index[j];
+        y[j] = m->x[i];
+        atol[j] = rtol * m->L * DEA_ATOL_IN_L[i];  /* the Python stepper's operations exactly */
+        if (DEA_ATOL_ABS[i] != 0.0) atol[j] += rtol * DEA_ATOL_ABS[i];
     }
     double s = 0.0, hs = m->has_substep ? m->substep : fmin(h, DEA_FIRST_SUBSTEP), substep = m->substep;
     int has_substep = m->has_substep;  /* hs is cut to h by the loop */
@@ -424,7 +565,7 @@ DeaResult dea_step(DeaModel *m, double h) {
             const double sc = atol[j] + rtol * fmax(fabs(y[j]), fabs(yn[j]));
             sum += pow(e / sc, 2.0);
         }
-        double err = sqrt(sum / N);
+        double err = sqrt(sum * (1.0 / N));  /* stepping.integrator_source: sqrt(1/n * sum) */
         if (err <= 1.0 || hs <= DEA_MIN_SUBSTEP * fmax(1.0, h)) {
             s = last ? h : s + hs;
             for (int j = 0; j < N; j++) { y[j] = yn[j]; k[0][j] = k[STAGES - 1][j]; }
@@ -454,7 +595,7 @@ DeaResult dea_step(DeaModel *m, double h) {
         return fail(m, DEA_DOMAIN, "the step by %.3g s would take the bottom disk to x1 = %.6g m, through the "
                     "top disk (x1 <= 0): the model has no contact", h, y[0]);
     for (int j = 0; j < N; j++) {
-        m->x[DEA_INTEGRATED[j]] = y[j];
+        m->x[m->int_index[j]] = y[j];
         m->fsal_y[j] = y[j];
         m->fsal_k[j] = k[0][j];
     }

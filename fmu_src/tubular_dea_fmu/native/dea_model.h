@@ -47,6 +47,11 @@ typedef struct {
     int has_fsal;
     /* derived at initialization */
     double fs, k_e, inv_L, inv_m, inv_tau, voltage_scale;
+    /* the integrated states (x1, v, then the branches that are on): their indices in x */
+    int n_int, int_index[DEA_N_INTEGRATED];
+    /* the viscoelastic branches that are on: 2 pi R H G_n, 1/tau_n, and n - 1 (DynamicModel.branches) */
+    int n_branch, br_slot[DEA_N_BRANCHES];
+    double br_coef[DEA_N_BRANCHES], br_inv_tau[DEA_N_BRANCHES];
     DeaSurrogate *sur;  /* the surrogate's patches at this L/R (shape_model surrogate), read-only once made */
     char message[DEA_MESSAGE];
 } DeaModel;
@@ -65,6 +70,8 @@ DeaResult dea_jacobian(DeaModel *m, double J[DEA_N_STATES][DEA_N_STATES + 2]);
  * is not such an output. */
 int dea_output_gradient(DeaModel *m, unsigned vr, double row[DEA_N_STATES + 2]);
 DeaResult dea_step(DeaModel *m, double h);
+/* F_visc: the branches' axial force at the current state (tubular_dea.viscoelastic), N; 0 with none on. */
+DeaResult dea_branch_force(const DeaModel *m, double *F);
 /* "; R = 8.2 m: the FMU takes SI units; 8.2 looks like millimetres (...)" for each such value, or "" */
 void dea_unit_hints(const DeaModel *m, char *buf, size_t n);
 
