@@ -1,0 +1,198 @@
+"""The viscoelastic branches in the model and the FMUs (issue 26) against the limits they must meet:
+the elastic model's equilibria with mu = G_eq (relaxed) and mu = G_eq + sum G_n (unrelaxed at 0 V), the
+closed form of a relaxation at held stretch, passivity, and a relaxation time far below the step.
+Parameters unlike the VHB preset's, so that nothing here matches a preset by construction."""
+import ctypes
+import math
+import shutil
+
+import numpy as np
+import pytest
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Model, FMU2Slave
+from scipy.integrate import solve_ivp
+
+from tubular_dea import TABLE3, DynamicModel, Plant
+from tubular_dea import viscoelastic as V
+from tubular_dea.shape import ShapeSolver
+from tubular_dea_fmu.variables import STATES
+
+P = TABLE3
+VISCO = {"mu": 22e3, "visco_G1": 35e3, "visco_tau1": 0.05, "visco_G2": 14e3, "visco_tau2": 0.3}
+GE, GU = 22e3, 22e3 + 35e3 + 14e3  # the equilibrium and the short-time moduli
+
+
+@pytest.fixture(scope="module")
+def native(built_fmus):
+    fmu = built_fmus[0].parent / "TubularDEA_native_fmi2.fmu"
+    md = read_model_description(str(fmu))
+    unzip = extract(str(fmu))
+    yield md, unzip, {v.name: v.valueReference for v in md.modelVariables}
+    shutil.rmtree(unzip, ignore_errors=True)
+
+
+def _native(native, params, me=False):
+    md, unzip, vr = native
+    f = (FMU2Model if me else FMU2Slave)(guid=md.guid, unzipDirectory=unzip,
+                                         modelIdentifier=md.coSimulation.modelIdentifier, instanceName="visco")
+    f.instantiate()
+    f.setupExperiment(startTime=0.0)
+    f.enterInitializationMode()
+    for k, v in params.items():
+        if isinstance(v, str):
+            f.setString([vr[k]], [v])
+        elif isinstance(v, bool):
+            f.setBoolean([vr[k]], [v])
+        else:
+            f.setReal([vr[k]], [float(v)])
+    f.exitInitializationMode()
+    return f, vr
+
+
+def _settle_native(native, params, t_end, h=0.01):
+    f, vr = _native(native, params)
+    for k in range(round(t_end / h)):
+        f.doStep(k * h, h)
+    x1 = f.getReal([vr["x1"]])[0]
+    f.terminate()
+    f.freeInstance()
+    return x1
+
+
+def _elastic_equilibrium(shape_model, mu, u):
+    return DynamicModel(P.with_(mu=mu), shape_model).equilibrium(u)
+
+
+@pytest.mark.parametrize("shape_model", ["cylinder", "uniaxial"])
+def test_relaxed_the_native_fmu_rests_at_the_elastic_equilibrium_of_the_equilibrium_modulus(native, shape_model):
+    # from the undeformed tube (branches unstrained) to 2 kV, held 20 s: the slowest creep time is about 0.6 s
+    params = {**VISCO, "shape_model": shape_model, "init_equilibrium": False, "x1_0": P.L, "u": 2000.0,
+              "c": 1.0, "cs_tolerance": 1e-11}
+    x1 = _settle_native(native, params, 20.0)
+    assert x1 == pytest.approx(_elastic_equilibrium(shape_model, GE, 2000.0), rel=1e-9)
+
+
+@pytest.mark.parametrize("shape_model", ["cylinder", "uniaxial"])
+def test_unrelaxed_at_zero_volts_the_tube_rests_at_the_short_time_moduluss_equilibrium(native, shape_model):
+    params = {**VISCO, "visco_tau1": 1e9, "visco_tau2": 1e9, "shape_model": shape_model, "init_equilibrium": False,
+              "x1_0": P.L, "c": 1.0, "cs_tolerance": 1e-11}
+    x1 = _settle_native(native, params, 3.0)
+    # the branches relax by t/tau = 3e-9 meanwhile: 1e-10 of the stretch
+    assert x1 == pytest.approx(_elastic_equilibrium(shape_model, GU, 0.0), rel=1e-9)
+
+
+def test_the_full_shape_meets_both_limits_against_the_shape_solver():
+    # The exact shape model in the core. Near the undeformed tube its solver needs more points than it has
+    # (the shape folds at the disks as it goes slack), so the runs start stretched: relaxed, from the 0 V
+    # equilibrium (branches relaxed there) to 2 kV, against the force-controlled shape solver at mu = G_eq;
+    # unrelaxed, from 1.05 L with the branches unstrained (A_n = I), at 0 V against it at G_eq + sum G_n.
+    p = P.with_(**VISCO, c=1.0)
+    dm = DynamicModel(p, "exact")
+    x0 = dm.equilibrium(0.0)
+    plant = Plant(dm, x0, 0.0, 2000.0, tolerance=1e-10)
+    for _ in range(300):  # 15 s: 25 times the slowest creep time
+        plant.step(0.05, 2000.0)
+    assert plant.x1 == pytest.approx(ShapeSolver(P.with_(mu=GE)).solve_force(P.m * P.g, 2000.0).x1, rel=2e-8)
+    p = P.with_(**{**VISCO, "visco_tau1": 1e9, "visco_tau2": 1e9}, c=1.0)
+    plant = Plant(DynamicModel(p, "exact"), 1.05 * P.L, 0.0, 0.0, tolerance=1e-10, internal=(1.0,) * 4)
+    for _ in range(40):
+        plant.step(0.05, 0.0)
+    assert plant.x1 == pytest.approx(ShapeSolver(P.with_(mu=GU)).solve_force(P.m * P.g, 0.0).x1, rel=2e-8)
+
+
+def test_a_relaxation_at_held_stretch_follows_its_closed_form_through_model_exchange(native):
+    # x1 held at 1.3 L: the native FMU's branch derivatives integrated by DOP853 against relax_held, and
+    # F_visc at the result against F_n(0) exp(-t/tau)
+    params = {**VISCO, "shape_model": "cylinder", "init_equilibrium": False, "x1_0": P.L}
+    f, vr = _native(native, params, me=True)
+    f.enterContinuousTimeMode()
+    lam, t = 1.3, 0.4
+    x = (ctypes.c_double * len(STATES))()
+    der = (ctypes.c_double * len(STATES))()
+
+    def rhs(_, z):
+        x[:] = [lam * P.L, 0.0, 0.0, *z]
+        f.setContinuousStates(x, len(STATES))
+        f.getDerivatives(der, len(STATES))
+        return der[3:]
+
+    sol = solve_ivp(rhs, (0.0, t), [1.0] * 6, method="DOP853", rtol=1e-12, atol=1e-14)
+    for n, (G, tau) in enumerate(((35e3, 0.05), (14e3, 0.3))):
+        assert tuple(sol.y[2 * n:2 * n + 2, -1]) == pytest.approx(V.relax_held(lam, 1.0, 1.0, tau, t), rel=1e-10)
+    assert tuple(sol.y[4:, -1]) == (1.0, 1.0)  # branch 3 is off: its states are held
+    x[:] = [lam * P.L, 0.0, 0.0, *sol.y[:, -1]]
+    f.setContinuousStates(x, len(STATES))
+    F0 = sum(V.force(P.R, P.H, G, lam, 1.0, 1.0) for G in (35e3, 14e3))
+    expected = sum(V.force(P.R, P.H, G, lam, 1.0, 1.0) * math.exp(-t / tau) for G, tau in ((35e3, 0.05), (14e3, 0.3)))
+    assert f.getReal([vr["F_visc"]])[0] == pytest.approx(expected, rel=1e-9) and expected < 0.5 * F0
+    f.terminate()
+    f.freeInstance()
+
+
+def _energy(p, x1, v, z):
+    """Kinetic + gravity + the cylinder's elastic energy at 0 V + the branches' Psi_n (closed forms)."""
+    lam = x1 / p.L
+    E = 0.5 * p.m * v * v - p.m * p.g * x1 + p.force_scale * p.L * 0.5 * (lam - 1.0 / lam) ** 2
+    for j, (_, G, _) in enumerate(p.branches):
+        E += 2.0 * math.pi * p.R * p.H * G * p.L * V.psi(lam, z[2 * j], z[2 * j + 1])
+    return E
+
+
+@pytest.mark.parametrize("shape_model", ["cylinder", "exact"])
+def test_passivity_a_free_oscillation_loses_energy_only_with_a_branch_on(shape_model):
+    # c = 0, 0 V, from 1.12 L at rest (the swing stays taut, above L): the elastic tube keeps its energy (to the stepper's tolerance), the
+    # viscoelastic one loses it at every sample. The exact shape's energy is its own (not the cylinder's):
+    # there the test is the amplitude of the swing.
+    for on in (False, True):
+        p = P.with_(c=0.0, **(VISCO if on else {"mu": GE}))
+        plant = Plant(DynamicModel(p, shape_model), 1.12 * P.L, 0.0, 0.0, tolerance=1e-10)
+        E, xs = [], []
+        for _ in range(80 if shape_model == "cylinder" else 30):
+            plant.step(0.01, 0.0)
+            E.append(_energy(p, plant.x1, plant.v, plant.y[2:]))
+            xs.append(plant.x1)
+        if shape_model == "cylinder":
+            drift = max(E) - min(E)
+            if on:
+                assert all(b <= a + 1e-12 for a, b in zip(E, E[1:])) and E[0] - E[-1] > 1e3 * 1e-12
+            else:
+                assert drift < 1e-9 * abs(E[0])
+        else:
+            amplitude = max(xs) - min(xs)
+            if on:
+                assert amplitude < 0.9 * amp_off
+            amp_off = amplitude
+
+
+def test_a_relaxation_time_far_below_the_step_is_stable(native):
+    # tau1 = 1e-4 s under 10 ms steps: the branch is relaxed within a few tau and acts as a small damper; the
+    # disk ends at the elastic equilibrium of G_eq (held at 3 kV after a 1 s ramp, 7 s: the RC lag gone)
+    params = {"mu": GE, "visco_G1": 35e3, "visco_tau1": 1e-4, "shape_model": "cylinder", "u": 1000.0}
+    f, vr = _native(native, params)
+    for k in range(800):
+        f.setReal([vr["u"]], [1000.0 + 2000.0 * min(1.0, k / 100)])
+        f.doStep(k * 0.01, 0.01)
+    x1 = f.getReal([vr["x1"]])[0]
+    assert math.isfinite(x1) and x1 == pytest.approx(_elastic_equilibrium("cylinder", GE, 3000.0), rel=1e-6)
+    f.terminate()
+    f.freeInstance()
+
+
+def test_the_fmu_state_of_a_viscoelastic_tube_round_trips(native):
+    params = {**VISCO, "shape_model": "uniaxial", "u": 2000.0}
+    f, vr = _native(native, params)
+    names = ["x1", "v", "F_visc", *STATES[3:]]
+    for k in range(50):
+        f.setReal([vr["u"]], [2000.0 + 1000.0 * math.sin(k * 0.1)])
+        f.doStep(k * 0.01, 0.01)
+    state = f.serializeFMUstate(f.getFMUstate())
+    f.setReal([vr["u"]], [4000.0])
+    f.doStep(0.5, 0.2)
+    after = f.getReal([vr[n] for n in names])
+    f.setFMUstate(f.deSerializeFMUstate(state))
+    f.setReal([vr["u"]], [4000.0])
+    f.doStep(0.5, 0.2)
+    assert f.getReal([vr[n] for n in names]) == after
+    assert np.ptp([f.getReal([vr[n]])[0] for n in STATES[3:7]]) > 0.05  # the branches moved
+    f.terminate()
+    f.freeInstance()
