@@ -9,6 +9,8 @@ Pure numpy/scipy; no FMI import. Modules, one concept each:
   :mod:`~tubular_dea.force_control`, :mod:`~tubular_dea.pull_in` and
   :mod:`~tubular_dea.closed_form`;
 * :mod:`~tubular_dea.springs` -- F_el(x1, phi) for the closed forms and the exact shape;
+* :mod:`~tubular_dea.shape_factor` -- the 0-V shape factor k_s(lambda) of each spring (the viscoelastic
+  branches' force on the shape models);
 * :mod:`~tubular_dea.surrogate` -- the tabulated exact spring;
 * :mod:`~tubular_dea.models` -- the registry of shape and electrical models;
 * :mod:`~tubular_dea.dynamics` -- the lumped model and its linearization (eqs 27-37);

@@ -33,6 +33,29 @@ def uniaxial_force_dimensionless(lam, e):
     return lam - 1.0 / (lam ** 3 * rho * rho) - e * lam * rho * rho, rho
 
 
+#: k(1) of the free uniaxial state, and of the full shape at every aspect ratio (tubular_dea.shape_factor):
+#: the small-strain modulus of the incompressible neo-Hookean membrane in uniaxial tension, 3 mu, over
+#: the cylinder's 4 mu. (The cylinder, its hoop stretch held at 1 everywhere, has k = 1.)
+SHAPE_FACTOR_AT_REST = 0.75
+
+
+def uniaxial_shape_factor(lam):
+    """The free uniaxial state's 0-V shape factor k_u = t_u(lam, 0)/(lam - lam^-3), a plain float.
+
+    At e = 0, s2 = 0 gives rho^2 = 1/lam, so t_u = lam - lam^-2 = (lam - 1)(lam^2 + lam + 1)/lam^2;
+    with lam - lam^-3 = (lam - 1)(lam + 1)(lam^2 + 1)/lam^3 the common factor lam - 1 cancels:
+
+        k_u = lam (lam^2 + lam + 1) / ((lam + 1)(lam^2 + 1)),
+
+    smooth through lam = 1, where k_u = 3/4 (:data:`SHAPE_FACTOR_AT_REST`; the series is
+    3/4 + 3 (lam - 1)/8 - 5 (lam - 1)^2/16 + ...). Below lam = 1 the membrane is slack (t_u = 0), and k_u(1)
+    is returned: the constant continuation.
+    """
+    if lam <= 1.0:
+        return SHAPE_FACTOR_AT_REST
+    return lam * (lam * lam + lam + 1.0) / ((lam + 1.0) * (lam * lam + 1.0))
+
+
 #: The free uniaxial state's largest force is searched below UNIAXIAL_LAM_HI / sqrt(e) (where
 #: 1 - e lambda^2 > 0), or below UNIAXIAL_LAM_FREE when e is under UNIAXIAL_E_FREE (no voltage to speak of).
 UNIAXIAL_LAM_HI = 0.999999

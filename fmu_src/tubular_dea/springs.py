@@ -6,7 +6,9 @@ Every shape model (the registry is :mod:`tubular_dea.models`; the
 ``force_and_gradient`` adds dF/dx1 (N/m) and dF/dPhi (N/V),
 ``equilibrium`` solves the force-controlled problem, ``r_min`` gives the
 smallest radius, and ``warm_start``/``set_warm_start`` hand over what a
-later call depends on (None for the closed forms).
+later call depends on (None for the closed forms), and ``shape_factor`` the
+0-V shape factor k_s(lambda) = t_s(lambda, 0)/(lambda - lambda^-3) that scales the
+viscoelastic branches' force (:mod:`tubular_dea.shape_factor`).
 
 * :class:`CylinderSpring` -- the uniform-cylinder approximation behind eq 34
   (theta = 90 deg, r = R, so lambda2 = 1 and lambda1 = x1/L everywhere).
@@ -19,10 +21,12 @@ from __future__ import annotations
 
 import math
 
-from .closed_form import cylinder_stretch_dimensionless, uniaxial_force_dimensionless, uniaxial_limit
+from .closed_form import (cylinder_stretch_dimensionless, uniaxial_force_dimensionless, uniaxial_limit,
+                          uniaxial_shape_factor)
 from .errors import ContactError, NoPositiveRootError, PullInError, SlackMembraneError
 from .params import Parameters
 from .shape import ShapeSolver
+from .shape_factor import ExactShapeFactor
 
 
 def _check_static(e: float, F: float, phi: float) -> None:
@@ -124,6 +128,10 @@ class CylinderSpring(_ClosedForm):
     def r_min(self, x1: float, phi: float) -> float:
         return self.p.R
 
+    def shape_factor(self, lam: float) -> float:
+        """k_s = 1: at 0 V eq 34 is t = lambda - lambda^-3 itself (every lambda; slack below 1 in force only)."""
+        return 1.0
+
 
 class UniaxialSpring(_ClosedForm):
     """Free uniaxial state: s2 = 0 gives lambda2 = [lambda^2 (1 - Phi*^2 lambda^2)]^(-1/4).
@@ -182,6 +190,16 @@ class UniaxialSpring(_ClosedForm):
         _, _, _, rho2 = self._state(x1, phi)
         return self.p.R * min(1.0, math.sqrt(rho2))
 
+    def shape_factor(self, lam: float) -> float:
+        """k_u = lambda (lambda^2 + lambda + 1)/((lambda + 1)(lambda^2 + 1)), a plain float.
+
+        At 0 V the free uniaxial state has rho^2 = 1/lambda and t_u = lambda - lambda^-2; the factor
+        lambda - 1 of t_u and of lambda - lambda^-3 cancels in closed form, so k_u is smooth through
+        lambda = 1, where it is 3/4. For lambda < 1 (slack) k_u(1) = 3/4: the constant continuation
+        (:func:`tubular_dea.closed_form.uniaxial_shape_factor`).
+        """
+        return uniaxial_shape_factor(lam)
+
 
 class ExactSpring:
     """Full shape of eqs 21-24 at every call (displacement-controlled problem)."""
@@ -196,6 +214,7 @@ class ExactSpring:
     def __init__(self, params: Parameters, rtol: float = 1e-10):
         self.p = params
         self.solver = ShapeSolver(params, rtol=rtol)
+        self._k = ExactShapeFactor(params)  # built at its first call (shared by springs of the same L/R)
 
     @property
     def n_solves(self) -> int:
@@ -234,4 +253,22 @@ class ExactSpring:
             return self.solver.solve_displacement(x1, phi).r_min
         except SlackMembraneError:
             return self.p.R  # slack: no taut shape; the disks' radius is what remains defined
+
+    def shape_factor(self, lam: float) -> float:
+        """k_s(lambda) = t_s(lambda, 0)/(lambda - lambda^-3) of the full shape, a plain float.
+
+        :class:`tubular_dea.shape_factor.ExactShapeFactor`: exact solves at 0 V on Lobatto points of
+        sqrt(lambda - 1) (k_s = 3/4 + c sqrt(lambda - 1) + ..., c about 0.47 R/L: analytic in
+        sqrt(lambda - 1), not in lambda), built at the first call (0.2-0.5 s, then shared by every spring
+        of the same L/R), a cubic spline in plain floats on [1, 3] (within 1e-11 of cold exact solves at
+        L/R from 2 to 40), one exact solve per call above 3 (1-5 ms). Its solver is its own: this
+        spring's warm start (the FMU state) is not moved, and a value depends on lambda alone. For
+        lambda < 1 (slack) k_s(1) = 3/4: the constant continuation.
+        """
+        return self._k(lam)
+
+    @property
+    def shape_factor_solves(self) -> int:
+        """Exact solves the shape factor made (its build, and each call above stretch 3); not in n_solves."""
+        return self._k.n_solves
 

@@ -15,20 +15,29 @@ the force is continued linearly to zero (the membrane would wrinkle there;
 the model does not describe it) and is 0 below; above the upper end, past
 e_max, or for an aspect ratio outside the table, the exact solver is called
 (``n_solves`` counts it). The table never extrapolates.
+
+The 0-V shape factor k_s(lambda) (:meth:`SurrogateSpring.shape_factor`, :mod:`tubular_dea.shape_factor`)
+comes from the table's own k nodes, interpolated to the aspect ratio as the force is and resampled on
+RESAMPLE_K Lobatto points of x = sqrt(lambda - 1) in [0, 1] (stretch 1 to 2) for a cubic spline in
+plain floats; above stretch 2, or for an aspect ratio outside the table, from the exact spring's
+(:class:`~tubular_dea.shape_factor.ExactShapeFactor`).
 """
 from __future__ import annotations
 
 import math
 from bisect import bisect_right
-from math import acos
+from math import acos, sqrt
 
 import numpy as np
 
 from .errors import DomainError, NoPositiveRootError, SlackMembraneError
 from .params import TABLE3, Parameters
 from .shape import ShapeSolver
+from .shape_factor import ExactShapeFactor, resampled_cubic
+from .shape_factor import PlainCubic as _PlainCubic
 from .springs import EQUILIBRIUM_LAM_LOW, FD_PHI_FLOOR, FD_STEP
-from .surrogate_table import A_RANGE, T_FLOOR, SurrogateTable, interpolation_matrix, lobatto
+from .surrogate_table import (A_RANGE, K_LAM_MAX, K_U_MAX, T_FLOOR, SurrogateTable, interpolation_matrix, lam_of_x,
+                              lobatto, shape_factor_at, shape_factor_solver)
 from .threads import limit_process
 
 # Lobatto points per patch axis on which the hot path's piecewise polynomials are fitted to the
@@ -39,6 +48,9 @@ RESAMPLE_ENDS = 512
 INV_PI = 1.0 / math.pi
 UPPER_SLACK = 1.0 + 1e-12  # x1/L rounds: the upper end's last ulps still belong to the table
 RESAMPLE_FORCE = 64
+#: Lobatto points in x = sqrt(lambda - 1) on [0, 1] of the shape factor's cubic: within 1e-10 of the
+#: Chebyshev interpolant at L/R in [2, 20] (the interpolation in L/R costs more: 7e-8).
+RESAMPLE_K = 257
 
 
 class _Patch:
@@ -91,6 +103,16 @@ def _slice(table, aspect_ratio):
     return cache[aspect_ratio]
 
 
+def _k_slice(table, aspect_ratio):
+    """The shape factor's cubic at one aspect ratio (x = sqrt(lambda - 1) in [0, 1]), kept as _slice keeps."""
+    cache = table.__dict__.setdefault("_k_slices", {})
+    if aspect_ratio not in cache:
+        if len(cache) >= _MAX_SLICES:
+            cache.clear()
+        cache[aspect_ratio] = resampled_cubic(table.k_at_aspect_ratio(aspect_ratio), RESAMPLE_K)
+    return cache[aspect_ratio]
+
+
 class SurrogateSpring:
     """F_el(x1, phi) from a :class:`~tubular_dea.surrogate_table.SurrogateTable`; the exact solver outside it.
 
@@ -126,8 +148,14 @@ class SurrogateSpring:
         self._e_max = table.e_max if self.covered else -1.0  # uncovered: every call goes to the exact solver
         self._e_star = 0.0
         self._patches = ()
+        self._k = None  # the shape factor's cubic in x = sqrt(lambda - 1)/K_U_MAX, inside the table
+        self._k_lam_max = K_LAM_MAX * UPPER_SLACK
+        self._inv_k_u = 1.0 / K_U_MAX
         if self.covered:
             self._e_star, self._patches = _slice(table, self.aspect_ratio)
+            self._k = _k_slice(table, self.aspect_ratio)
+        self._k_exact = ExactShapeFactor(params)  # above stretch 2 or outside the table; built when needed
+        self._k_rest = self._k(0.0) if self._k is not None else self._k_exact(1.0)
         self._exact = None
         self._rtol = rtol
 
@@ -227,6 +255,32 @@ class SurrogateSpring:
         except DomainError:
             return self.p.R
 
+    def shape_factor(self, lam: float) -> float:
+        """k_s(lambda) = t_s(lambda, 0)/(lambda - lambda^-3) from the table, a plain float (about 1 us).
+
+        The table's k nodes (exact solves at 0 V on Lobatto points of sqrt(lambda - 1), where
+        k_s = 3/4 + c sqrt(lambda - 1) + ... is analytic; :mod:`tubular_dea.surrogate_table`), interpolated
+        to the aspect ratio as the force is, then the cubic spline of the resampled interpolant: within
+        7e-8 of the exact k_s (6.8e-8 over 200 random points; the interpolation in L/R). The native
+        FMU's ``dea_surrogate_k`` evaluates the same numbers the same way (they agree to 1e-15). Above
+        stretch 2, or outside the table's aspect ratios, the exact shape factor
+        (:class:`~tubular_dea.shape_factor.ExactShapeFactor`, as the force goes to the exact solver
+        there; ``shape_factor_solves`` counts its solves). For lambda < 1 (slack) k_s(1) = 3/4: the
+        constant continuation.
+        """
+        if lam <= 1.0:
+            return self._k_rest
+        k = self._k
+        if k is None or not lam <= self._k_lam_max:  # NaN to the exact one, which refuses it
+            return self._k_exact(lam)
+        x = sqrt(lam - 1.0) * self._inv_k_u
+        return k(x if x < 1.0 else 1.0)
+
+    @property
+    def shape_factor_solves(self) -> int:
+        """Exact solves of the shape factor (above stretch 2 or outside the table); not in n_solves."""
+        return self._k_exact.n_solves
+
 
 def _one_sided(f, region_of, f0, h, region):
     """df/dh at 0: central where both neighbours lie in ``region``, else second-order one-sided inside it."""
@@ -236,21 +290,6 @@ def _one_sided(f, region_of, f0, h, region):
         if region_of(s * h) == region and region_of(2 * s * h) == region:
             return s * (3.0 * f0 - 4.0 * f(s * h) + f(2 * s * h)) / (-2.0 * h)
     return (f(h) - f(-h)) / (2.0 * h)
-
-
-class _PlainCubic:
-    """A scipy CubicSpline evaluated in plain floats (the hot path: ~1 us, not ~5 us)."""
-
-    def __init__(self, spline):
-        self.x = np.asarray(spline.x, dtype=float).tolist()
-        self.c = np.asarray(spline.c.T, dtype=float).tolist()
-        self.n = len(self.x) - 2
-
-    def __call__(self, x):
-        i = min(max(bisect_right(self.x, x) - 1, 0), self.n)
-        d = x - self.x[i]
-        c0, c1, c2, c3 = self.c[i]
-        return ((c0 * d + c1) * d + c2) * d + c3
 
 
 class _PlainBicubic:
@@ -356,3 +395,36 @@ def accuracy(table, n=2000, n_edge=200, seed=0, aspect_ratios=None, processes=2)
         out[name] = worst[k]
         out[name + "_at"] = dict(aspect_ratio=worst[0], e=worst[1], s=worst[2])
     return out
+
+
+def _k_point_error(args):
+    """The surrogate's shape factor at (L/R, lambda) against a direct exact solve: (a, lambda, relative error)."""
+    table, a, lam = args
+    p = TABLE3.with_(L=a * TABLE3.R)
+    x = sqrt(lam - 1.0) * (1.0 / K_U_MAX)
+    k = _k_slice(table, a)(x if x < 1.0 else 1.0)  # SurrogateSpring.shape_factor's arithmetic inside the table
+    exact = float(shape_factor_at(shape_factor_solver(p), [lam])[0])
+    return a, lam, abs(k - exact) / exact
+
+
+def shape_factor_accuracy(table, n=200, seed=0, x_min=0.01, processes=2):
+    """Largest relative error of the surrogate's shape factor k_s against direct exact solves at 0 V.
+
+    Points: L/R log-uniform over the table's range, x = sqrt(lambda - 1) uniform in [x_min, 1]
+    (stretches from 1 + x_min^2 = 1.0001 to 2, denser near 1); the exact k_s is t/(lambda - lambda^-3)
+    from a cold solve at rtol 1e-12. Returns {"points", "k", "k_at": {aspect_ratio, lam}}.
+    """
+    rng = np.random.default_rng(seed)
+    lo, hi = A_RANGE
+    a = np.exp(rng.uniform(math.log(lo), math.log(hi), n))
+    lam = lam_of_x(rng.uniform(x_min, 1.0, n), K_U_MAX)
+    jobs = [(table, float(ai), float(li)) for ai, li in zip(a, lam)]
+    if processes > 1:
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(processes, initializer=limit_process) as pool:
+            rows = list(pool.map(_k_point_error, jobs, chunksize=16))
+    else:
+        rows = [_k_point_error(j) for j in jobs]
+    worst = max(rows, key=lambda r: r[2])
+    return {"points": len(rows), "k": worst[2], "k_at": dict(aspect_ratio=worst[0], lam=worst[1])}

@@ -28,6 +28,14 @@ above the limit point the symmetric family ends (dF/dx1 -> -inf); in s
 these nearby singularities slow the convergence (1e-3 with 25 points in s
 near the lower end), in sigma each end is stretched quadratically. The table is built by continuation
 along its grid, one aspect ratio per task (:func:`build_table`).
+
+Beside the force, the table holds the 0-V shape factor k(lambda, a) = t(lambda, 0, a)/(lambda - lambda^-3)
+(:mod:`tubular_dea.shape_factor`: the viscoelastic branches' lumped force) for lambda in [1, STRETCH_CAP],
+on the aspect ratios' nodes times :data:`K_NODES` Lobatto points of x = sqrt(lambda - 1)/K_U_MAX in
+[0, 1]. Not in lambda itself: k = 3/4 + c(a) sqrt(lambda - 1) + ... has an infinite slope at lambda = 1
+(boundary layers of width R sqrt(lambda - 1) at the disks), while it is analytic in sqrt(lambda - 1), so
+its Chebyshev interpolant there converges geometrically. The node x = 0 is k(1) = 3/4 (the limit, no
+solve: t and lambda - lambda^-3 both vanish there); the others are exact solves at e = 0.
 """
 from __future__ import annotations
 
@@ -37,7 +45,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .closed_form import uniaxial_pull_in_e
+from .closed_form import SHAPE_FACTOR_AT_REST, uniaxial_pull_in_e
 from .errors import ConvergenceError, ShapeFamilyEndError, SlackMembraneError
 from .params import TABLE3
 from .pull_in import limit_point
@@ -50,6 +58,22 @@ STRETCH_CAP = 2.0  # upper end where the limit point lies beyond it
 E_MARGIN = 0.98  # e_max = E_MARGIN * (e at which the free uniaxial limit point carries T_FLOOR)
 PATCHES = ("low", "high")
 NODES = dict(n_a=13, n_e=25, n_s=33)  # the shipped table
+#: The shape factor's nodes: Lobatto points of x = sqrt(lambda - 1)/K_U_MAX on [0, 1] (lambda from 1 to
+#: K_LAM_MAX = STRETCH_CAP, the table's upper end at e = 0). 33: the Chebyshev tail is 2e-9 at L/R = 2
+#: (the slowest; 1e-12 from L/R = 7 up), below the interpolation in L/R (7e-8 near stretch 2 on the 13
+#: nodes of log a).
+K_NODES = 33
+K_LAM_MAX = STRETCH_CAP
+K_U_MAX = math.sqrt(K_LAM_MAX - 1.0)
+#: The shape factor's exact solves: k = t/(lambda - lambda^-3) loses the digits t loses, relative to
+#: lambda - 1 (1e-5 at the first node above 1), so they are solved far tighter than the force's nodes;
+#: the boundary layers at the disks are about R sqrt(lambda - 1) wide there, hence the larger degree.
+K_SOLVE_RTOL = 1e-12
+K_N_MAX = 1000
+#: Version of the saved table's layout: 2 added the shape factor ``k``. A file of another version is
+#: refused by :meth:`SurrogateTable.load` (build_fmu.py caches tables by a hash of these sources, so a
+#: stale one is never picked up by name either).
+TABLE_FORMAT = 2
 
 
 def lobatto(n):
@@ -92,7 +116,9 @@ def e_max():
 
 @dataclass
 class SurrogateTable:
-    """t, lambda_lo, lambda_hi, dt/dlambda at lambda_lo on the nodes, per patch (index 0 low, 1 high)."""
+    """t, lambda_lo, lambda_hi, dt/dlambda at lambda_lo on the nodes, per patch (index 0 low, 1 high);
+    the 0-V shape factor k on the aspect ratios' nodes times the K_NODES Lobatto points of
+    x = sqrt(lambda - 1)/K_U_MAX."""
 
     a: np.ndarray  # (K,) aspect ratios at the Lobatto points of log a
     e_star: np.ndarray  # (K,) the kink: the limit point at stretch 2
@@ -101,6 +127,7 @@ class SurrogateTable:
     lam_hi: np.ndarray  # (2, K, J)
     dt_lo: np.ndarray  # (2, K, J)
     t: np.ndarray  # (2, K, J, I)
+    k: np.ndarray  # (K, N): k(lambda = 1 + (K_U_MAX x_n)^2) at each aspect ratio, x_n the Lobatto points
 
     @property
     def shape(self):
@@ -110,13 +137,20 @@ class SurrogateTable:
         return (0.0, e_star) if patch == 0 else (e_star, self.e_max)
 
     def save(self, path):
-        np.savez(path, a=self.a, e_star=self.e_star, e_max=self.e_max, lam_lo=self.lam_lo, lam_hi=self.lam_hi,
-                 dt_lo=self.dt_lo, t=self.t)
+        np.savez(path, format=TABLE_FORMAT, a=self.a, e_star=self.e_star, e_max=self.e_max, lam_lo=self.lam_lo,
+                 lam_hi=self.lam_hi, dt_lo=self.dt_lo, t=self.t, k=self.k)
 
     @classmethod
     def load(cls, path):
+        """A table saved by :meth:`save`; ValueError for a file of another layout (an older build's)."""
         with np.load(path) as d:  # closes the file (an open NpzFile held it for the instance's life)
-            return cls(d["a"], d["e_star"], float(d["e_max"]), d["lam_lo"], d["lam_hi"], d["dt_lo"], d["t"])
+            found = int(d["format"]) if "format" in d.files else 1
+            if found != TABLE_FORMAT:
+                raise ValueError(f"{getattr(path, 'name', path)}: surrogate table of layout {found}, this "
+                                 f"tubular_dea reads layout {TABLE_FORMAT} (with the shape factor k): rebuild "
+                                 "it (tubular_dea_build.fmus.surrogate_table(), or python build_fmu.py)")
+            return cls(d["a"], d["e_star"], float(d["e_max"]), d["lam_lo"], d["lam_hi"], d["dt_lo"], d["t"],
+                       d["k"])
 
     def covers(self, aspect_ratio: float) -> bool:
         return A_RANGE[0] <= aspect_ratio <= A_RANGE[1]
@@ -128,6 +162,47 @@ class SurrogateTable:
         patches = [tuple(np.tensordot(w, arr[p], axes=1) for arr in (self.lam_lo, self.lam_hi, self.dt_lo, self.t))
                    for p in range(2)]
         return e_star, patches
+
+    def k_at_aspect_ratio(self, aspect_ratio: float) -> np.ndarray:
+        """The shape factor's nodes (K_NODES values over x) interpolated to one aspect ratio, as the force."""
+        w = interpolation_matrix(len(self.a), a_coordinate(aspect_ratio))[0]
+        return np.tensordot(w, self.k, axes=1)
+
+
+def shape_factor_solver(params, n_max: int = K_N_MAX) -> ShapeSolver:
+    """A shape solver for the shape factor's exact solves (rtol K_SOLVE_RTOL) of the tube of params."""
+    return ShapeSolver(params, rtol=K_SOLVE_RTOL, n_max=n_max)
+
+
+def lam_of_x(x, u_max):
+    """The stretch at the shape factor's coordinate x = sqrt(lambda - 1)/u_max (array or float)."""
+    u = u_max * np.asarray(x, dtype=float)
+    return 1.0 + u * u
+
+
+def shape_factor_at(solver: ShapeSolver, lams) -> np.ndarray:
+    """k = t(lambda, 0)/(lambda - lambda^-3) from exact solves at e = 0 (every lambda > 1), in the given order.
+
+    Each solve is warm-started from the one before (the first from the undeformed tube): give the
+    stretches from the top down, where each layer is thinner than the last. Only solver.half enters
+    (at e = 0 the dimensionless shape depends on L/R alone).
+    """
+    solver.set_warm_start(None)
+    out = np.empty(len(lams))
+    for i, lam in enumerate(lams):
+        lam = float(lam)
+        st = solver.solve_zeta(lam * solver.half, 0.0, sensitivities=False)
+        out[i] = st.t / (lam - lam ** -3)
+    return out
+
+
+def shape_factor_nodes(solver: ShapeSolver, n: int, u_max: float) -> np.ndarray:
+    """k at the n Lobatto points of x = sqrt(lambda - 1)/u_max in [0, 1]: 3/4 at x = 0, exact solves above."""
+    lam = lam_of_x(lobatto(n), u_max)
+    k = np.empty(n)
+    k[0] = SHAPE_FACTOR_AT_REST
+    k[:0:-1] = shape_factor_at(solver, lam[:0:-1])
+    return k
 
 
 BUILD_RTOL = 1e-8  # the nodes: four orders below the accuracy claim; long tubes near slack at high e need it
@@ -263,7 +338,8 @@ class _Continuation:
 
 
 def _column(args):
-    """Every node of one aspect ratio: (e_star, lam_lo, lam_hi, dt_lo, t) as arrays over both patches."""
+    """Every node of one aspect ratio: (e_star, lam_lo, lam_hi, dt_lo, t) as arrays over both patches, and the
+    shape factor's K_NODES values k."""
     a, n_e, n_s, top = args
     c = _Continuation(a)
     eta, s_nodes = lobatto(n_e), s_of_sigma(lobatto(n_s))
@@ -283,7 +359,8 @@ def _column(args):
         folds.append((e, _fold(c.fold, e, _extrapolate(folds, e))))
         lam_hi[1, j] = folds[-1][1] / c.fold.half
         lam_lo[1, j], dt_lo[1, j], t[1, j] = c.row(e, lam_hi[1, j], s_nodes)
-    return e_star, lam_lo, lam_hi, dt_lo, t
+    k = shape_factor_nodes(shape_factor_solver(c.p), K_NODES, K_U_MAX)
+    return e_star, lam_lo, lam_hi, dt_lo, t, k
 
 
 def build_table(n_a=NODES["n_a"], n_e=NODES["n_e"], n_s=NODES["n_s"], processes=2, progress=None):
@@ -310,4 +387,5 @@ def build_table(n_a=NODES["n_a"], n_e=NODES["n_e"], n_s=NODES["n_s"], processes=
                 progress(len(results), n_a)
     e_star = np.array([r[0] for r in results])
     stack = [np.stack([r[i] for r in results], axis=1) for i in range(1, 5)]  # (2, K, ...)
-    return SurrogateTable(a_nodes, e_star, top, *stack)
+    k = np.stack([r[5] for r in results])  # (K, K_NODES)
+    return SurrogateTable(a_nodes, e_star, top, *stack, k)

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import tubular_dea
 import tubular_dea_fmu
-from tubular_dea.surrogate import accuracy
+from tubular_dea.surrogate import accuracy, shape_factor_accuracy
 from tubular_dea.surrogate_table import build_table
 from tubular_dea_fmu.variables import SURROGATE_TABLE
 
@@ -88,8 +88,9 @@ def surrogate_table() -> Path:
     """The surrogate's table (every L/R in [2, 20]), cached under build/ by a hash of the core's sources.
 
     When it is (re)built: a progress bar, then its accuracy against the exact
-    solver over 2000 random points and 200 near the domain's edges, printed
-    and written beside it (``*.json``: build seconds, node counts, errors).
+    solver over 2000 random points and 200 near the domain's edges, and that of
+    its 0-V shape factor k_s over 200 random (L/R, stretch), printed and
+    written beside it (``*.json``: build seconds, node counts, errors).
     """
     import hashlib
     import json
@@ -112,12 +113,16 @@ def surrogate_table() -> Path:
             table = build_table(progress=progress)
         seconds = time.perf_counter() - t0
         acc = accuracy(table, n=2000, n_edge=200)
+        acc_k = shape_factor_accuracy(table, n=200)
         table.save(path)
-        info = dict(build_s=seconds, nodes=list(table.t.shape), accuracy=acc)
+        info = dict(build_s=seconds, nodes=list(table.t.shape), k_nodes=list(table.k.shape), accuracy=acc,
+                    shape_factor_accuracy=acc_k)
         path.with_suffix(".json").write_text(json.dumps(info, indent=1, default=float))
-        print(f"surrogate table: {table.t.size} exact solutions in {seconds:.0f} s; largest error against the "
-              f"exact solver over {acc['points']} random points: force {acc['force']:.2e} of max(|F|, T_FLOOR), "
-              f"dF/dx1 {acc['stiffness']:.2e}, dF/dphi {acc['voltage_gain']:.2e}")
+        n_solved = table.t.size + table.k[:, 1:].size  # k's first node is the limit 3/4, not a solve
+        print(f"surrogate table: {n_solved} exact solutions in {seconds:.0f} s; largest error "
+              f"against the exact solver over {acc['points']} random points: force {acc['force']:.2e} of "
+              f"max(|F|, T_FLOOR), dF/dx1 {acc['stiffness']:.2e}, dF/dphi {acc['voltage_gain']:.2e}; "
+              f"0-V shape factor k_s over {acc_k['points']}: {acc_k['k']:.2e} (relative)")
     return path
 
 

@@ -28,6 +28,8 @@ typedef struct {
 struct DeaSurrogate {
     double e_star, e_max;
     Patch patch[2];
+    Cubic k;  /* the 0-V shape factor in x = sqrt(lam - 1) / DEA_K_U_MAX (surrogate._k_slice) */
+    double inv_k_u, k_rest;
 };
 
 static void lobatto(int n, double *x) {
@@ -153,6 +155,7 @@ void dea_surrogate_free(DeaSurrogate *s) {
     if (!s) return;
     patch_free(&s->patch[0]);
     patch_free(&s->patch[1]);
+    free(s->k.x); free(s->k.c);
     free(s);
 }
 
@@ -205,6 +208,23 @@ static int patch_new(Patch *p, int k, const double *wa, double e0, double e1) {
     return bad;
 }
 
+/* The shape factor's cubic at the weights wa (surrogate._k_slice: the nodes interpolated in the aspect ratio,
+ * their Chebyshev interpolant resampled on DEA_RESAMPLE_K Lobatto points, a not-a-knot spline through them). */
+static int k_new(Cubic *q, const double *wa) {
+    enum { K = DEA_TABLE_NA, N = DEA_TABLE_NK, M = DEA_RESAMPLE_K };
+    double nodes[N] = {0}, w[N], u[M], fine[M];
+    for (int a = 0; a < K; a++)
+        for (int j = 0; j < N; j++) nodes[j] += wa[a] * DEA_TABLE_K[a * N + j];
+    lobatto(M, u);
+    for (int q2 = 0; q2 < M; q2++) {
+        weights(N, u[q2], w);
+        double sum = 0.0;
+        for (int j = 0; j < N; j++) sum += w[j] * nodes[j];
+        fine[q2] = sum;
+    }
+    return cubic_new(q, M, u, fine);
+}
+
 DeaSurrogate *dea_surrogate_new(double aspect_ratio) {
     if (!(aspect_ratio >= DEA_TABLE_A_MIN && aspect_ratio <= DEA_TABLE_A_MAX)) return NULL;
     double wa[DEA_TABLE_NA];
@@ -214,10 +234,13 @@ DeaSurrogate *dea_surrogate_new(double aspect_ratio) {
     if (!s) return NULL;
     for (int a = 0; a < DEA_TABLE_NA; a++) s->e_star += wa[a] * DEA_TABLE_E_STAR[a];
     s->e_max = DEA_TABLE_E_MAX;
-    if (patch_new(&s->patch[0], 0, wa, 0.0, s->e_star) || patch_new(&s->patch[1], 1, wa, s->e_star, s->e_max)) {
+    if (patch_new(&s->patch[0], 0, wa, 0.0, s->e_star) || patch_new(&s->patch[1], 1, wa, s->e_star, s->e_max) ||
+        k_new(&s->k, wa)) {
         dea_surrogate_free(s);
         return NULL;
     }
+    s->inv_k_u = 1.0 / DEA_K_U_MAX;
+    s->k_rest = cubic_eval(&s->k, 0.0);
     return s;
 }
 
@@ -246,5 +269,16 @@ int dea_surrogate_t(const DeaSurrogate *s, double lam, double e, double *t) {
     if (lam > hi * DEA_UPPER_SLACK) return 1;
     double sv = (lam - lo) / (hi - lo);
     *t = bicubic_eval(&P->t, eta, sv < 1.0 ? acos(1.0 - 2.0 * sv) / PI : 1.0);
+    return 0;
+}
+
+int dea_surrogate_k(const DeaSurrogate *s, double lam, double *k) {
+    if (lam <= 1.0) {  /* slack below 1: k(1), the constant continuation */
+        *k = s->k_rest;
+        return 0;
+    }
+    if (!(lam <= DEA_K_LAM_MAX * DEA_UPPER_SLACK)) return 1;  /* above the table, or NaN */
+    double x = sqrt(lam - 1.0) * s->inv_k_u;
+    *k = cubic_eval(&s->k, x < 1.0 ? x : 1.0);
     return 0;
 }

@@ -23,5 +23,12 @@ double dea_surrogate_e_max(const DeaSurrogate *s);
 int dea_surrogate_t(const DeaSurrogate *s, double lam, double e, double *t);
 /* The table's ends at e, for the force-controlled solve: returns 1 past e_max. */
 int dea_surrogate_bounds(const DeaSurrogate *s, double e, double *lo, double *hi);
+/* The 0-V shape factor k_s(lam) = t(lam, 0) / (lam - lam^-3) that scales the viscoelastic branches' force
+ * (tubular_dea/shape_factor.py), the Python surrogate's SurrogateSpring.shape_factor to rounding: the table's
+ * k nodes (exact solves at 0 V on Lobatto points of x = sqrt(lam - 1), where k_s = 3/4 + c sqrt(lam - 1) + ...
+ * is analytic) interpolated to the aspect ratio, their Chebyshev interpolant resampled, a not-a-knot cubic
+ * in x. Returns 0 for lam in [1, 2] and below 1 (slack: k_s(1) = 3/4, the constant continuation), 1 above
+ * stretch 2 (or for NaN), where only the exact solver has an answer (*k is then not written). */
+int dea_surrogate_k(const DeaSurrogate *s, double lam, double *k);
 
 #endif
