@@ -260,6 +260,9 @@ def energy_factor(spring):
     own = getattr(spring, "branch_factor", None)
     if own is not None:
         return own
+    k = getattr(spring, "shape_factor", None)
+    if k is not None:  # t_s = k_s t_c from the spring's 0-V shape factor (its own solves: no warm start moves)
+        return TabulatedRho(lambda lam: k(lam) * (lam - lam ** -3))
     fs, L = spring.p.force_scale, spring.p.L
     return TabulatedRho(lambda lam: spring.force(lam * L, 0.0) / fs)
 

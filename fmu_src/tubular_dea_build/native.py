@@ -86,6 +86,8 @@ def _model_lines():
     (tubular_dea.dynamics.STATES), the enumerations' codes, the finite-difference steps and the
     root-finding constants, the real parameters and inputs of the table (the model's fields)."""
     tb, st = stepping.DORMAND_PRINCE, stepping
+    specs = fc.STATE_SPECS
+    assert [x.name for x in specs[:3]] == ["x1", "v", "phi"] and not specs[2].integrated
     rows = [list(r) + [0.0] * (6 - len(r)) for r in tb.a]
     out = ["/* Dormand-Prince 5(4): tubular_dea.stepping.DORMAND_PRINCE (rows: stages 2..7, 7 the solution) */",
            _c_array("DEA_DP_C", tb.c),
@@ -97,26 +99,28 @@ def _model_lines():
         value = float(getattr(st, name))
         out.append(f"#define DEA_{name} {value!r}" if value >= 0 else f"#define DEA_{name} ({value!r})")
     out += [f"#define DEA_MAX_REJECTIONS {st.MAX_REJECTIONS}", f"#define DEA_MAX_SUBSTEPS {st.MAX_SUBSTEPS}L",
-            "/* the declared states (tubular_dea.dynamics.STATES): index, value reference, derivative's */",
-            f"#define DEA_N_STATES {len(dynamics.STATES)}",
-            f"#define DEA_N_INTEGRATED {sum(1 for x in dynamics.STATES if x.integrated)}"]
-    for i, x in enumerate(dynamics.STATES):
+            "/* the declared states (tubular_dea_fmu.variables.STATE_SPECS: the core's x1, v, phi, then two per",
+            " * viscoelastic branch): index, value reference, derivative's */",
+            f"#define DEA_N_STATES {len(specs)}",
+            f"#define DEA_N_INTEGRATED {sum(1 for x in specs if x.integrated)}",
+            f"#define DEA_N_BRANCHES {len(P.BRANCHES)}",
+            f"#define DEA_S_BRANCH0 {len(dynamics.STATES)}  /* branch n's a1, a3: DEA_S_BRANCH0 + 2 (n - 1) + 0, 1 */"]
+    for i, x in enumerate(specs):
         out.append(f"#define DEA_S_{x.name} {i}")
-    integrated = [i for i, x in enumerate(dynamics.STATES) if x.integrated]
-    internal = [x for x in dynamics.STATES if x.integrated][2:]  # beyond x1 and v
-    out += ["static const int DEA_INTEGRATED[DEA_N_INTEGRATED] = {" + ", ".join(map(str, integrated)) + "};",
-            "static const unsigned DEA_STATE_VRS[DEA_N_STATES] = {"
-            + ", ".join(f"VR_{x.name}" for x in dynamics.STATES) + "};",
+    out += ["static const unsigned DEA_STATE_VRS[DEA_N_STATES] = {"
+            + ", ".join(f"VR_{x.name}" for x in specs) + "};",
             "static const unsigned DEA_DER_VRS[DEA_N_STATES] = {"
-            + ", ".join(f"VR_der_{x.name}" for x in dynamics.STATES) + "};",
+            + ", ".join(f"VR_der_{x.name}" for x in specs) + "};",
             'static const char *const DEA_STATE_NAMES[DEA_N_STATES] = {'
-            + ", ".join(f'"{x.name}"' for x in dynamics.STATES) + "};",
-            _c_array("DEA_STATE_NOMINAL_IN_L", [x.nominal_in_L for x in dynamics.STATES]),
-            _c_array("DEA_STATE_NOMINAL_ABS", [x.nominal_abs for x in dynamics.STATES]),
-            "/* each integrated state's absolute tolerance per unit tolerance: L * IN_L + ABS (x1: L, v: L *",
-            " * VELOCITY_SCALE, an internal state its nominal value; stepping.integrator_source) */",
-            _c_array("DEA_ATOL_IN_L", [1.0, st.VELOCITY_SCALE] + [x.nominal_in_L for x in internal]),
-            _c_array("DEA_ATOL_ABS", [0.0, 0.0] + [x.nominal_abs for x in internal]), ""]
+            + ", ".join(f'"{x.name}"' for x in specs) + "};",
+            _c_array("DEA_STATE_NOMINAL_IN_L", [x.nominal_in_L for x in specs]),
+            _c_array("DEA_STATE_NOMINAL_ABS", [x.nominal_abs for x in specs]),
+            "/* each state's absolute tolerance per unit tolerance when integrated: L * IN_L + ABS (x1: L, v: L *",
+            " * VELOCITY_SCALE, an internal state its nominal value; stepping.integrator_source; phi: exact) */",
+            _c_array("DEA_ATOL_IN_L", [1.0, st.VELOCITY_SCALE, 0.0] + [x.nominal_in_L for x in specs[3:]]),
+            _c_array("DEA_ATOL_ABS", [0.0, 0.0, 0.0] + [x.nominal_abs for x in specs[3:]]),
+            "/* the branches' parameters' value references (tubular_dea.params.BRANCHES) */",
+            "#define DEA_BRANCH_PARAMS(X) " + " ".join(f"X({G}, {tau})" for G, tau in P.BRANCHES), ""]
     out.append("/* the String parameters' codes: 1 + the item's index in tubular_dea's lists */")
     for name, (_, items) in ENUMS.items():
         for k, item in enumerate(items, start=1):
@@ -179,9 +183,13 @@ def table_header(path) -> str:
         f"#define DEA_TABLE_E_MAX {table.e_max!r}", f"#define DEA_T_FLOOR {ST.T_FLOOR!r}",
         f"#define DEA_UPPER_SLACK {S.UPPER_SLACK!r}", f"#define DEA_RESAMPLE_ENDS {S.RESAMPLE_ENDS}",
         f"#define DEA_RESAMPLE_FORCE {S.RESAMPLE_FORCE}", "",
+        "/* the 0-V shape factor: DEA_TABLE_NK Lobatto points of x = sqrt(lam - 1) / DEA_K_U_MAX, lam up to",
+        " * DEA_K_LAM_MAX (tubular_dea.surrogate_table.K_*, tubular_dea.surrogate.RESAMPLE_K) */",
+        f"#define DEA_TABLE_NK {table.k.shape[1]}", f"#define DEA_K_LAM_MAX {ST.K_LAM_MAX!r}",
+        f"#define DEA_K_U_MAX {ST.K_U_MAX!r}", f"#define DEA_RESAMPLE_K {S.RESAMPLE_K}", "",
         array("DEA_TABLE_E_STAR", table.e_star), array("DEA_TABLE_LAM_LO", table.lam_lo),
         array("DEA_TABLE_LAM_HI", table.lam_hi), array("DEA_TABLE_DT_LO", table.dt_lo), array("DEA_TABLE_T", table.t),
-        "", "#endif", ""])
+        array("DEA_TABLE_K", table.k), "", "#endif", ""])
 
 
 def _root(version: str, token_attr: str, token: str) -> Element:
