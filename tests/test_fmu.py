@@ -66,13 +66,15 @@ def test_model_description_declares_units_descriptions_and_structure(fmus, kind)
     assert {"u", "F_ext", "x1", "v", "phi", "F_el", "stretch", "r_min", "R", "H", "L", "mu", "eps",
             "m", "c", "tau", "g", "shape_model", "electrical_model"} <= names
     outputs = {o.variable.name for o in md.outputs}
-    assert outputs == {"x1", "v", "phi", "F_el", "stretch", "r_min", "n_shape_solves"}
+    branch_states = {f"visco_a{i}_{n}" for n in (1, 2, 3) for i in (1, 3)}  # the viscoelastic branches' states
+    assert outputs == {"x1", "v", "phi", "F_el", "F_visc", "stretch", "r_min", "n_shape_solves", *branch_states}
     assert {u.variable.name for u in md.initialUnknowns} >= outputs
     cs = md.coSimulation
     assert cs.canGetAndSetFMUstate
     if kind == "fmi3":
         assert md.modelExchange is not None
-        assert [d.variable.name for d in md.derivatives] == ["der_x1", "der_v", "der_phi"]
+        assert [d.variable.name for d in md.derivatives] == ["der_x1", "der_v", "der_phi", *(
+            f"der_visco_a{i}_{n}" for n in (1, 2, 3) for i in (1, 3))]
     with zipfile.ZipFile(fmus[kind]) as z:
         req = z.read("resources/requirements.txt").decode()
     assert "numpy" in req and "scipy" in req

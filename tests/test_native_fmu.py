@@ -73,7 +73,7 @@ def test_model_description_has_the_python_fmus_strings_and_minimal_dependencies(
     assert xml.count(f'{flag}="true"') == 2
     assert {u.name for u in md.unitDefinitions if u.name == "m"} and var["x1"].displayUnit == "mm"
     derivs = {d.variable.name for d in md.derivatives}
-    assert derivs == {"der_x1", "der_v", "der_phi"}
+    assert derivs == {"der_x1", "der_v", "der_phi", *(f"der_visco_a{i}_{n}" for n in (1, 2, 3) for i in (1, 3))}
     assert all(d.dependencies is not None for d in md.outputs + md.derivatives)
 
 
