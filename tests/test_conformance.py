@@ -50,6 +50,9 @@ CASES = {
                         "visco_G2": 17e3, "visco_tau2": 2.3, "visco_G3": 9e3, "visco_tau3": 40.0}, 2000.0),
     "uniaxial_visco": ({"shape_model": "uniaxial", "mu": 60e3, "visco_G1": 40e3, "visco_tau1": 0.08,
                         "visco_G3": 12e3, "visco_tau3": 5.0}, 1000.0),
+    "surrogate_visco": ({"shape_model": "surrogate", "mu": 55e3, "visco_G1": 33e3, "visco_tau1": 0.2,
+                         "visco_G2": 21e3, "visco_tau2": 3.0}, 1500.0),
+    "surrogate_visco_table1": ({"shape_model": "surrogate", **T1, "visco_G2": 9e3, "visco_tau2": 0.7}, 0.0),
     "cylinder_visco_free_start": ({"shape_model": "cylinder", "mu": 20e3, "visco_G1": 31e3, "visco_tau1": 0.3,
                                    "init_equilibrium": False, "x1_0": 0.08}, 0.0),
 }

@@ -15,6 +15,7 @@ from scipy.integrate import solve_ivp
 from tubular_dea import TABLE3, DynamicModel, Plant
 from tubular_dea import viscoelastic as V
 from tubular_dea.shape import ShapeSolver
+from tubular_dea_build.fmus import surrogate_table
 from tubular_dea_fmu.variables import STATES
 
 P = TABLE3
@@ -60,10 +61,11 @@ def _settle_native(native, params, t_end, h=0.01):
 
 
 def _elastic_equilibrium(shape_model, mu, u):
-    return DynamicModel(P.with_(mu=mu), shape_model).equilibrium(u)
+    kw = {"path": surrogate_table()} if shape_model == "surrogate" else {}
+    return DynamicModel(P.with_(mu=mu), shape_model, **kw).equilibrium(u)
 
 
-@pytest.mark.parametrize("shape_model", ["cylinder", "uniaxial"])
+@pytest.mark.parametrize("shape_model", ["cylinder", "uniaxial", "surrogate"])
 def test_relaxed_the_native_fmu_rests_at_the_elastic_equilibrium_of_the_equilibrium_modulus(native, shape_model):
     # from the undeformed tube (branches unstrained) to 2 kV, held 20 s: the slowest creep time is about 0.6 s
     params = {**VISCO, "shape_model": shape_model, "init_equilibrium": False, "x1_0": P.L, "u": 2000.0,
@@ -72,13 +74,18 @@ def test_relaxed_the_native_fmu_rests_at_the_elastic_equilibrium_of_the_equilibr
     assert x1 == pytest.approx(_elastic_equilibrium(shape_model, GE, 2000.0), rel=1e-9)
 
 
-@pytest.mark.parametrize("shape_model", ["cylinder", "uniaxial"])
+@pytest.mark.parametrize("shape_model", ["cylinder", "uniaxial", "surrogate"])
 def test_unrelaxed_at_zero_volts_the_tube_rests_at_the_short_time_moduluss_equilibrium(native, shape_model):
     params = {**VISCO, "visco_tau1": 1e9, "visco_tau2": 1e9, "shape_model": shape_model, "init_equilibrium": False,
               "x1_0": P.L, "c": 1.0, "cs_tolerance": 1e-11}
     x1 = _settle_native(native, params, 3.0)
-    # the branches relax by t/tau = 3e-9 meanwhile: 1e-10 of the stretch
-    assert x1 == pytest.approx(_elastic_equilibrium(shape_model, GU, 0.0), rel=1e-9)
+    # The branches relax by t/tau = 3e-9 meanwhile: 1e-10 of the stretch. The surrogate's branches take the
+    # table's 0-V shape factor k_s (within 7e-8 of the exact one), its elastic force the table's t: they
+    # agree to 9e-7 of the force inside the table, so to about 1e-7 of the strain here (2 %), 2e-9 of x1.
+    rel = 1e-8 if shape_model == "surrogate" else 1e-9
+    assert x1 == pytest.approx(_elastic_equilibrium(shape_model, GU, 0.0), rel=rel)
+    if shape_model == "surrogate":  # and the full shape itself, to the table's accuracy
+        assert x1 == pytest.approx(ShapeSolver(P.with_(mu=GU)).solve_force(P.m * P.g, 0.0).x1, rel=1e-7)
 
 
 def test_the_full_shape_meets_both_limits_against_the_shape_solver():

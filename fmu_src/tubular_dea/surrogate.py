@@ -276,6 +276,27 @@ class SurrogateSpring:
         x = sqrt(lam - 1.0) * self._inv_k_u
         return k(x if x < 1.0 else 1.0)
 
+    def energy_factor(self):
+        """The viscoelastic branches' energy factor lambda -> (rho, rho') (:mod:`tubular_dea.viscoelastic`):
+        from the table's k nodes at this aspect ratio (``viscoelastic.rho_from_k`` on RESAMPLE_K Lobatto
+        points of x, a not-a-knot cubic; the native surrogate computes the same numbers); above stretch 2,
+        or outside the table, the exact shape's (``viscoelastic.TabulatedRho``)."""
+        from . import viscoelastic as V
+
+        exact = []
+
+        def beyond(lam):
+            if not exact:
+                exact.append(V.TabulatedRho(lambda l: self._k_exact(l) * (l - l ** -3)))
+            return exact[0](lam)
+
+        if self._k is None:
+            return beyond
+        nodes = self.table.k_at_aspect_ratio(self.aspect_ratio)
+        x = lobatto(RESAMPLE_K)
+        rho = V.rho_from_k(lambda xs: interpolation_matrix(len(nodes), xs) @ nodes, K_U_MAX, x)
+        return V.CubicRho(x, rho, K_U_MAX, beyond)
+
     @property
     def shape_factor_solves(self) -> int:
         """Exact solves of the shape factor (above stretch 2 or outside the table); not in n_solves."""

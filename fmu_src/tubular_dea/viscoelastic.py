@@ -250,16 +250,16 @@ def cylinder_rho(lam: float) -> tuple:
 
 def energy_factor(spring):
     """The function lambda -> (rho, rho') of a spring (module docstring): closed forms for the cylinder
-    and the free uniaxial state, the spring's own (``branch_factor``) where it has one, else tabulated
-    from its 0-V force (:class:`TabulatedRho`)."""
+    and the free uniaxial state, the spring's own (``energy_factor()``: the surrogate's table) where it
+    has one, else tabulated from its 0-V shape factor or force (:class:`TabulatedRho`)."""
     name = getattr(spring, "name", None)
     if name == "cylinder":
         return cylinder_rho
     if name == "uniaxial":
         return uniaxial_rho
-    own = getattr(spring, "branch_factor", None)
-    if own is not None:
-        return own
+    own = getattr(spring, "energy_factor", None)
+    if own is not None:  # the surrogate: from its table, as the native FMU computes it
+        return own()
     k = getattr(spring, "shape_factor", None)
     if k is not None:  # t_s = k_s t_c from the spring's 0-V shape factor (its own solves: no warm start moves)
         return TabulatedRho(lambda lam: k(lam) * (lam - lam ** -3))
@@ -309,3 +309,73 @@ def rates_function(model):
     src = rates_source(len(model.branches), model.branch_factor is cylinder_rho)
     exec(compile(src, f"<tubular_dea.viscoelastic rates of {len(model.branches)} branches>", "exec"), ns)
     return ns["rates"]
+
+
+# -- the surrogate's energy factor: from its table's 0-V shape factor k (both languages) ---------------------
+#: Gauss-Legendre points of Q(s) = integral from 0 to 1 of g(s w) w^3 dw (the native FMUs' header has them)
+RHO_QUAD = 32
+
+
+def rho_quadrature():
+    """(w, weights) of RHO_QUAD Gauss-Legendre points on [0, 1]."""
+    import numpy as np
+
+    w, c = np.polynomial.legendre.leggauss(RHO_QUAD)
+    return 0.5 * (w + 1.0), 0.5 * c
+
+
+def rho_from_k(k_at, u_max, x):
+    """rho = W_s/w_c at the points x of x = sqrt(lambda - 1)/u_max in [0, 1], from the 0-V shape factor k.
+
+    ``k_at(xs)`` gives k at an array of x. With s = u_max x and lambda = 1 + s^2, t_s = k t_c and
+    t_c = s^2 (lambda + 1)(lambda^2 + 1)/lambda^3, so g = t_s/s^2 = k (lambda + 1)(lambda^2 + 1)/lambda^3,
+    Q(s) = sum over the Gauss points of g(s w) w^3 and rho = 4 Q (1 + s^2)^2/(s^2 + 2)^2 (TabulatedRho's
+    formulas; at s = 0, rho = k(1)). The native surrogate computes the same sums (dea_surrogate.c).
+    """
+    import numpy as np
+
+    w, c = rho_quadrature()
+    x = np.asarray(x, dtype=float)
+    xs = (x[:, None] * w[None, :]).ravel()
+    lam = 1.0 + (u_max * xs) ** 2
+    g = np.asarray(k_at(xs)) * (lam + 1.0) * (lam * lam + 1.0) / (lam * lam * lam)
+    Q = (g.reshape(len(x), len(w)) * (w ** 3 * c)[None, :]).sum(axis=1)
+    q = 1.0 + (u_max * x) ** 2
+    return 4.0 * Q * q * q / ((q + 1.0) ** 2)
+
+
+class CubicRho:
+    """(rho, rho') from a not-a-knot cubic of rho over x = sqrt(lambda - 1)/u_max in [0, 1] (lambda in
+    [1, 1 + u_max^2]); above that, ``beyond`` (a callable, e.g. the exact shape's TabulatedRho)."""
+
+    def __init__(self, x, rho, u_max, beyond=None):
+        import numpy as np
+        from scipy.interpolate import CubicSpline
+
+        spline = CubicSpline(np.asarray(x, dtype=float), np.asarray(rho, dtype=float))
+        self.x = spline.x.tolist()
+        self.c = np.asarray(spline.c.T).tolist()
+        self.n = len(self.x) - 2
+        self.u_max = u_max
+        self.lam_max = 1.0 + u_max * u_max
+        self.inv_u = 1.0 / u_max
+        self.scale = 1.0 / (2.0 * u_max * u_max)  # d(lambda)/dx = 2 u_max^2 x
+        self.rho1 = float(rho[0])
+        self.beyond = beyond
+
+    def __call__(self, lam):
+        from bisect import bisect_right
+
+        if lam <= 1.0:
+            return self.rho1, 0.0
+        if lam > self.lam_max:
+            if self.beyond is None:
+                from .errors import DomainError
+                raise DomainError(f"stretch {lam:.6g} is above {self.lam_max:g}, where the branches' energy "
+                                  "factor is tabulated")
+            return self.beyond(lam)
+        x = math.sqrt(lam - 1.0) * self.inv_u
+        i = min(bisect_right(self.x, x) - 1, self.n)
+        d = x - self.x[i]
+        c0, c1, c2, c3 = self.c[i]
+        return ((c0 * d + c1) * d + c2) * d + c3, ((3.0 * c0 * d + 2.0 * c1) * d + c2) * self.scale / x

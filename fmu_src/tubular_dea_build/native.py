@@ -25,6 +25,7 @@ from tubular_dea import ELECTRICAL_MODELS, SHAPE_MODELS, __version__
 from tubular_dea import params as P
 from tubular_dea import surrogate as S
 from tubular_dea import surrogate_table as ST
+from tubular_dea import viscoelastic as V
 from tubular_dea import closed_form, dynamics, material, springs, stepping
 from tubular_dea_fmu import NATIVE
 from tubular_dea_fmu import variables as fc
@@ -186,7 +187,10 @@ def table_header(path) -> str:
         "/* the 0-V shape factor: DEA_TABLE_NK Lobatto points of x = sqrt(lam - 1) / DEA_K_U_MAX, lam up to",
         " * DEA_K_LAM_MAX (tubular_dea.surrogate_table.K_*, tubular_dea.surrogate.RESAMPLE_K) */",
         f"#define DEA_TABLE_NK {table.k.shape[1]}", f"#define DEA_K_LAM_MAX {ST.K_LAM_MAX!r}",
-        f"#define DEA_K_U_MAX {ST.K_U_MAX!r}", f"#define DEA_RESAMPLE_K {S.RESAMPLE_K}", "",
+        f"#define DEA_K_U_MAX {ST.K_U_MAX!r}", f"#define DEA_RESAMPLE_K {S.RESAMPLE_K}",
+        "/* the branches' energy factor's Gauss-Legendre points on [0, 1] (tubular_dea.viscoelastic.rho_quadrature) */",
+        f"#define DEA_RHO_QUAD {V.RHO_QUAD}", _c_array("DEA_RHO_W", V.rho_quadrature()[0]),
+        _c_array("DEA_RHO_C", V.rho_quadrature()[1]), "",
         array("DEA_TABLE_E_STAR", table.e_star), array("DEA_TABLE_LAM_LO", table.lam_lo),
         array("DEA_TABLE_LAM_HI", table.lam_hi), array("DEA_TABLE_DT_LO", table.dt_lo), array("DEA_TABLE_T", table.t),
         array("DEA_TABLE_K", table.k), "", "#endif", ""])

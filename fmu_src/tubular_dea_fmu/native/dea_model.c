@@ -286,9 +286,7 @@ DeaResult dea_initialize(DeaModel *m) {
         m->int_index[m->n_int++] = DEA_S_BRANCH0 + 2 * b;
         m->int_index[m->n_int++] = DEA_S_BRANCH0 + 2 * b + 1;
     }
-    if (m->n_branch && m->shape_model == DEA_SURROGATE)
-        return fail(m, DEA_INVALID, "initialization failed: viscoelastic branches with the surrogate shape model "
-                    "are not in the native FMU yet: use the cylinder or uniaxial shape model, or the Python FMUs");
+
     dea_free(m);
     if (m->shape_model == DEA_SURROGATE && !(m->sur = dea_surrogate_new(m->L / m->R)))
         return fail(m, DEA_INVALID, "initialization failed: L/R = %.6g lies outside the surrogate's table "
@@ -337,7 +335,7 @@ static double acceleration(const DeaModel *m, double F_el, double v, double F_ex
 }
 
 /* The branches' energy factor rho(lambda) = W_s/w_c and its first two derivatives (viscoelastic.py: 1 for the
- * cylinder, the free uniaxial state's closed form; the surrogate's is tabulated). */
+ * cylinder, the free uniaxial state's closed form; the surrogate's from its table's 0-V shape factor). */
 static DeaResult branch_factor(const DeaModel *m, double lam, double f[3]) {
     if (m->shape_model == DEA_CYLINDER) { f[0] = 1.0; f[1] = f[2] = 0.0; return DEA_OK; }
     if (m->shape_model == DEA_UNIAXIAL) {  /* viscoelastic.uniaxial_rho: lambda (lambda + 2)/(lambda + 1)^2 */
@@ -348,7 +346,10 @@ static DeaResult branch_factor(const DeaModel *m, double lam, double f[3]) {
         f[2] = slack ? 0.0 : -3.0 * f[1] * s;
         return DEA_OK;
     }
-    return fail(m, DEA_DOMAIN, "viscoelastic branches with the surrogate shape model are not in the native FMU yet");
+    if (dea_surrogate_rho(m->sur, lam, f))
+        return fail(m, DEA_DOMAIN, "x1/L = %.6g is above stretch 2, where the surrogate's table ends (its energy "
+                    "factor for the viscoelastic branches too): the native FMU has no exact shape solver", lam);
+    return DEA_OK;
 }
 
 /* The branches' force at x1 and a (a1, a3 of each branch that is on), and the total the disk sees; a branch

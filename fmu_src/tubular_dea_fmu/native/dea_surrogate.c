@@ -29,6 +29,7 @@ struct DeaSurrogate {
     double e_star, e_max;
     Patch patch[2];
     Cubic k;  /* the 0-V shape factor in x = sqrt(lam - 1) / DEA_K_U_MAX (surrogate._k_slice) */
+    Cubic rho;  /* the viscoelastic branches' energy factor in x (SurrogateSpring.energy_factor) */
     double inv_k_u, k_rest;
 };
 
@@ -156,6 +157,7 @@ void dea_surrogate_free(DeaSurrogate *s) {
     patch_free(&s->patch[0]);
     patch_free(&s->patch[1]);
     free(s->k.x); free(s->k.c);
+    free(s->rho.x); free(s->rho.c);
     free(s);
 }
 
@@ -210,8 +212,8 @@ static int patch_new(Patch *p, int k, const double *wa, double e0, double e1) {
 
 /* The shape factor's cubic at the weights wa (surrogate._k_slice: the nodes interpolated in the aspect ratio,
  * their Chebyshev interpolant resampled on DEA_RESAMPLE_K Lobatto points, a not-a-knot spline through them). */
-static int k_new(Cubic *q, const double *wa) {
-    enum { K = DEA_TABLE_NA, N = DEA_TABLE_NK, M = DEA_RESAMPLE_K };
+static int k_new(Cubic *q, Cubic *rho, const double *wa) {
+    enum { K = DEA_TABLE_NA, N = DEA_TABLE_NK, M = DEA_RESAMPLE_K, NQ = DEA_RHO_QUAD };
     double nodes[N] = {0}, w[N], u[M], fine[M];
     for (int a = 0; a < K; a++)
         for (int j = 0; j < N; j++) nodes[j] += wa[a] * DEA_TABLE_K[a * N + j];
@@ -222,7 +224,21 @@ static int k_new(Cubic *q, const double *wa) {
         for (int j = 0; j < N; j++) sum += w[j] * nodes[j];
         fine[q2] = sum;
     }
-    return cubic_new(q, M, u, fine);
+    if (cubic_new(q, M, u, fine)) return 1;
+    /* viscoelastic.rho_from_k: g = k (lam + 1)(lam^2 + 1)/lam^3 at s w, Q = sum g w^3 c, rho = 4 Q q^2/(q + 1)^2 */
+    for (int i = 0; i < M; i++) {
+        double Q = 0.0;
+        for (int g = 0; g < NQ; g++) {
+            double xs = u[i] * DEA_RHO_W[g], sum = 0.0, s2 = DEA_K_U_MAX * xs;
+            weights(N, xs, w);
+            for (int j = 0; j < N; j++) sum += w[j] * nodes[j];
+            double lam = 1.0 + s2 * s2;
+            Q += sum * (lam + 1.0) * (lam * lam + 1.0) / (lam * lam * lam) * (DEA_RHO_W[g] * DEA_RHO_W[g] * DEA_RHO_W[g] * DEA_RHO_C[g]);
+        }
+        double sq = DEA_K_U_MAX * u[i], qq = 1.0 + sq * sq;
+        fine[i] = 4.0 * Q * qq * qq / ((qq + 1.0) * (qq + 1.0));
+    }
+    return cubic_new(rho, M, u, fine);
 }
 
 DeaSurrogate *dea_surrogate_new(double aspect_ratio) {
@@ -235,7 +251,7 @@ DeaSurrogate *dea_surrogate_new(double aspect_ratio) {
     for (int a = 0; a < DEA_TABLE_NA; a++) s->e_star += wa[a] * DEA_TABLE_E_STAR[a];
     s->e_max = DEA_TABLE_E_MAX;
     if (patch_new(&s->patch[0], 0, wa, 0.0, s->e_star) || patch_new(&s->patch[1], 1, wa, s->e_star, s->e_max) ||
-        k_new(&s->k, wa)) {
+        k_new(&s->k, &s->rho, wa)) {
         dea_surrogate_free(s);
         return NULL;
     }
@@ -280,5 +296,24 @@ int dea_surrogate_k(const DeaSurrogate *s, double lam, double *k) {
     if (!(lam <= DEA_K_LAM_MAX * DEA_UPPER_SLACK)) return 1;  /* above the table, or NaN */
     double x = sqrt(lam - 1.0) * s->inv_k_u;
     *k = cubic_eval(&s->k, x < 1.0 ? x : 1.0);
+    return 0;
+}
+
+int dea_surrogate_rho(const DeaSurrogate *s, double lam, double f[3]) {
+    if (lam <= 1.0) {  /* slack below 1: rho(1), no slope (viscoelastic.CubicRho) */
+        f[0] = cubic_eval(&s->rho, 0.0);
+        f[1] = f[2] = 0.0;
+        return 0;
+    }
+    const double u = DEA_K_U_MAX;
+    if (!(lam <= 1.0 + u * u)) return 1;
+    double x = sqrt(lam - 1.0) * s->inv_k_u, scale = 1.0 / (2.0 * u * u);
+    int i = interval(s->rho.x, s->rho.n, x);
+    double d = x - s->rho.x[i];
+    const double *c = s->rho.c + 4 * i;
+    double rx = (3.0 * c[0] * d + 2.0 * c[1]) * d + c[2], rxx = 3.0 * 2.0 * c[0] * d + 2.0 * c[1];
+    f[0] = ((c[0] * d + c[1]) * d + c[2]) * d + c[3];
+    f[1] = rx * scale / x;  /* d(rho)/d(lam) = rho_x / (2 u^2 x) */
+    f[2] = (rxx * x - rx) * scale * scale / (x * x * x);  /* (rho_xx x - rho_x) / (4 u^4 x^3) */
     return 0;
 }

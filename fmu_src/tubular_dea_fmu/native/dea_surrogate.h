@@ -31,4 +31,9 @@ int dea_surrogate_bounds(const DeaSurrogate *s, double e, double *lo, double *hi
  * stretch 2 (or for NaN), where only the exact solver has an answer (*k is then not written). */
 int dea_surrogate_k(const DeaSurrogate *s, double lam, double *k);
 
+/* The viscoelastic branches' energy factor rho = W_s/w_c and its first two derivatives in lam
+ * (tubular_dea/viscoelastic.py: rho_from_k over the same k nodes, SurrogateSpring.energy_factor): 0 for
+ * lam <= 2 (below 1: rho(1), no slope), 1 above. */
+int dea_surrogate_rho(const DeaSurrogate *s, double lam, double f[3]);
+
 #endif
