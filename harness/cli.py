@@ -215,13 +215,15 @@ def _design_args(p):
     p.add_argument("--fmu", help="native (default where it has the shape model), python, or an FMU's path")
     p.add_argument("--voltage", type=float, default=U_BIAS, help="operating point u (V)")
     p.add_argument("--shape-model", default="cylinder", choices=SHAPE_MODELS)
+    p.add_argument("--material", help="a viscoelastic material's preset (vhb4910: Wang et al. 2016): the plant "
+                   "over every state, its Maxwell branches' too")
     p.add_argument("--json", action="store_true")
 
 
 def _design(a):
     if a.fmu in (None, "native", "python"):  # the catalog's FMUs; an FMU's path needs no build
         ensure_fmus(quiet=a.json)
-    return design.run(a.fmu, a.voltage, a.shape_model, as_json=a.json)
+    return design.run(a.fmu, a.voltage, a.shape_model, as_json=a.json, material=a.material)
 
 
 # -- conformance -----------------------------------------------------------------------------------

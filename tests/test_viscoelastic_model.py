@@ -203,3 +203,67 @@ def test_the_fmu_state_of_a_viscoelastic_tube_round_trips(native):
     assert np.ptp([f.getReal([vr[n]])[0] for n in STATES[3:7]]) > 0.05  # the branches moved
     f.terminate()
     f.freeInstance()
+
+
+@pytest.mark.parametrize("shape_model", ["cylinder", "surrogate"])
+def test_the_linearization_relaxed_at_low_frequency_unrelaxed_at_high(built_fmus, shape_model):
+    # Through the native FMU's model exchange (central differences over all nine states, the off branch's
+    # held states dropped) at 2 kV: the DC gain is the relaxed elastic model's static gain dx1/du (the
+    # equilibria of mu = G_eq, differenced here); with the branches frozen the stiffness is the equilibrium
+    # network's plus each branch's tangent about its relaxed state, G_n rho psi_ll = G_n rho 4/lambda^2
+    # (closed forms); at small strain that is the unrelaxed elastic model's (mu = G_eq + sum G_n).
+    import control as ct
+
+    from harness.analysis.state_space import linearize_state_space, plant_mm_per_V
+    fmu = built_fmus[0].parent / "TubularDEA_native_fmi2.fmu"
+    A, B, x0, names = linearize_state_space(fmu, 2000.0, shape_model, VISCO)
+    assert names == list(STATES[:7])  # branch 3 is off
+    kw = {"path": surrogate_table()} if shape_model == "surrogate" else {}
+    elastic = DynamicModel(P.with_(mu=GE), shape_model, **kw)
+    du = 1.0
+    gain = (elastic.equilibrium(2000.0 + du) - elastic.equilibrium(2000.0 - du)) / (2 * du)
+    assert ct.dcgain(plant_mm_per_V(A, B, names)) * 1e-3 == pytest.approx(gain, rel=1e-5)
+    visco = DynamicModel(P.with_(**VISCO), shape_model, **kw)
+    lam = x0[0] / P.L
+    rho = visco.branch_factor(lam)[0]
+    _, Fx, _ = elastic.spring.force_and_gradient(x0[0], 2000.0)
+    k_frozen = Fx + sum(2 * math.pi * P.R * P.H * G * rho * 4.0 / lam ** 2 / P.L for G in (35e3, 14e3))
+    assert -A[1, 0] * P.m == pytest.approx(k_frozen, rel=1e-6)
+    # at 0 V under a load of 1 g (strain 0.3 %): the unrelaxed elastic stiffness, to the strain's order
+    light = {**VISCO, "m": 1e-3}
+    A0, _, x00, _ = linearize_state_space(fmu, 0.0, shape_model, light)
+    unrelaxed = DynamicModel(P.with_(mu=GU, m=1e-3), shape_model, **kw).spring.force_and_gradient(x00[0], 0.0)[1]
+    assert -A0[1, 0] * 1e-3 == pytest.approx(unrelaxed, rel=3 * (x00[0] / P.L - 1.0))
+
+
+def test_the_analytic_jacobian_agrees_with_model_exchange_differences(native):
+    # the native FMU's directional derivatives (dea_jacobian: the branches' rows and the branch force's
+    # gradient analytic) against central differences of its own model-exchange derivatives, to 1e-6
+    params = {**VISCO, "visco_G3": 8e3, "visco_tau3": 9.0, "shape_model": "uniaxial", "u": 1500.0}
+    f, vr = _native(native, params, me=True)
+    f.enterContinuousTimeMode()
+    n = len(STATES)
+    x = (ctypes.c_double * n)()
+    f.getContinuousStates(x, n)
+    x0 = [1.01 * x[0], 0.004, 1400.0] + [a * (0.98 if k % 2 else 1.01) for k, a in enumerate(x[3:])]
+    der = (ctypes.c_double * n)()
+
+    def deriv(xs):
+        x[:] = xs
+        f.setContinuousStates(x, n)
+        f.getDerivatives(der, n)
+        return np.array(der[:])
+
+    x[:] = x0
+    f.setContinuousStates(x, n)
+    J = np.array([[f.getDirectionalDerivative([vr[f"der_{s}"]], [vr[k]], [1.0])[0] for k in STATES] for s in STATES])
+    for j in range(n):
+        h = 6e-6 * max(abs(x0[j]), 1e-2)
+        xp, xm = list(x0), list(x0)
+        xp[j] += h
+        xm[j] -= h
+        col = (deriv(xp) - deriv(xm)) / (2 * h)
+        scale = np.abs(J).max(axis=1) + 1e-300
+        assert np.all(np.abs(col - J[:, j]) <= 1e-6 * scale), (STATES[j], col, J[:, j])
+    f.terminate()
+    f.freeInstance()

@@ -165,6 +165,13 @@ def with_material(params: Parameters, material: ViscoMaterial) -> Parameters:
     return params.with_(**values)
 
 
+def material_parameters(material: ViscoMaterial) -> dict:
+    """The FMU start values of a material: mu and visco_G1..3, visco_tau1..3 (the branches it lacks off),
+    e.g. for fmpy: ``simulate_fmu(fmu, start_values=material_parameters(VHB_4910))``."""
+    p = with_material(Parameters(), material)
+    return {"mu": p.mu, **{name: getattr(p, name) for pair in BRANCHES for name in pair}}
+
+
 #: Materials by name (scenes' ``plant.material``, ``harness design --material``).
 MATERIALS = {"vhb4910": VHB_4910}
 

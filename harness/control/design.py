@@ -21,6 +21,7 @@ import numpy as np
 from fmpy.fmi1 import FMICallException
 
 from ..analysis.linearize import linearize_co_simulation
+from ..analysis.state_space import linearize_state_space, plant_mm_per_V
 from ..common import OUT, U_BIAS
 from ..fmus.catalog import FMU_PATHS, NATIVE_SHAPES, fmu_for
 from . import controllers as C
@@ -63,27 +64,54 @@ def _margins(L):
             "gain_crossover_rad_s": float(wp)}
 
 
-def design(fmu=None, voltage=U_BIAS, shape_model="cylinder"):
-    """The design record for one FMU and operating point (see the module docstring)."""
+def _viscoelastic_plant(path, voltage, shape_model, params):
+    """The plant over every state (the branches' too) from the FMU's model exchange (a native FMU, or the
+    Python FMI 3.0 one beside a Python FMI 2.0), with eq 32's entries where they still have a meaning:
+    f1 at high frequency (the branches frozen: the v row's x1 entry) and the relaxed f1 of the DC gain."""
+    md_path = path if path.name != FMU_PATHS["fmi2"].name else FMU_PATHS["fmi3"]
+    try:
+        A, B, x0, names = linearize_state_space(md_path, voltage, shape_model, params)
+    except FMICallException as exc:
+        raise DesignError(f"{md_path.name} has no static equilibrium at u = {voltage:g} V with the {shape_model} "
+                          f"shape model (past pull-in, or outside its domain): {exc}") from None
+    G = plant_mm_per_V(A, B, names)
+    iv, ix, ip = names.index("v"), names.index("x1"), names.index("phi")
+    lin = {"states": names, "f1_high_frequency": float(A[iv, ix]), "f2": float(A[iv, iv]),
+           "f3": float(A[iv, ip]), "inv_rc": float(-A[ip, ip]),
+           "f1_relaxed": float(-A[iv, ip] * B[ip, 0] / (-A[ip, ip]) / (ct.dcgain(G) * 1e-3))}
+    return G, x0, lin, md_path
+
+
+def design(fmu=None, voltage=U_BIAS, shape_model="cylinder", params=None):
+    """The design record for one FMU and operating point (see the module docstring). ``params``: FMU start
+    values (a material's: viscoelastic branches on make the plant of every state, by model exchange)."""
     if not (math.isfinite(voltage) and voltage >= 0.0):
         raise DesignError(f"voltage must be finite and >= 0, got {voltage!r}")
     path = _fmu_path(fmu, shape_model)
-    try:
-        lin, x0, _ = linearize_co_simulation(path, voltage, shape_model=shape_model)
-    except FMICallException as exc:
-        raise DesignError(f"{path.name} has no static equilibrium at u = {voltage:g} V with the {shape_model} "
-                          f"shape model (past pull-in, or outside its domain): {exc}") from None
-    if not (lin.f1 < 0.0 and lin.f3 > 0.0 and lin.inv_rc > 0.0):
-        raise DesignError(f"the linearization at u = {voltage:g} V is singular or unstable (f1 = {lin.f1:.4g} "
-                          f"1/s^2, f3 = {lin.f3:.4g}): at or past pull-in no linear design holds")
-    G = C.plant_from_linearization(lin)  # mm/V
+    params = dict(params or {})
+    if any(params.get(f"visco_G{n}", 0.0) > 0.0 for n in (1, 2, 3)):
+        G, x0, linearization, path = _viscoelastic_plant(path, voltage, shape_model, params)
+        if not (linearization["f1_relaxed"] < 0.0 and linearization["f3"] > 0.0):
+            raise DesignError(f"the linearization at u = {voltage:g} V is singular or unstable: at or past pull-in "
+                              "no linear design holds")
+    else:
+        try:
+            lin, x0, _ = linearize_co_simulation(path, voltage, shape_model=shape_model, params=params or None)
+        except FMICallException as exc:
+            raise DesignError(f"{path.name} has no static equilibrium at u = {voltage:g} V with the {shape_model} "
+                              f"shape model (past pull-in, or outside its domain): {exc}") from None
+        if not (lin.f1 < 0.0 and lin.f3 > 0.0 and lin.inv_rc > 0.0):
+            raise DesignError(f"the linearization at u = {voltage:g} V is singular or unstable (f1 = {lin.f1:.4g} "
+                              f"1/s^2, f3 = {lin.f3:.4g}): at or past pull-in no linear design holds")
+        G = C.plant_from_linearization(lin)  # mm/V
+        linearization = {"f1": lin.f1, "f2": lin.f2, "f3": lin.f3, "inv_rc": lin.inv_rc}
     K, Kr, gamma_opt, gamma = C.hinf_mixsyn(G)
     sg = C.small_gain(Kr, G)
     closed = ct.feedback(Kr * G, 1)
     return {
-        "fmu": path.name, "shape_model": shape_model, "voltage_V": float(voltage),
-        "x_op_m": float(x0[0]), "linearization": {"f1": lin.f1, "f2": lin.f2, "f3": lin.f3, "inv_rc": lin.inv_rc},
-        "plant_mm_per_V": _tf(G), "plant_dc_mm_per_V": float(ct.dcgain(G)),
+        "fmu": path.name, "shape_model": shape_model, "voltage_V": float(voltage), "parameters": params,
+        "x_op_m": float(x0[0]), "linearization": linearization,
+        "plant_mm_per_V": _tf(G), "plant_dc_mm_per_V": float(ct.dcgain(G)), "plant_poles": _poles(G),
         "hinf": {"gamma_opt": gamma_opt, "gamma_used": gamma, "order": int(K.nstates),
                  "poles": _poles(K)},
         "hinf_reduced": {**_tf(Kr), "poles": _poles(Kr)},
@@ -93,22 +121,37 @@ def design(fmu=None, voltage=U_BIAS, shape_model="cylinder"):
     }
 
 
-def run(fmu=None, voltage=U_BIAS, shape_model="cylinder", as_json=False, out=OUT / "design"):
+def run(fmu=None, voltage=U_BIAS, shape_model="cylinder", as_json=False, out=OUT / "design", material=None):
+    params = {}
+    if material is not None:
+        from tubular_dea.viscoelastic import material as named_material
+        from tubular_dea.viscoelastic import material_parameters
+        try:
+            params = material_parameters(named_material(material))
+        except ValueError as exc:
+            print(f"design error: {exc}")
+            return 2
     try:
-        rec = design(fmu, voltage, shape_model)
+        rec = design(fmu, voltage, shape_model, params)
     except DesignError as exc:
         print(f"design error: {exc}")
         return 2
     out.mkdir(parents=True, exist_ok=True)
-    path = out / f"design_{shape_model}_{voltage:.0f}V.json"
+    path = out / f"design_{shape_model}_{voltage:.0f}V{'_' + material if material else ''}.json"
     path.write_text(json.dumps(rec, indent=1))
     if as_json:
         print(json.dumps(rec))
         return 0
     lin, m = rec["linearization"], rec["margins_reduced"]
-    print(f"{rec['fmu']}, {shape_model}, u = {voltage:g} V: x1 = {1e3 * rec['x_op_m']:.4f} mm")
-    print(f"  f1 = {lin['f1']:.6g} 1/s^2, f2 = {lin['f2']:.6g} 1/s, f3 = {lin['f3']:.6g} m/(s^2 V), "
-          f"1/RC = {lin['inv_rc']:.6g} 1/s; plant DC gain {rec['plant_dc_mm_per_V']:.4g} mm/V")
+    print(f"{rec['fmu']}, {shape_model}{', ' + material if material else ''}, u = {voltage:g} V: x1 = "
+          f"{1e3 * rec['x_op_m']:.4f} mm")
+    if "states" in lin:
+        print(f"  {len(lin['states'])} states ({', '.join(lin['states'])}); f1 = {lin['f1_high_frequency']:.6g} 1/s^2 "
+              f"with the branches frozen, {lin['f1_relaxed']:.6g} relaxed (the DC gain's), f2 = {lin['f2']:.6g} 1/s, "
+              f"f3 = {lin['f3']:.6g} m/(s^2 V); plant DC gain {rec['plant_dc_mm_per_V']:.4g} mm/V")
+    else:
+        print(f"  f1 = {lin['f1']:.6g} 1/s^2, f2 = {lin['f2']:.6g} 1/s, f3 = {lin['f3']:.6g} m/(s^2 V), "
+              f"1/RC = {lin['inv_rc']:.6g} 1/s; plant DC gain {rec['plant_dc_mm_per_V']:.4g} mm/V")
     print(f"  mixsyn: gamma_opt {rec['hinf']['gamma_opt']:.4g} (used {rec['hinf']['gamma_used']:.4g}), order "
           f"{rec['hinf']['order']} -> 2; reduced K = {rec['hinf_reduced']['num']} / {rec['hinf_reduced']['den']}")
     gm = "inf" if m["gain_margin"] is None else f"{m['gain_margin']:.3g}"

@@ -10,7 +10,9 @@ Keys (every one optional but ``name``; defaults in :data:`SCHEMA`)::
 
     name = "..."   duration = 2.0 (s)   step = 1e-3 (s)   fmu = "auto" (native where it can) | "fmi2" | "fmi3" | "native"
     [plant]    shape_model, electrical_model, damping (N s/m), gravity (m/s2), load (kg), tau (s),
-               x1_0 (m), v_0 (m/s)  -- given initial states instead of the equilibrium
+               x1_0 (m), v_0 (m/s)  -- given initial states instead of the equilibrium,
+               material = "vhb4910"   -- a viscoelastic material (tubular_dea.viscoelastic.MATERIALS: its
+               equilibrium modulus as mu and its Maxwell branches), else the elastic FMU's mu
     [input]    kind = constant | step | sine | ramp, u0, u1 (V), t_step (s), amplitude (V),
                frequency (Hz), rate (V/s)                      -- open loop
     [control]  controllers = [...], speed = slow | fast, reference = sine | step,
@@ -31,6 +33,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from tubular_dea import ELECTRICAL_MODELS, SHAPE_MODELS
+from tubular_dea.viscoelastic import MATERIALS, material_parameters
 
 from ..common import U_BIAS
 from ..control.demo_controllers import ALL_CONTROLLERS
@@ -39,7 +42,7 @@ from ..loops.closed_loop import Experiment
 
 #: The shipped scene files (package data of harness.scenes).
 SCENES_DIR = Path(__file__).resolve().parent
-OUTPUTS = ("x1", "v", "phi", "F_el", "stretch", "r_min", "n_shape_solves")
+OUTPUTS = ("x1", "v", "phi", "F_el", "F_visc", "stretch", "r_min", "n_shape_solves")
 
 
 class SceneError(ValueError):
@@ -76,6 +79,7 @@ SCHEMA = {
         "tau": (None, _pos, "a time constant > 0 in s"),
         "x1_0": (None, _pos, "an initial position > 0 in m"),
         "v_0": (None, _finite, "a finite initial velocity in m/s"),
+        "material": (None, lambda x: x in MATERIALS, "one of " + ", ".join(MATERIALS)),
     },
     "input": {
         "kind": ("constant", lambda x: x in ("constant", "step", "sine", "ramp"), "constant, step, sine or ramp"),
@@ -149,6 +153,8 @@ class Scene:
         for key, fmu_name in (("damping", "c"), ("gravity", "g"), ("load", "m"), ("tau", "tau")):
             if p[key] is not None:
                 params[fmu_name] = p[key]
+        if p["material"] is not None:
+            params.update(material_parameters(MATERIALS[p["material"]]))
         if p["x1_0"] is not None:
             params.update(init_equilibrium=False, x1_0=p["x1_0"], v_0=p["v_0"] or 0.0,
                           phi_0=self["input.u0"])
