@@ -63,3 +63,28 @@ def test_the_vhb_preset_is_wang_et_al_s():
     assert V.VHB_4910.G_eq == 15.36e3
     assert V.VHB_4910.short_time_modulus == pytest.approx(78.78e3, abs=0.5)
     assert [tau for _, tau in V.VHB_4910.branches] == [0.6074, 6.56, 61.25]
+
+
+def test_a_scene_s_material_is_the_presets_start_values():
+    # plant.material = "vhb4910" hands the FMU Wang et al.'s equilibrium modulus and branches; a wrong name is
+    # a scene error naming the allowed ones
+    from harness.scenes.schema import SceneError, parse
+
+    params = parse({"name": "creep", "plant": {"material": "vhb4910"}}).fmu_parameters()
+    assert params["mu"] == 15.36e3
+    assert [params[f"visco_G{n}"] for n in (1, 2, 3)] == [26.06e3, 26.53e3, 10.83e3]
+    assert [params[f"visco_tau{n}"] for n in (1, 2, 3)] == [0.6074, 6.56, 61.25]
+    with pytest.raises(SceneError, match="vhb4910"):
+        parse({"name": "x", "plant": {"material": "vhb4905"}})
+
+
+def test_the_lumped_branch_factor_of_the_uniaxial_state_is_its_energy_ratio():
+    # rho = W_u/w_c against a quadrature of the free uniaxial force at 0 V (an independent numerical method)
+    from scipy.integrate import quad
+
+    for lam in (1.001, 1.2, 2.5):
+        W = quad(lambda l: l - l ** -2, 1.0, lam, epsabs=1e-15, epsrel=1e-13)[0]
+        assert V.uniaxial_rho(lam)[0] == pytest.approx(W / (0.5 * (lam - 1.0 / lam) ** 2), rel=1e-10)
+        h = 1e-6
+        assert V.uniaxial_rho(lam)[1] == pytest.approx(
+            (V.uniaxial_rho(lam + h)[0] - V.uniaxial_rho(lam - h)[0]) / (2 * h), rel=1e-7)
