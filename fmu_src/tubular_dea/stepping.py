@@ -256,10 +256,10 @@ def integrator_source(n: int) -> str:
     if n < 2:
         raise ValueError("the integrated states are x1, v and any internal states: n >= 2")
     J = range(n)
-    a_names = [[f"_A{i + 2}{j + 1}" if _TB.a[i][j] != 0.0 else None for j in range(len(_TB.a[i]))]
+    # the tableau's numbers as literals (constants to the byte code, not globals looked up at every stage)
+    a_names = [[f"({_TB.a[i][j]!r})" if _TB.a[i][j] != 0.0 else None for j in range(len(_TB.a[i]))]
                for i in range(len(_TB.a))]
-    a_names[5] = [f"_B{j + 1}" if _TB.a[5][j] != 0.0 else None for j in range(6)]
-    e_names = [f"_E{j + 1}" if _TB.e[j] != 0.0 else None for j in range(7)]
+    e_names = [f"({_TB.e[j]!r})" if _TB.e[j] != 0.0 else None for j in range(7)]
     ys = ", ".join(f"y{j}" for j in J)
     L = ["def _integrate(model, y, phi0, h, u, F_ext, rtol, substep, fsal):",
          f"    {ys}, = y",
@@ -273,10 +273,12 @@ def integrator_source(n: int) -> str:
          "    inv_tau = 1.0 / p.tau",
          "    atol0 = rtol * p.L",
          "    atol1 = rtol * p.L * VELOCITY_SCALE"]
+    if n > 2:
+        L.append("    ia = model.internal_atol")
     for j in range(2, n):  # the native stepper's operations: rtol * L * in_L, then + rtol * abs where abs != 0
-        L += [f"    atol{j} = rtol * p.L * model.internal_atol[{j - 2}][0]",
-              f"    if model.internal_atol[{j - 2}][1] != 0.0:",
-              f"        atol{j} += rtol * model.internal_atol[{j - 2}][1]"]
+        L += [f"    atol{j} = rtol * p.L * ia[{j - 2}][0]",
+              f"    if ia[{j - 2}][1] != 0.0:",
+              f"        atol{j} += rtol * ia[{j - 2}][1]"]
     L += ["    s = 0.0",
           "    hs = substep if substep is not None else min(h, FIRST_SUBSTEP)  # the loop cuts it to h",
           "    if fsal is not None and fsal[0] == y and fsal[1] == phi_start and fsal[2] == F_ext:",
@@ -332,7 +334,7 @@ def integrator_source(n: int) -> str:
             else:
                 L.append(f"{ind}y{j}_{i} = y{j} + hs * ({_lin(row, ks)})")
         L.append(f"{ind}k0_{i} = y1_{i}")
-        ph = "ph_end" if i >= 6 else f"u + d0 * exp(-(s + _C{i} * hs) * inv_tau)"
+        ph = "ph_end" if i >= 6 else f"u + d0 * exp(-(s + {_TB.c[i - 2]!r} * hs) * inv_tau)"
         L += rhs(i, ph, ind)
     for j in J:
         L.append(f"{ind}e{j} = hs * ({_lin(e_names, [f'k{j}_{m + 1}' for m in range(7)])})")

@@ -278,7 +278,7 @@ class SurrogateSpring:
 
     def energy_factor(self):
         """The viscoelastic branches' energy factor lambda -> (rho, rho') (:mod:`tubular_dea.viscoelastic`):
-        from the table's k nodes at this aspect ratio (``viscoelastic.rho_from_k`` on RESAMPLE_K Lobatto
+        from the table's k nodes at this aspect ratio (``viscoelastic.rho_from_k`` on RESAMPLE_K uniform
         points of x, a not-a-knot cubic; the native surrogate computes the same numbers); above stretch 2,
         or outside the table, the exact shape's (``viscoelastic.TabulatedRho``)."""
         from . import viscoelastic as V
@@ -293,7 +293,7 @@ class SurrogateSpring:
         if self._k is None:
             return beyond
         nodes = self.table.k_at_aspect_ratio(self.aspect_ratio)
-        x = lobatto(RESAMPLE_K)
+        x = np.linspace(0.0, 1.0, RESAMPLE_K)  # uniform: the hot path indexes its piece (CubicRho)
         rho = V.rho_from_k(lambda xs: interpolation_matrix(len(nodes), xs) @ nodes, K_U_MAX, x)
         return V.CubicRho(x, rho, K_U_MAX, beyond)
 

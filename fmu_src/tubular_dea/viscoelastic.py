@@ -274,7 +274,7 @@ def energy_factor(spring):
     return TabulatedRho(lambda lam: spring.force(lam * L, 0.0) / fs)
 
 
-def rates_source(n_branches: int, cylinder: bool) -> str:
+def rates_source(n_branches: int, cylinder: bool, inline_cubic: bool = False) -> str:
     """Python source of the rates of x1, v's acceleration and n_branches branches (DynamicModel.rates):
     unrolled, plain floats, the constants bound at definition (the stepper calls it at every stage)."""
     J = range(1, n_branches + 1)
@@ -288,8 +288,25 @@ def rates_source(n_branches: int, cylinder: bool) -> str:
     L.append(f"        _refuse(({zs},))")
     if cylinder:
         terms = [f"coef{j} * (lam * a1_{j} - a3_{j} * i3)" for j in J]
+    elif inline_cubic:  # CubicRho.__call__, inline (the surrogate's: called at every stage)
+        L += ["    if lam <= 1.0:",
+              "        rho, drho = rho1, 0.0",
+              "    elif lam > lam_max:",
+              "        rho, drho = factor(lam)",
+              "    else:",
+              "        xr = sqrt(lam - 1.0) * inv_u",
+              "        ir = int(xr * nm1)",
+              "        if ir > n_last:",
+              "            ir = n_last",
+              "        dr = xr - X[ir]",
+              "        c0, c1, c2, c3 = CC[ir]",
+              "        rho = ((c0 * dr + c1) * dr + c2) * dr + c3",
+              "        drho = ((3.0 * c0 * dr + 2.0 * c1) * dr + c2) * scale / xr"]
+        terms = None
     else:
         L.append("    rho, drho = factor(lam)")
+        terms = None
+    if terms is None:
         terms = [f"coef{j} * (rho * (lam * a1_{j} - a3_{j} * i3) + drho * 0.5 * (l2 * a1_{j} + a3_{j} * il2 "
                  f"- log(a1_{j} * a3_{j}) - 2.0))" for j in J]
     L.append(f"    F = F_el + {' + '.join(terms)}")
@@ -313,7 +330,12 @@ def rates_function(model):
           "log": math.log, "factor": model.branch_factor, "_refuse": refuse}
     for j, (_, coef, inv_tau) in enumerate(model.branches, start=1):
         ns[f"coef{j}"], ns[f"inv_tau{j}"] = coef, inv_tau
-    src = rates_source(len(model.branches), model.branch_factor is cylinder_rho)
+    f = model.branch_factor
+    inline = isinstance(f, CubicRho)
+    if inline:
+        ns.update(rho1=f.rho1, lam_max=f.lam_max, sqrt=math.sqrt, inv_u=f.inv_u, nm1=f.nm1, n_last=f.n, X=f.x,
+                  CC=f.c, scale=f.scale)
+    src = rates_source(len(model.branches), f is cylinder_rho, inline)
     exec(compile(src, f"<tubular_dea.viscoelastic rates of {len(model.branches)} branches>", "exec"), ns)
     return ns["rates"]
 
@@ -352,8 +374,9 @@ def rho_from_k(k_at, u_max, x):
 
 
 class CubicRho:
-    """(rho, rho') from a not-a-knot cubic of rho over x = sqrt(lambda - 1)/u_max in [0, 1] (lambda in
-    [1, 1 + u_max^2]); above that, ``beyond`` (a callable, e.g. the exact shape's TabulatedRho)."""
+    """(rho, rho') from a not-a-knot cubic of rho over x = sqrt(lambda - 1)/u_max on a uniform grid of [0, 1]
+    (lambda in [1, 1 + u_max^2]: the hot path finds its piece by arithmetic, and the generated rates
+    inline it); above that, ``beyond`` (a callable, e.g. the exact shape's TabulatedRho)."""
 
     def __init__(self, x, rho, u_max, beyond=None):
         import numpy as np
@@ -363,6 +386,7 @@ class CubicRho:
         self.x = spline.x.tolist()
         self.c = np.asarray(spline.c.T).tolist()
         self.n = len(self.x) - 2
+        self.nm1 = float(len(self.x) - 1)
         self.u_max = u_max
         self.lam_max = 1.0 + u_max * u_max
         self.inv_u = 1.0 / u_max
@@ -371,8 +395,6 @@ class CubicRho:
         self.beyond = beyond
 
     def __call__(self, lam):
-        from bisect import bisect_right
-
         if lam <= 1.0:
             return self.rho1, 0.0
         if lam > self.lam_max:
@@ -382,7 +404,9 @@ class CubicRho:
                                   "factor is tabulated")
             return self.beyond(lam)
         x = math.sqrt(lam - 1.0) * self.inv_u
-        i = min(bisect_right(self.x, x) - 1, self.n)
+        i = int(x * self.nm1)
+        if i > self.n:
+            i = self.n
         d = x - self.x[i]
         c0, c1, c2, c3 = self.c[i]
         return ((c0 * d + c1) * d + c2) * d + c3, ((3.0 * c0 * d + 2.0 * c1) * d + c2) * self.scale / x

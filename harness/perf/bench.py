@@ -36,6 +36,7 @@ from fmpy.fmi3 import FMU3Model
 
 import tubular_dea_fmu
 from tubular_dea import TABLE1
+from tubular_dea.viscoelastic import VHB_4910, material_parameters
 from tubular_dea_build import native as native_build
 from tubular_dea_build.fmus import surrogate_table
 
@@ -48,6 +49,8 @@ from ..scenes import SCENES_DIR, load
 from ..studies.exact_scenes import run_case
 from . import bench_shape
 
+#: Three Maxwell branches on: the VHB 4910 preset's start values (issue 26's speed figures)
+VISCO = material_parameters(VHB_4910)
 #: The Table 1 tube (L/R = 3.78) through the FMU's parameters: the surrogate serves it from the shipped table.
 TABLE1_PARAMS = dict(shape_model="surrogate", R=TABLE1.R, H=TABLE1.H, L=TABLE1.L, mu=TABLE1.mu)
 
@@ -115,14 +118,20 @@ def _native(n, quick):
     the paper's 300 s loop through it."""
     with tempfile.TemporaryDirectory() as tmp:
         floor = native_build.build(2, Path(tmp), surrogate_table(), floor=True)
-        f, d, c = [], [], []
+        f, d, c, v, cv = [], [], [], [], []
         for _ in range(3):
             f.append(_per_step(floor, n=5 * n, repeats=1))
             d.append(_per_step(FMU_PATHS["native"], n=5 * n, repeats=1))
             c.append(_per_step(FMU_PATHS["native"], {"shape_model": "cylinder"}, n=5 * n, repeats=1))
+            v.append(_per_step(FMU_PATHS["native"], VISCO, n=5 * n, repeats=1))
+            cv.append(_per_step(FMU_PATHS["native"], {"shape_model": "cylinder", **VISCO}, n=5 * n, repeats=1))
     res = {"native_floor_us_per_step": statistics.median(f), "native_us_per_step": statistics.median(d),
-           "native_cylinder_us_per_step": statistics.median(c)}
+           "native_cylinder_us_per_step": statistics.median(c), "native_visco_us_per_step": statistics.median(v),
+           "native_cylinder_visco_us_per_step": statistics.median(cv)}
     res["native_ratio_to_floor"] = res["native_us_per_step"] / res["native_floor_us_per_step"]
+    # issue 26's figures: three Maxwell branches on (VHB 4910) against the elastic model, side by side
+    res["native_visco_ratio"] = res["native_visco_us_per_step"] / res["native_us_per_step"]
+    res["native_cylinder_visco_ratio"] = res["native_cylinder_visco_us_per_step"] / res["native_cylinder_us_per_step"]
     for shape, tag in (("cylinder", ""), ("surrogate", "_surrogate")):
         paper = _paper_experiment(FMU_PATHS["native"], quick, shape)
         res.update({f"native_{k}{tag}": v for k, v in paper.items()})
@@ -148,6 +157,9 @@ def run(as_json=False, quick=False, fmu=None):
     res["ratio_to_floor"] = pair["default"] / pair["floor"]
     res["cylinder_us_per_step"] = pair["cylinder"]
     res["cylinder_ratio_to_floor"] = pair["cylinder"] / pair["floor"]
+    res["visco_us_per_step"], res["cylinder_visco_us_per_step"] = pair["visco"], pair["cylinder_visco"]
+    res["visco_ratio"] = pair["visco"] / pair["default"]  # three branches on (VHB 4910) against the elastic model
+    res["cylinder_visco_ratio"] = pair["cylinder_visco"] / pair["cylinder"]
     res["fmi3_cs_us_per_step"] = _per_step(fmi3, {}, n=n)
     res["uniaxial_us_per_step"] = _per_step(fmi2, {"shape_model": "uniaxial"}, n=n)
     res.update(_exact_scenes(fmi2, quick))
@@ -244,12 +256,15 @@ def floor_pair(n):
     fmi2 = FMU_PATHS["fmi2"]
     with tempfile.TemporaryDirectory() as tmp:
         floor = _floor_fmu(tmp)
-        f, d, c = [], [], []
+        f, d, c, v, cv = [], [], [], [], []
         for _ in range(3):
             f.append(_per_step(floor, n=n, output="y", repeats=1))
             d.append(_per_step(fmi2, {}, n=n, repeats=1))
             c.append(_per_step(fmi2, {"shape_model": "cylinder"}, n=n, repeats=1))
-    return {"floor": statistics.median(f), "default": statistics.median(d), "cylinder": statistics.median(c)}
+            v.append(_per_step(fmi2, VISCO, n=n, repeats=1))
+            cv.append(_per_step(fmi2, {"shape_model": "cylinder", **VISCO}, n=n, repeats=1))
+    return {"floor": statistics.median(f), "default": statistics.median(d), "cylinder": statistics.median(c),
+            "visco": statistics.median(v), "cylinder_visco": statistics.median(cv)}
 
 
 def _per_step_one(path, shape, n):

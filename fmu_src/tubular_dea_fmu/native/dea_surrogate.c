@@ -225,7 +225,10 @@ static int k_new(Cubic *q, Cubic *rho, const double *wa) {
         fine[q2] = sum;
     }
     if (cubic_new(q, M, u, fine)) return 1;
-    /* viscoelastic.rho_from_k: g = k (lam + 1)(lam^2 + 1)/lam^3 at s w, Q = sum g w^3 c, rho = 4 Q q^2/(q + 1)^2 */
+    /* viscoelastic.rho_from_k: g = k (lam + 1)(lam^2 + 1)/lam^3 at s w, Q = sum g w^3 c, rho = 4 Q q^2/(q + 1)^2,
+     * on a uniform grid of x (numpy's linspace: i * step, the last point 1 itself) */
+    const double step = 1.0 / (M - 1);
+    for (int i = 0; i < M; i++) u[i] = i == M - 1 ? 1.0 : i * step;
     for (int i = 0; i < M; i++) {
         double Q = 0.0;
         for (int g = 0; g < NQ; g++) {
