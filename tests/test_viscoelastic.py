@@ -88,3 +88,31 @@ def test_the_lumped_branch_factor_of_the_uniaxial_state_is_its_energy_ratio():
         h = 1e-6
         assert V.uniaxial_rho(lam)[1] == pytest.approx(
             (V.uniaxial_rho(lam + h)[0] - V.uniaxial_rho(lam - h)[0]) / (2 * h), rel=1e-7)
+
+
+@pytest.mark.parametrize("shape_model", ["cylinder", "uniaxial", "exact"])
+def test_the_analytic_linearization_against_central_differences_of_the_derivatives(shape_model):
+    # eq 32 extended (DynamicModel.linearize with branches on, analytic) against central differences of the
+    # core's own right-hand side at a state off the equilibrium, every column, to 1e-6 of each row's scale
+    import numpy as np
+
+    p = P.with_(mu=21e3, visco_G1=29e3, visco_tau1=0.4, visco_G2=11e3, visco_tau2=4.0, visco_G3=7e3,
+                visco_tau3=30.0)
+    dm = DynamicModel(p, shape_model)
+    x1 = dm.equilibrium(1500.0)
+    lam = x1 / P.L
+    z = [a * f for a, f in zip(V.relaxed(1.02 * lam) * 3, (1.01, 0.99, 0.98, 1.02, 1.0, 1.0))]
+    x = [1.003 * x1, 0.002, 1400.0, *z]
+    A, B = dm.linearize(x, 1500.0)
+    scale = np.abs(np.hstack([A, B])).max(axis=1) + 1e-300
+    for j in range(len(x) + 1):
+        h = 1e-6 * max(abs(x[j]), 1e-2) if j < len(x) else 1e-3
+        xp, xm, up, um = list(x), list(x), 1500.0, 1500.0
+        if j < len(x):
+            xp[j] += h
+            xm[j] -= h
+        else:
+            up, um = 1500.0 + h, 1500.0 - h
+        col = (np.array(dm.derivatives(xp, up)) - np.array(dm.derivatives(xm, um))) / (2 * h)
+        got = A[:, j] if j < len(x) else B[:, 0]
+        assert np.all(np.abs(col - got) <= 1e-6 * scale), (j, col, got)

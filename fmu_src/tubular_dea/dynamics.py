@@ -194,8 +194,11 @@ class DynamicModel:
         The membrane force enters through the spring's own gradient (exact for the cylinder, as
         :meth:`jacobian`); the rest of the right-hand side (eqs 29-31 and any internal states'
         rates, closed forms) is differenced centrally with the force held on its tangent, which for
-        eqs 29-31, linear in everything but the force, is exact up to rounding.
+        eqs 29-31, linear in everything but the force, is exact up to rounding. With viscoelastic
+        branches on, the whole matrix is analytic (:meth:`_visco_linearization`, eq 32 extended).
         """
+        if self.branches:
+            return self._visco_linearization(states, u, F_ext)
         states = [float(v) for v in states]
         n = len(states)
         i_x, i_phi = self.state_names.index("x1"), self.state_names.index("phi")
@@ -216,6 +219,47 @@ class DynamicModel:
             dz[k] = 1e-6 * scale[k]
             J[:, k] = (f(z0 + dz) - f(z0 - dz)) / (2.0 * dz[k])
         return J[:, :n], J[:, n:]
+
+    def _visco_linearization(self, states, u, F_ext):
+        """Eq 32 extended to the branches, analytic (the native FMUs' dea_jacobian, the same formulas).
+
+        Rows: dx1/dt = v; dv/dt = g + (F_ext - F - c v)/m with F = F_el + sum F_n, so its x1 entry is
+        -(dF_el/dx1 + dF_visc/dx1)/m and its a entries -dF_n/da/m (0 where F is clipped at 0); the RC
+        circuit's; each branch's a1' = (lambda^-2 - a1)/tau, a3' = (lambda^2 - a3)/tau: d/dx1 =
+        -2 lambda^-3/(L tau) and 2 lambda/(L tau), d/da = -1/tau. The branch force's gradient:
+        :func:`tubular_dea.viscoelastic.branch_gradient`.
+        """
+        states = [float(x) for x in states]
+        n = len(states)
+        x1, phi = states[0], states[2]
+        z = states[3:]
+        phi_m = self.membrane_voltage(phi, u)
+        F0, Fx, Fp = self.spring.force_and_gradient(x1, phi_m)
+        Fv, Bx, Ba = viscoelastic.branch_gradient(self, x1, z)
+        if not F0 + Fv > 0.0:  # the membrane slack: no force, no gradient
+            Fx = Fp = Bx = 0.0
+            Ba = [0.0] * len(Ba)
+        A, B = np.zeros((n, n)), np.zeros((n, 2))
+        inv_m = self._inv_m
+        A[0, 1] = 1.0
+        A[1, 0] = -(Fx + Bx) * inv_m
+        A[1, 1] = -self._c * inv_m
+        if self._ideal:
+            B[1, 0] = -Fp * inv_m
+        else:
+            A[1, 2] = -Fp * inv_m
+            A[2, 2] = -self._inv_tau
+            B[2, 0] = self._inv_tau
+        B[1, 1] = inv_m
+        lam = x1 * self._inv_L
+        for j, (_, _, inv_tau) in enumerate(self.branches):
+            i1, i3 = 3 + 2 * j, 4 + 2 * j
+            A[1, i1], A[1, i3] = -Ba[2 * j] * inv_m, -Ba[2 * j + 1] * inv_m
+            A[i1, 0] = -2.0 * inv_tau * self._inv_L / lam ** 3
+            A[i1, i1] = -inv_tau
+            A[i3, 0] = 2.0 * inv_tau * lam * self._inv_L
+            A[i3, i3] = -inv_tau
+        return A, B
 
     def jacobian(self, x1: float, phi: float):
         """f1, f2, f3, 1/RC of eq 32 from the spring's own gradient (any shape model)."""

@@ -249,6 +249,19 @@ class TabulatedRho:
         c0, c1, c2, c3 = self.c[i]
         return ((c0 * d + c1) * d + c2) * d + c3, ((3.0 * c0 * d + 2.0 * c1) * d + c2) / (2.0 * s)
 
+    def curvature(self, lam):
+        """rho'' = (rho_ss s - rho_s)/(4 s^3), s = sqrt(lambda - 1); 0 at and below the undeformed tube."""
+        from bisect import bisect_right
+
+        if lam <= 1.0 or lam > self.lam_max:
+            return 0.0
+        s = math.sqrt(lam - 1.0)
+        i = min(bisect_right(self.x, s) - 1, self.n)
+        d = s - self.x[i]
+        c0, c1, c2, _ = self.c[i]
+        rs, rss = (3.0 * c0 * d + 2.0 * c1) * d + c2, 6.0 * c0 * d + 2.0 * c1
+        return (rss * s - rs) / (4.0 * s ** 3)
+
 
 def cylinder_rho(lam: float) -> tuple:
     """(rho, rho') of the cylinder: (1, 0), Wang et al.'s law itself."""
@@ -410,3 +423,54 @@ class CubicRho:
         d = x - self.x[i]
         c0, c1, c2, c3 = self.c[i]
         return ((c0 * d + c1) * d + c2) * d + c3, ((3.0 * c0 * d + 2.0 * c1) * d + c2) * self.scale / x
+
+    def curvature(self, lam):
+        """rho'' = (rho_xx x - rho_x) scale^2/x^3 (the native dea_surrogate_rho's); 0 at and below 1 and
+        above the table (there, ``beyond``'s own where it has one)."""
+        if lam <= 1.0:
+            return 0.0
+        if lam > self.lam_max:
+            return self.beyond.curvature(lam) if hasattr(self.beyond, "curvature") else 0.0
+        x = math.sqrt(lam - 1.0) * self.inv_u
+        i = int(x * self.nm1)
+        if i > self.n:
+            i = self.n
+        d = x - self.x[i]
+        c0, c1, c2, _ = self.c[i]
+        rx, rxx = (3.0 * c0 * d + 2.0 * c1) * d + c2, 6.0 * c0 * d + 2.0 * c1
+        return (rxx * x - rx) * self.scale * self.scale / (x * x * x)
+
+
+def curvature(factor, lam: float) -> float:
+    """rho''(lambda) of an energy factor (the linearization's dF_n/dx1 needs it): 0 for the cylinder, the
+    free uniaxial state's -6/(lambda + 1)^4, the tabulated ones' from their cubic (by their own
+    ``curvature``)."""
+    if factor is cylinder_rho:
+        return 0.0
+    if factor is uniaxial_rho:
+        return 0.0 if lam < 1.0 else -6.0 / (lam + 1.0) ** 4
+    return factor.curvature(lam)
+
+
+def branch_gradient(model, x1: float, z) -> tuple:
+    """(F_visc, dF_visc/dx1, [dF_n/da1, dF_n/da3 of each branch]) at x1 and the branch states z (floats).
+
+    F_n = coef (rho psi_l + rho' psi), psi_l = lambda a1 - a3 lambda^-3, psi_ll = a1 + 3 a3 lambda^-4:
+    dF_n/dx1 = coef (2 rho' psi_l + rho psi_ll + rho'' psi)/L, dF_n/da1 = coef (rho lambda + rho' (lambda^2 -
+    1/a1)/2), dF_n/da3 = coef (-rho lambda^-3 + rho' (lambda^-2 - 1/a3)/2).
+    """
+    lam = x1 / model.p.L
+    l2, il2 = lam * lam, 1.0 / (lam * lam)
+    i3 = il2 / lam
+    rho, drho = model.branch_factor(lam)
+    d2rho = curvature(model.branch_factor, lam)
+    F = dx = 0.0
+    da = []
+    for j, (_, coef, _) in enumerate(model.branches):
+        a1, a3 = z[2 * j], z[2 * j + 1]
+        p = psi(lam, a1, a3)
+        pl = lam * a1 - a3 * i3
+        F += coef * (rho * pl + drho * p)
+        dx += coef * (2.0 * drho * pl + rho * (a1 + 3.0 * a3 * il2 * il2) + d2rho * p) / model.p.L
+        da += [coef * (rho * lam + drho * 0.5 * (l2 - 1.0 / a1)), coef * (-rho * i3 + drho * 0.5 * (il2 - 1.0 / a3))]
+    return F, dx, da
