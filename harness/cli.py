@@ -27,7 +27,7 @@ from .fmus.catalog import CHOICES, DIST, FUZZ_NAMES, build_fmus, ensure_fmus
 from .fmus.runner import InitializationRefused
 from .perf import bench, bench_shape, scene_bench
 from .scenes import SceneError, load, run_scene
-from .studies import accuracy, demo, montecarlo, sweep
+from .studies import accuracy, demo, montecarlo, sweep, viscoelastic
 
 
 @dataclass(frozen=True)
@@ -210,6 +210,16 @@ def _demo(a):
     demo.run(quick=a.quick, fmu=a.fmu)
 
 
+def _viscoelastic_args(p):
+    p.add_argument("--quick", action="store_true", help="the 300 s loops shortened to 60 s")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def _viscoelastic(a):
+    ensure_fmus(quiet=a.json)
+    viscoelastic.run(quick=a.quick, as_json=a.json)
+
+
 # -- control design --------------------------------------------------------------------------------
 def _design_args(p):
     p.add_argument("--fmu", help="native (default where it has the shape model), python, or an FMU's path")
@@ -287,6 +297,8 @@ COMMANDS = {
     "regress": Command("replay the stored co-simulation trajectories: at the precision of each path against "
                        "tests/data, or --bitwise against a file of this machine's under out/regress/", _regress_args,
                        _regress),
+    "viscoelastic": Command("VHB 4910 against the paper's two moduli: Table 1 creep, Table 3 frequency response, "
+                            "section 5's loops on the viscoelastic plant", _viscoelastic_args, _viscoelastic),
     "demo": Command("the main job: build the FMUs and run the experiments", _demo_args, _demo),
 }
 
