@@ -11,8 +11,8 @@ Run ``python -m harness --help`` (or ``tubular-dea --help``) for the commands; t
   (``metrics``);
 * ``scenes/`` -- the scene schema (``schema``), running a scene (``run``) and the shipped scene files;
 * ``analysis/`` -- ``linearize``, ``freqresp``, ``curves``;
-* ``studies/`` -- ``demo``, the paper's ``experiments``, ``accuracy``, ``montecarlo``, ``exact_scenes``
-  and ``sweep`` (dask.distributed);
+* ``studies/`` -- ``demo``, the paper's ``experiments``, ``accuracy``, ``montecarlo``, ``exact_scenes``,
+  ``sweep`` (dask.distributed) and ``viscoelastic`` (which material serves the paper's experiments);
 * ``perf/`` -- ``bench``, ``bench_shape``, ``scene_bench``;
 * ``conformance/`` -- ``hosts`` (with its child ``host_run``), ``fuzz``, ``regress``;
 * ``constants`` (the 2 kV bias, the amplifier's range, gram-force) and ``common`` (the output folder,

@@ -267,3 +267,14 @@ def test_the_analytic_jacobian_agrees_with_model_exchange_differences(native):
         assert np.all(np.abs(col - J[:, j]) <= 1e-6 * scale), (STATES[j], col, J[:, j])
     f.terminate()
     f.freeInstance()
+
+
+def test_a_closed_loop_scene_on_the_vhb_plant_tracks_about_its_own_rest_position(built_fmus, tmp_path):
+    # plant.material = "vhb4910": the tube rests 13 mm lower than the elastic design's operating point; the
+    # loop's reference is about the plant's own rest position, so the step is tracked, not a 13 mm error
+    from harness.scenes import load, run_scene
+    path = tmp_path / "vhb.toml"
+    path.write_text('name = "vhb"\nduration = 3.0\n[plant]\nmaterial = "vhb4910"\n'
+                    '[control]\ncontrollers = ["PID eq40"]\nreference = "step"\n')
+    rec, = run_scene(load(path), out=tmp_path)
+    assert rec["status"] == "ok" and rec["max_abs_error_m"] <= 1.01e-4  # the 0.1 mm step itself, no more

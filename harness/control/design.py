@@ -20,6 +20,9 @@ import control as ct
 import numpy as np
 from fmpy.fmi1 import FMICallException
 
+from tubular_dea.viscoelastic import material as named_material
+from tubular_dea.viscoelastic import material_parameters
+
 from ..analysis.linearize import linearize_co_simulation
 from ..analysis.state_space import linearize_state_space, plant_mm_per_V
 from ..common import OUT, U_BIAS
@@ -124,8 +127,6 @@ def design(fmu=None, voltage=U_BIAS, shape_model="cylinder", params=None):
 def run(fmu=None, voltage=U_BIAS, shape_model="cylinder", as_json=False, out=OUT / "design", material=None):
     params = {}
     if material is not None:
-        from tubular_dea.viscoelastic import material as named_material
-        from tubular_dea.viscoelastic import material_parameters
         try:
             params = material_parameters(named_material(material))
         except ValueError as exc:

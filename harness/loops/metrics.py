@@ -27,6 +27,8 @@ def step_metrics(res, exp, x_op, band=0.02):
     (fraction of the step's size) of a step experiment's true position."""
     t, y = res.t, res.y
     after = t >= exp.step_time
+    if not np.any(after):  # the run ended (discarded, diverged) before the step: nothing to measure
+        return dict(settling_s=math.nan, overshoot=math.nan)
     dev = (y[after] - x_op) / exp.amplitude  # 0 before the step, 1 at the target
     outside = np.nonzero(np.abs(dev - 1.0) > band)[0]
     settled = len(outside) == 0 or outside[-1] < len(dev) - 1

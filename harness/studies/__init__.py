@@ -2,4 +2,6 @@
 :mod:`~harness.studies.experiments` (the paper's closed loops and the large strokes),
 :mod:`~harness.studies.accuracy` (``harness accuracy``), :mod:`~harness.studies.montecarlo`
 (``harness montecarlo``, settings in ``montecarlo.toml``), :mod:`~harness.studies.exact_scenes`
-(the exact shape's speed scenes) and :mod:`~harness.studies.sweep` (the sweeps on dask.distributed)."""
+(the exact shape's speed scenes), :mod:`~harness.studies.sweep` (the sweeps on dask.distributed) and
+:mod:`~harness.studies.viscoelastic` (``harness viscoelastic``: the VHB preset against the paper's quasi-static
+and dynamic experiments)."""
