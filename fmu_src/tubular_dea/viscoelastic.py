@@ -66,9 +66,15 @@ What is lumped: under voltage the shape of a tube whose stiffness is G_eq + sum 
 that of G_eq (the electrostatic part acts on a stiffer shape), and the true branches' fields would
 follow it; here the branch force is that of the 0-V shape factor added to the elastic model's force
 at the voltage. For the cylinder the electrostatic force does not depend on mu, so nothing is lost;
-for the full shape the difference is measured in ``tests/test_viscoelastic.py`` (unrelaxed at the
-operating voltage against the full shape at G_eq + sum G_n). The free uniaxial state's rho is a
-closed form (W_u = lambda^2/2 + 1/lambda - 3/2: rho = lambda (lambda + 2)/(lambda + 1)^2).
+for the full shape the lumping shows unrelaxed under voltage, where the exact answer is the elastic
+full shape at G_eq + sum G_n (every branch unstrained: the neo-Hookean membrane of that modulus). With
+the VHB preset and 20.04 g (the surrogate, measured 2026-12-18) the lumped equilibrium's strain differs
+from it by 4e-7 at 0 V (the table's k against its force), 0.16 % at 2 kV and 0.23 % at 4 kV for Table 3
+(L/R = 9.8), 0.02 % at 2 kV and 5.5 % at 4 kV for Table 1 (L/R = 3.8); at 6 kV on Table 1 the
+equilibrium network alone (e at G_eq: 5 times the unrelaxed one) goes slack where the unrelaxed tube
+rests, and the lumped branches carry the load with the 0-V shape's force: the voltage's effect on the
+unrelaxed short tube is then missed. Relaxed, every voltage is exact. The free uniaxial state's rho is
+a closed form (W_u = lambda^2/2 + 1/lambda - 3/2: rho = lambda (lambda + 2)/(lambda + 1)^2).
 
 A membrane carries no compression: the disk sees max(0, F_el + sum F_n) (a branch may push while the
 network still pulls, after the tube was relaxed long and then shortened).
