@@ -25,6 +25,7 @@ from .conformance import fuzz, hosts, regress
 from .control import design
 from .fmus.catalog import CHOICES, DIST, FUZZ_NAMES, build_fmus, ensure_fmus
 from .fmus.runner import InitializationRefused
+from .identify import run as identify_run
 from .perf import bench, bench_shape, scene_bench
 from .scenes import SceneError, load, run_scene
 from .studies import accuracy, demo, montecarlo, sweep, viscoelastic
@@ -236,6 +237,30 @@ def _design(a):
     return design.run(a.fmu, a.voltage, a.shape_model, as_json=a.json, material=a.material)
 
 
+# -- identification --------------------------------------------------------------------------------
+def _identify_args(p):
+    p.add_argument("files", nargs="+", metavar="DATA.csv", help="records: time (time, u, x1 or dx, F_ext optional) "
+                   "or frequency (frequency, gain, phase)")
+    p.add_argument("--geometry", help="table1, table3 (the preset's R, H, L and mu as start) or R,H,L in m "
+                   "(default: Table 3)")
+    p.add_argument("--mass", type=float, help="moving mass m (kg)")
+    p.add_argument("--shape-model", default="surrogate", choices=SHAPE_MODELS)
+    p.add_argument("--material", help="a viscoelastic preset to start from (vhb4910)")
+    p.add_argument("--fit", default="mu,c,tau", help="the parameters to fit, NAME,... (default mu,c,tau)")
+    p.add_argument("--fix", action="append", default=[], metavar="NAME=VALUE", help="a held value (repeatable)")
+    p.add_argument("--start", action="append", default=[], metavar="NAME=VALUE",
+                   help="a fitted parameter's start value (repeatable)")
+    p.add_argument("--bias", type=float, help="bias voltage of the frequency records (V)")
+    p.add_argument("--out", help="write the fitted parameters to FILE.toml")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def _identify(a):
+    ensure_fmus(quiet=a.json)
+    return identify_run(a.files, a.fit, a.fix, a.start, a.geometry, a.mass, a.shape_model, a.material, a.bias,
+                        a.out, as_json=a.json, argv=sys.argv[1:])
+
+
 # -- conformance -----------------------------------------------------------------------------------
 def _hosts_args(p):
     p.add_argument("--runs", type=int, default=50, help="runs per host and FMU")
@@ -292,6 +317,8 @@ COMMANDS = {
     "montecarlo": Command("robustness of the demo's controllers over the parameters' spread", _montecarlo_args,
                           _montecarlo),
     "hosts": Command("each FMU in every host (fmpy, libcosim, ecos), a fresh process per run", _hosts_args, _hosts),
+    "identify": Command("fit the model's parameters to measured records (time or frequency responses)",
+                        _identify_args, _identify),
     "design": Command("linearize an FMU at a voltage and design the H-infinity controller", _design_args, _design),
     "fuzz": Command("stateful fuzzer of the FMI call sequence, each example in its own process", _fuzz_args, _fuzz),
     "regress": Command("replay the stored co-simulation trajectories: at the precision of each path against "

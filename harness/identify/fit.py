@@ -1,0 +1,218 @@
+"""The fit of ``harness identify``: each record simulated by the model, scipy's least_squares, the statistics.
+
+Time records run through the FMU itself (:func:`harness.fmus.catalog.fmu_for`: the native FMU where it
+has the shape model): the FMU starts at the static equilibrium for the first sample's inputs
+(``init_equilibrium``) and steps from sample to sample with ``doStep`` of the sample's own interval, the
+inputs ``u`` and ``F_ext`` of the earlier sample held over it (a zero-order hold, as a sampled amplifier
+command is). Frequency records are the small-signal response x1/u of the physics core's linearization
+(eq 32 over every state, the viscoelastic branches' too) at the relaxed equilibrium at the bias: the
+same equations the FMU integrates, without an FMU (its model exchange would give the same A, B by finite
+differences, more slowly).
+
+The parameters are fitted in log scale (theta = log(p / p_start)): positive by construction (the FMU's
+lower bounds are 0), and of one scale whatever the unit. The statistics are computed here, from the
+Jacobian at the optimum (central differences): cov(theta) = s^2 (J^T J)^-1 with s^2 = RSS / (N - p),
+stderr(p) = p stderr(theta).
+"""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from fmpy import extract
+from scipy.optimize import least_squares
+
+from tubular_dea import Parameters, Plant
+from tubular_dea_fmu.variables import PHYSICAL
+
+from ..fmus.catalog import fmu_for
+from ..fmus.core import core_model
+from ..fmus.runner import CoSimFMU, InitializationRefused, StepDiscarded
+from .records import IdentifyError
+
+#: Step of the Jacobian's differences in theta = log(p): 1e-4 (0.01 %) is far above the FMU's integration
+#: noise (its tolerance 1e-8 on x1) and far below any curvature the fit sees.
+DIFF_STEP = 1e-4
+#: Thresholds of the warnings: a standard error above the estimate, a correlation above 0.99.
+MAX_CORRELATION = 0.99
+
+
+class SimulationRefused(RuntimeError):
+    """The FMU refused a record's simulation (its initialization or a step); ``reason`` is the FMU's message."""
+
+    def __init__(self, record, reason):
+        super().__init__(f"{record}: the FMU refused the simulation: {reason}")
+        self.reason = reason
+
+
+class Simulator:
+    """Simulates the records for parameter values: the FMU (extracted once) for time records, the core's
+    linearization for frequency records."""
+
+    def __init__(self, problem):
+        self.problem = problem
+        self.path = fmu_for(problem.shape_model)
+        self.unzipdir = extract(str(self.path))
+        self.evaluations = 0
+
+    def time_record(self, record, values):
+        """The model's x1 (or dx) at the record's samples (zero-order hold of u and F_ext)."""
+        c = record.columns
+        t, u, F = c["time"], c["u"], c["F_ext"]
+        try:
+            fmu = CoSimFMU(self.path, values, {"u": float(u[0]), "F_ext": float(F[0])}, start_time=float(t[0]),
+                           unzipdir=self.unzipdir)
+        except InitializationRefused as exc:
+            raise SimulationRefused(record.name, exc.reason) from None
+        try:
+            x = np.empty(len(t))
+            x[0] = fmu.get("x1")
+            h = np.diff(t)
+            for k in range(1, len(t)):
+                x[k] = fmu.advance(float(h[k - 1]), float(u[k - 1]), float(F[k - 1]))
+        except StepDiscarded as exc:
+            raise SimulationRefused(record.name, f"at t = {exc.time:.6g} s: {exc.reason}") from None
+        finally:
+            fmu.close()
+        return x - x[0] if record.output == "dx" else x
+
+    def freq_record(self, record, values):
+        """The model's complex x1/u (m/V) at the record's frequencies, about the bias."""
+        try:
+            p = Parameters(**{n: values[n] for n in PHYSICAL})
+            dm = core_model(self.problem.shape_model, p)
+            u0 = self.problem.bias
+            x1 = dm.equilibrium(u0)
+            A, B = dm.linearize(Plant(dm, x1, 0.0, u0).states, u0)  # the branches relaxed at x1, phi = u0
+        except ValueError as exc:  # outside the model's domain (the core's DomainError is one)
+            raise SimulationRefused(record.name, str(exc)) from None
+        b, eye = B[:, 0], np.eye(len(A))
+        w = 2.0 * math.pi * record.columns["frequency"]
+        return np.array([np.linalg.solve(1j * wk * eye - A, b)[0] for wk in w])
+
+    def model(self, record, values):
+        self.evaluations += 1
+        return (self.time_record if record.kind == "time" else self.freq_record)(record, values)
+
+
+def measured(record):
+    """The record's data: x1 or dx (m), or the complex response gain exp(j phase) (m/V)."""
+    c = record.columns
+    if record.kind == "time":
+        return c[record.output]
+    return c["gain"] * np.exp(1j * np.radians(c["phase"]))
+
+
+def residual(record, model):
+    """Model minus data: m for a time record; for a frequency record the complex log ratio's real part
+    (log gain, a relative error) and imaginary part (the phase error in rad, wrapped), stacked."""
+    data = measured(record)
+    if record.kind == "time":
+        return model - data
+    d = np.log(model / data)
+    return np.concatenate([d.real, np.angle(np.exp(1j * d.imag))])
+
+
+class Fit:
+    """One fit: the residual function of theta, its least-squares solution and the statistics.
+
+    Records of both kinds are weighted by their own noise (one s per kind, from a first fit's residuals),
+    since metres and log ratios share no scale; records of one kind share one noise level.
+    """
+
+    def __init__(self, problem, records, simulator=None):
+        self.problem, self.records = problem, records
+        self.sim = simulator or Simulator(problem)
+        self.p0 = np.array([problem.start[n] for n in problem.fit])
+        self.weight = {r.kind: 1.0 for r in records}
+
+    def values(self, theta):
+        return self.problem.values(self.p0 * np.exp(theta))
+
+    def residuals(self, theta, weighted=True):
+        """Every record's residual, concatenated (weighted by 1/noise of the kind when both kinds are fitted)."""
+        vals = self.values(theta)
+        parts = [residual(r, self.sim.model(r, vals)) * (self.weight[r.kind] if weighted else 1.0)
+                 for r in self.records]
+        return np.concatenate(parts)
+
+    def _safe(self, theta):
+        # a trial point the FMU refuses (past pull-in, a wall too thick) costs much and is stepped back from
+        try:
+            return self.residuals(theta)
+        except SimulationRefused:
+            return np.full(self._n, 1e3)
+
+    def jacobian(self, theta):
+        """Central differences of the weighted residuals in theta (2 p simulations of every record)."""
+        cols = []
+        for i in range(len(theta)):
+            e = np.zeros(len(theta))
+            e[i] = DIFF_STEP
+            cols.append((self.residuals(theta + e) - self.residuals(theta - e)) / (2.0 * DIFF_STEP))
+        return np.column_stack(cols)
+
+    def run(self, max_nfev=None):
+        """Fit; returns the result dict (see :func:`statistics`). IdentifyError if the fit did not converge,
+        SimulationRefused (with the FMU's message) if the start itself is refused."""
+        t0 = time.perf_counter()
+        theta0 = np.zeros(len(self.p0))
+        r0 = self.residuals(theta0)  # the start must simulate: a refusal here is the user's to see
+        self._n = len(r0)
+        max_nfev = max_nfev or 50 * (len(theta0) + 1)
+        opts = dict(method="trf", diff_step=DIFF_STEP, x_scale=1.0, max_nfev=max_nfev, xtol=1e-10, ftol=1e-10)
+        res = least_squares(self._safe, theta0, **opts)
+        kinds = {r.kind for r in self.records}
+        if len(kinds) > 1 and res.status > 0:
+            # both kinds: weight each by the noise its residuals show, and refit from there
+            for kind in kinds:
+                rk = np.concatenate([residual(r, self.sim.model(r, self.values(res.x)))
+                                     for r in self.records if r.kind == kind])
+                self.weight[kind] = 1.0 / max(float(np.sqrt(np.mean(rk ** 2))), 1e-300)
+            res = least_squares(self._safe, res.x, **opts)
+        if res.status <= 0 or not np.all(np.isfinite(res.x)):
+            raise IdentifyError(f"the fit did not converge after {res.nfev} evaluations: {res.message}; nothing "
+                                "written (try other --start values, or fit fewer parameters)")
+        out = self.statistics(res.x)
+        out.update(evaluations=self.sim.evaluations, nfev=int(res.nfev), optimizer=res.message,
+                   wall_s=time.perf_counter() - t0)
+        return out
+
+    def statistics(self, theta):
+        """Estimates, standard errors, correlation, per-record RMS residuals and the warnings at theta."""
+        names = self.problem.fit
+        p = self.p0 * np.exp(theta)
+        r = self.residuals(theta)
+        J = self.jacobian(theta)
+        N, k = len(r), len(theta)
+        s2 = float(r @ r) / (N - k)
+        # (J^T J)^-1 by the SVD: a direction the data do not see has an infinite variance, not a huge number
+        _, sv, Vt = np.linalg.svd(J, full_matrices=False)
+        inv = np.where(sv > sv.max() * 1e-12, 1.0 / np.maximum(sv, 1e-300) ** 2, np.inf) if sv.size else sv
+        with np.errstate(invalid="ignore"):
+            cov = (Vt.T * inv) @ Vt * s2 if np.all(np.isfinite(inv)) else np.full((k, k), np.inf)
+        se_theta = np.sqrt(np.diag(cov))
+        stderr = p * se_theta
+        with np.errstate(invalid="ignore", divide="ignore"):
+            corr = cov / np.outer(se_theta, se_theta)
+        warnings = []
+        for i, n in enumerate(names):
+            if not np.isfinite(stderr[i]) or stderr[i] > p[i]:
+                warnings.append(f"{n}: the data cannot determine it (standard error {stderr[i]:.3g} against the "
+                                f"estimate {p[i]:.4g})")
+        for i in range(k):
+            for j in range(i + 1, k):
+                if np.isfinite(corr[i, j]) and abs(corr[i, j]) > MAX_CORRELATION:
+                    warnings.append(f"{names[i]} and {names[j]}: the data cannot tell them apart (correlation "
+                                    f"{corr[i, j]:.4f})")
+        values = self.values(theta)
+        per_record = []
+        for rec in self.records:
+            model = self.sim.model(rec, values)
+            res = residual(rec, model)
+            per_record.append(dict(file=str(rec.path), kind=rec.kind, samples=len(rec), model=model,
+                                   residual=res, rms=float(np.sqrt(np.mean(res ** 2)))))
+        return dict(names=names, estimates=dict(zip(names, p.tolist())), stderr=dict(zip(names, stderr.tolist())),
+                    correlation=corr.tolist(), noise_variance=s2, samples=N, values=values, records=per_record,
+                    warnings=warnings, start=dict(zip(names, self.p0.tolist())))

@@ -1,0 +1,163 @@
+"""What ``harness identify`` prints and writes: the table (or one JSON object), the plots, the TOML file.
+
+Nothing is written unless the fit converged: the plots (``out/identify/``) and ``--out`` come last.
+
+The TOML file has two tables:
+
+* ``[start_values]``: every FMU start value of the fitted model (shape_model and the physical
+  parameters), as an fmpy user passes them: ``simulate_fmu(fmu, start_values=toml["start_values"])``;
+* ``[plant]``: the part a scene's ``[plant]`` table accepts (:mod:`harness.scenes.schema`: shape_model,
+  damping, load, tau, gravity); a scene has no key for mu, eps, the geometry or the branches.
+
+and ``[identify]``, the estimates, standard errors and RMS residuals, for the record.
+"""
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from tubular_dea.params import UNITS
+from tubular_dea_fmu.variables import PHYSICAL
+
+from ..common import OUT, pyplot, safe_name
+from .fit import Fit, SimulationRefused
+from .records import IdentifyError, read_records
+from .spec import problem
+
+#: Scene keys (harness.scenes.schema's [plant]) of the FMU's parameters.
+SCENE_KEYS = {"c": "damping", "m": "load", "tau": "tau", "g": "gravity"}
+
+
+def _toml_value(v):
+    if isinstance(v, str):
+        return json.dumps(v)  # a JSON string is a TOML basic string
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    return repr(float(v))
+
+
+def toml_text(result, problem_, argv=None) -> str:
+    """The parameter file: [start_values], [plant], [identify] (see the module's docstring)."""
+    vals = result["values"]
+    lines = ["# python -m harness " + (" ".join(argv) if argv else "identify"),
+             "# [start_values]: the FMU's start values (fmpy: simulate_fmu(fmu, start_values=...)).",
+             "# [plant]: what a scene's [plant] accepts (no scene key for mu, eps, R, H, L, the branches).",
+             "[start_values]"]
+    lines += [f"{k} = {_toml_value(vals[k])}" for k in ["shape_model", *PHYSICAL] if k in vals]
+    lines += ["", "[plant]", f"shape_model = {_toml_value(problem_.shape_model)}"]
+    lines += [f"{key} = {_toml_value(vals[name])}" for name, key in SCENE_KEYS.items()]
+    lines += ["", "[identify]", "fitted = [" + ", ".join(json.dumps(n) for n in result["names"]) + "]"]
+    lines += [f"stderr_{n} = {_toml_value(result['stderr'][n])}" for n in result["names"]
+              if math.isfinite(result["stderr"][n])]
+    lines += [f"rms_residual_{i} = {_toml_value(r['rms'])}  # {r['kind']}: {r['file']}"
+              for i, r in enumerate(result["records"])]
+    return "\n".join(lines) + "\n"
+
+
+def summary(result) -> dict:
+    """The --json object: estimates, stderr, correlation (by name), rms_residual_m (time records, by file),
+    rms_residual_log (frequency records: the complex log ratio's), evaluations, wall_s, warnings."""
+    names = result["names"]
+    corr = {a: {b: _finite(result["correlation"][i][j]) for j, b in enumerate(names)} for i, a in enumerate(names)}
+    return dict(estimates=result["estimates"], stderr={k: _finite(v) for k, v in result["stderr"].items()},
+                correlation=corr, noise_std=math.sqrt(result["noise_variance"]),
+                rms_residual_m={r["file"]: r["rms"] for r in result["records"] if r["kind"] == "time"},
+                rms_residual_log={r["file"]: r["rms"] for r in result["records"] if r["kind"] == "freq"},
+                evaluations=result["evaluations"], wall_s=result["wall_s"], warnings=result["warnings"],
+                start=result["start"], plots=result.get("plots", []), out=result.get("out"))
+
+
+def _finite(v):
+    return v if isinstance(v, float) and math.isfinite(v) else None
+
+
+def print_table(result, file=sys.stdout):
+    names = result["names"]
+    print(f"{'parameter':12s} {'estimate':>13s} {'stderr':>11s} {'rel':>8s}  unit   (start)", file=file)
+    for n in names:
+        p, s = result["estimates"][n], result["stderr"][n]
+        rel = f"{100 * s / p:7.3f}%" if math.isfinite(s) else "    inf"
+        print(f"{n:12s} {p:13.6g} {s:11.3g} {rel:>8s}  {UNITS.get(n, ''):6s} ({result['start'][n]:.6g})", file=file)
+    print("correlation:", file=file)
+    print("            " + " ".join(f"{n:>9s}" for n in names), file=file)
+    for i, a in enumerate(names):
+        print(f"{a:12s}" + " ".join(f"{result['correlation'][i][j]:9.4f}" for j in range(len(names))), file=file)
+    print(f"noise (from the residuals): s = {math.sqrt(result['noise_variance']):.4g}, "
+          f"{result['samples']} residuals", file=file)
+    for r in result["records"]:
+        unit = "m" if r["kind"] == "time" else "(log ratio: relative gain, phase in rad)"
+        print(f"RMS residual {r['file']}: {r['rms']:.4g} {unit} ({r['samples']} samples)", file=file)
+    print(f"{result['evaluations']} record simulations, {result['wall_s']:.2f} s", file=file)
+    for w in result["warnings"]:
+        print(f"WARNING {w}", file=file)
+
+
+def plot(result, records, out) -> list:
+    """One figure per record (data and fitted model, residual below) in ``out``; returns the paths."""
+    plt = pyplot()
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for rec, r in zip(records, result["records"]):
+        fig, (ax, axr) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+        if rec.kind == "time":
+            t = rec.columns["time"]
+            ax.plot(t, rec.columns[rec.output] * 1e3, ".", ms=2, label="data")
+            ax.plot(t, r["model"] * 1e3, "-", lw=1, label="fitted model (FMU)")
+            ax.set_ylabel(f"{rec.output} (mm)")
+            axr.plot(t, r["residual"] * 1e6, ".", ms=2)
+            axr.set_ylabel("residual (um)")
+            axr.set_xlabel("time (s)")
+        else:
+            f, n = rec.columns["frequency"], len(rec)
+            ax.loglog(f, rec.columns["gain"], "o", ms=3, label="data")
+            ax.loglog(f, np.abs(r["model"]), "-", label="fitted model (linearization)")
+            ax.set_ylabel("gain (m/V)")
+            axr.semilogx(f, r["residual"][:n], "o-", ms=3, label="log gain ratio")
+            axr.semilogx(f, r["residual"][n:], "s-", ms=3, label="phase error (rad)")
+            axr.set_ylabel("residual")
+            axr.set_xlabel("frequency (Hz)")
+            axr.legend()
+        ax.legend()
+        ax.set_title(f"{rec.name}: RMS residual {r['rms']:.3g}")
+        fig.tight_layout()
+        path = out / f"{safe_name(rec.path.stem)}.png"
+        fig.savefig(path, dpi=90)
+        plt.close(fig)
+        paths.append(str(path))
+    return paths
+
+
+def run(files, fit="mu,c,tau", fix=(), start=(), geometry=None, mass=None, shape_model="surrogate",
+        material=None, bias=None, out_toml=None, as_json=False, plots=True, out=OUT / "identify", argv=None):
+    """The command: returns the exit status (0 done, 2 bad input, a refused start or no convergence)."""
+    try:
+        prob = problem(fit, fix, start, geometry, mass, shape_model, material, bias)
+        records = read_records(files, len(prob.fit))
+        if any(r.kind == "freq" for r in records) and prob.bias is None:
+            raise IdentifyError(f"{next(r.path for r in records if r.kind == 'freq')}: a frequency record needs "
+                                "--bias V, the voltage its small-signal response is about")
+        if out_toml is not None and Path(out_toml).suffix != ".toml":
+            raise IdentifyError(f"--out {out_toml}: expected a .toml file")
+        result = Fit(prob, records).run()
+    except (IdentifyError, SimulationRefused) as exc:
+        print(f"identify error: {exc}", file=sys.stderr)
+        return 2
+    if plots:
+        result["plots"] = plot(result, records, Path(out))
+    if out_toml is not None:
+        Path(out_toml).parent.mkdir(parents=True, exist_ok=True)
+        Path(out_toml).write_text(toml_text(result, prob, argv))
+        result["out"] = str(out_toml)
+    if as_json:
+        print(json.dumps(summary(result), allow_nan=False))
+    else:
+        print_table(result)
+        for p in result.get("plots", []):
+            print(f"plot: {p}")
+        if out_toml is not None:
+            print(f"parameters: {out_toml}")
+    return 0
