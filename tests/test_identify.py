@@ -21,7 +21,7 @@ import pytest
 from harness.fmus.catalog import fmu_for
 from harness.fmus.runner import CoSimFMU
 from harness.identify import run
-from harness.identify.fit import residual
+from harness.identify.fit import _covariance, residual
 from harness.identify.records import read_record
 from tubular_dea.viscoelastic import VHB_4910, material_parameters
 
@@ -188,3 +188,11 @@ def test_bad_options_are_refused_naming_the_parameter(case, tmp_path, capsys):
     err = capsys.readouterr().err
     assert message in err, err
     assert not (tmp_path / "plots").exists() and not (tmp_path / "p.toml").exists()
+
+
+def test_a_parameter_the_residuals_ignore_has_an_infinite_standard_error_alone():
+    rng = np.random.default_rng(0)
+    J = np.column_stack([rng.normal(size=50), rng.normal(size=50), np.zeros(50)])
+    cov = _covariance(J, 1.0)
+    assert np.all(np.isfinite(cov[:2, :2])) and np.isinf(cov[2, 2])
+    assert np.allclose(cov[:2, :2], np.linalg.inv(J[:, :2].T @ J[:, :2]))

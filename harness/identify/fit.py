@@ -38,6 +38,22 @@ DIFF_STEP = 1e-4
 MAX_CORRELATION = 0.99
 
 
+def _covariance(J, s2):
+    """s^2 (J^T J)^-1 in theta. A parameter the residuals do not depend on (a zero column) has an infinite
+    variance and no correlation, the others' covariance is that of the remaining columns; if those are
+    still singular (two parameters acting alike), every one of them is infinite, not a huge number."""
+    k = J.shape[1]
+    cov = np.full((k, k), np.nan)
+    norms = np.linalg.norm(J, axis=0)
+    seen = np.flatnonzero(norms > norms.max() * 1e-9) if k and norms.max() > 0 else np.array([], int)
+    cov[np.diag_indices(k)] = np.inf
+    if seen.size:
+        _, sv, Vt = np.linalg.svd(J[:, seen], full_matrices=False)
+        if sv.min() > sv.max() * 1e-12:
+            cov[np.ix_(seen, seen)] = (Vt.T / sv ** 2) @ Vt * s2
+    return cov
+
+
 class SimulationRefused(RuntimeError):
     """The FMU refused a record's simulation (its initialization or a step); ``reason`` is the FMU's message."""
 
@@ -187,11 +203,7 @@ class Fit:
         J = self.jacobian(theta)
         N, k = len(r), len(theta)
         s2 = float(r @ r) / (N - k)
-        # (J^T J)^-1 by the SVD: a direction the data do not see has an infinite variance, not a huge number
-        _, sv, Vt = np.linalg.svd(J, full_matrices=False)
-        inv = np.where(sv > sv.max() * 1e-12, 1.0 / np.maximum(sv, 1e-300) ** 2, np.inf) if sv.size else sv
-        with np.errstate(invalid="ignore"):
-            cov = (Vt.T * inv) @ Vt * s2 if np.all(np.isfinite(inv)) else np.full((k, k), np.inf)
+        cov = _covariance(J, s2)
         se_theta = np.sqrt(np.diag(cov))
         stderr = p * se_theta
         with np.errstate(invalid="ignore", divide="ignore"):

@@ -126,12 +126,12 @@ def problem(fit="mu,c,tau", fix=(), start=(), geometry_text=None, mass=None, sha
     if len(set(names)) != len(names):
         raise IdentifyError(f"--fit: a parameter is named twice in {','.join(names)}")
     values = {n: getattr(TABLE3, n) for n in PHYSICAL}
-    if material_name is not None:
+    values.update(geometry(geometry_text))
+    if material_name is not None:  # after the geometry: the material's mu wins over the preset's
         try:
             values.update(material_parameters(material(material_name)))
         except ValueError as exc:
             raise IdentifyError(f"--material: {exc}") from None
-    values.update(geometry(geometry_text))
     if mass is not None:
         check_bounds("m", mass, "--mass")
         values["m"] = mass
