@@ -13,6 +13,8 @@ Run ``python -m harness --help`` (or ``tubular-dea --help``) for the commands; t
 * ``analysis/`` -- ``linearize``, ``freqresp``, ``curves``;
 * ``studies/`` -- ``demo``, the paper's ``experiments``, ``accuracy``, ``montecarlo``, ``exact_scenes``,
   ``sweep`` (dask.distributed) and ``viscoelastic`` (which material serves the paper's experiments);
+* ``identify/`` -- ``harness identify``: the CSV records (``records``), what is fitted (``spec``), the fit
+  through the FMU (``fit``) and its report (``report``);
 * ``perf/`` -- ``bench``, ``bench_shape``, ``scene_bench``;
 * ``conformance/`` -- ``hosts`` (with its child ``host_run``), ``fuzz``, ``regress``;
 * ``constants`` (the 2 kV bias, the amplifier's range, gram-force) and ``common`` (the output folder,

@@ -256,9 +256,8 @@ def _identify_args(p):
 
 
 def _identify(a):
-    ensure_fmus(quiet=a.json)
     return identify_run(a.files, a.fit, a.fix, a.start, a.geometry, a.mass, a.shape_model, a.material, a.bias,
-                        a.out, as_json=a.json, argv=sys.argv[1:])
+                        a.out, as_json=a.json, argv=sys.argv[1:], before_fit=lambda: ensure_fmus(quiet=a.json))
 
 
 # -- conformance -----------------------------------------------------------------------------------

@@ -132,8 +132,11 @@ def plot(result, records, out) -> list:
 
 
 def run(files, fit="mu,c,tau", fix=(), start=(), geometry=None, mass=None, shape_model="surrogate",
-        material=None, bias=None, out_toml=None, as_json=False, plots=True, out=OUT / "identify", argv=None):
-    """The command: returns the exit status (0 done, 2 bad input, a refused start or no convergence)."""
+        material=None, bias=None, out_toml=None, as_json=False, plots=True, out=OUT / "identify", argv=None,
+        before_fit=None):
+    """The command: returns the exit status (0 done, 2 bad input, a refused start or no convergence).
+    ``before_fit``: called once the input is checked, before the first simulation (the command line builds
+    the FMUs there, so bad input is refused at once, nothing built)."""
     try:
         prob = problem(fit, fix, start, geometry, mass, shape_model, material, bias)
         records = read_records(files, len(prob.fit))
@@ -142,6 +145,8 @@ def run(files, fit="mu,c,tau", fix=(), start=(), geometry=None, mass=None, shape
                                 "--bias V, the voltage its small-signal response is about")
         if out_toml is not None and Path(out_toml).suffix != ".toml":
             raise IdentifyError(f"--out {out_toml}: expected a .toml file")
+        if before_fit is not None:
+            before_fit()
         result = Fit(prob, records).run()
     except (IdentifyError, SimulationRefused) as exc:
         print(f"identify error: {exc}", file=sys.stderr)
