@@ -187,13 +187,15 @@ def _montecarlo_args(p):
     p.add_argument("--seed", type=int, help="random seed (default: harness/studies/montecarlo.toml)")
     p.add_argument("--quick", action="store_true", help="8 samples, 2 s step and 10 s sine loops")
     p.add_argument("--config", help="settings file (default harness/studies/montecarlo.toml)")
+    p.add_argument("--params", metavar="FILE.toml", help="the nominal plant from a parameter file (harness "
+                   "identify --out; default Table 3)")
     _sweep_args(p)
 
 
 def _montecarlo(a):
     try:
         _, summary = montecarlo.run(a.samples, a.seed, a.scheduler, a.workers, a.quick,
-                                    config=a.config or montecarlo.CONFIG)
+                                    config=a.config or montecarlo.CONFIG, params_file=a.params)
     except (sweep.SweepError, ValueError) as exc:
         print(f"montecarlo: {exc}", file=sys.stderr)
         return 2
@@ -225,16 +227,18 @@ def _viscoelastic(a):
 def _design_args(p):
     p.add_argument("--fmu", help="native (default where it has the shape model), python, or an FMU's path")
     p.add_argument("--voltage", type=float, default=U_BIAS, help="operating point u (V)")
-    p.add_argument("--shape-model", default="cylinder", choices=SHAPE_MODELS)
+    p.add_argument("--shape-model", choices=SHAPE_MODELS, help="default: the parameter file's, else cylinder")
     p.add_argument("--material", help="a viscoelastic material's preset (vhb4910: Wang et al. 2016): the plant "
                    "over every state, its Maxwell branches' too")
+    p.add_argument("--params", metavar="FILE.toml", help="the FMU's start values from a parameter file "
+                   "(harness identify --out)")
     p.add_argument("--json", action="store_true")
 
 
 def _design(a):
     if a.fmu in (None, "native", "python"):  # the catalog's FMUs; an FMU's path needs no build
         ensure_fmus(quiet=a.json)
-    return design.run(a.fmu, a.voltage, a.shape_model, as_json=a.json, material=a.material)
+    return design.run(a.fmu, a.voltage, a.shape_model, as_json=a.json, material=a.material, params_file=a.params)
 
 
 # -- identification --------------------------------------------------------------------------------

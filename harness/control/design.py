@@ -27,6 +27,7 @@ from ..analysis.linearize import linearize_co_simulation
 from ..analysis.state_space import linearize_state_space, plant_mm_per_V
 from ..common import OUT, U_BIAS
 from ..fmus.catalog import FMU_PATHS, NATIVE_SHAPES, fmu_for
+from ..fmus.parameters import read_parameter_file
 from . import controllers as C
 
 
@@ -124,14 +125,22 @@ def design(fmu=None, voltage=U_BIAS, shape_model="cylinder", params=None):
     }
 
 
-def run(fmu=None, voltage=U_BIAS, shape_model="cylinder", as_json=False, out=OUT / "design", material=None):
+def run(fmu=None, voltage=U_BIAS, shape_model=None, as_json=False, out=OUT / "design", material=None,
+        params_file=None):
+    """The command. ``params_file``: a parameter file's start values (harness identify --out; its
+    shape_model unless one is given); ``material``: a preset's, over them."""
     params = {}
-    if material is not None:
-        try:
-            params = material_parameters(named_material(material))
-        except ValueError as exc:
-            print(f"design error: {exc}")
-            return 2
+    try:
+        if params_file is not None:
+            params = read_parameter_file(params_file)
+        if material is not None:
+            params.update(material_parameters(named_material(material)))
+    except ValueError as exc:
+        print(f"design error: {exc}")
+        return 2
+    shape_model = shape_model or params.pop("shape_model", None) or "cylinder"
+    params.pop("shape_model", None)
+    params = {k: v for k, v in params.items() if isinstance(v, float)}  # the real start values
     try:
         rec = design(fmu, voltage, shape_model, params)
     except DesignError as exc:

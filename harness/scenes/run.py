@@ -108,7 +108,8 @@ def run_closed_loop(scene: Scene, out=None, fmus=None):
         with CoSimFMU(scene.fmu_path(fmus), scene.fmu_parameters(), {"u": u0}) as fmu:
             # the reference about the design's operating point, or, biased elsewhere or on another material
             # (a viscoelastic tube rests where its equilibrium modulus puts it), the plant's own rest position
-            x_op = fmu.get("x1") if scheduled_only or scene["plant.material"] else info["x_op_m"]
+            own = scene["plant.material"] or scene["plant.parameters"]  # another plant than the design's
+            x_op = fmu.get("x1") if scheduled_only or own else info["x_op_m"]
             res = close_loop(fmu, ctrls[name], exp, x_op, u0, ts=scene["step"])
             n_solves = fmu.get_int("n_shape_solves")
         wall = time.perf_counter() - t0

@@ -12,7 +12,9 @@ Keys (every one optional but ``name``; defaults in :data:`SCHEMA`)::
     [plant]    shape_model, electrical_model, damping (N s/m), gravity (m/s2), load (kg), tau (s),
                x1_0 (m), v_0 (m/s)  -- given initial states instead of the equilibrium,
                material = "vhb4910"   -- a viscoelastic material (tubular_dea.viscoelastic.MATERIALS: its
-               equilibrium modulus as mu and its Maxwell branches), else the elastic FMU's mu
+               equilibrium modulus as mu and its Maxwell branches), else the elastic FMU's mu,
+               parameters = "fit.toml"  -- the FMU's start values from a parameter file (harness identify
+               --out; relative to the scene file), under the keys above
     [input]    kind = constant | step | sine | ramp, u0, u1 (V), t_step (s), amplitude (V),
                frequency (Hz), rate (V/s)                      -- open loop
     [control]  controllers = [...], speed = slow | fast, reference = sine | step,
@@ -37,6 +39,7 @@ from tubular_dea.viscoelastic import MATERIALS, material_parameters
 
 from ..common import U_BIAS
 from ..control.demo_controllers import ALL_CONTROLLERS
+from ..fmus.parameters import read_parameter_file
 from ..fmus.catalog import FMU_PATHS, fmu_key
 from ..loops.closed_loop import Experiment
 
@@ -80,6 +83,8 @@ SCHEMA = {
         "x1_0": (None, _pos, "an initial position > 0 in m"),
         "v_0": (None, _finite, "a finite initial velocity in m/s"),
         "material": (None, lambda x: x in MATERIALS, "one of " + ", ".join(MATERIALS)),
+        "parameters": (None, lambda x: isinstance(x, str) and x.endswith(".toml"),
+                       "a parameter file's path (.toml; relative to the scene file)"),
     },
     "input": {
         "kind": ("constant", lambda x: x in ("constant", "step", "sine", "ramp"), "constant, step, sine or ramp"),
@@ -149,7 +154,8 @@ class Scene:
 
     def fmu_parameters(self):
         p = self.values["plant"]
-        params = {"shape_model": p["shape_model"], "electrical_model": p["electrical_model"]}
+        params = dict(p.get("start_values") or {})  # a parameter file's, under the scene's own keys
+        params.update(shape_model=p["shape_model"], electrical_model=p["electrical_model"])
         for key, fmu_name in (("damping", "c"), ("gravity", "g"), ("load", "m"), ("tau", "tau")):
             if p[key] is not None:
                 params[fmu_name] = p[key]
@@ -199,6 +205,16 @@ def parse(data: dict, path=None) -> Scene:
                     raise SceneError(f"missing key 'name'{where}: {allowed}")
                 out[key] = list(default) if isinstance(default, list) else default
         values[section] = out
+    if values["plant"]["parameters"] is not None:  # read now: a bad file is a scene error before any step
+        file = Path(values["plant"]["parameters"])
+        if not file.is_absolute() and path is not None:
+            file = Path(path).parent / file
+        try:
+            values["plant"]["start_values"] = read_parameter_file(file)
+        except ValueError as exc:
+            raise SceneError(f"plant.parameters{where}: {exc}") from None
+        if "shape_model" in values["plant"]["start_values"] and "shape_model" not in data.get("plant", {}):
+            values["plant"]["shape_model"] = values["plant"]["start_values"]["shape_model"]
     if data.get("control") and not values["control"]["controllers"]:
         raise SceneError(f"control.controllers{where}: expected {SCHEMA['control']['controllers'][2]}")
     _check_times(values, where)

@@ -27,7 +27,7 @@ import json
 import math
 import tomllib
 import warnings
-from dataclasses import replace
+from dataclasses import replace, fields
 from functools import lru_cache
 from pathlib import Path
 
@@ -43,6 +43,7 @@ from ..control import controllers as C
 from ..control.demo_controllers import CONTROLLER_NAMES, design
 from ..fmus.catalog import FMU_PATHS, ensure_fmus
 from ..fmus.core import core_model
+from ..fmus.parameters import read_parameter_file
 from ..fmus.runner import CoSimFMU
 from ..loops.closed_loop import run as close_loop
 from ..scenes import SCENES_DIR, load
@@ -221,21 +222,30 @@ def _stats(rows):
                 covered_by_bound=len(covered), covered_but_unstable=unstable(covered))
 
 
-def run(samples=None, seed=None, scheduler=None, workers=None, quick=False, out=OUT / "montecarlo", config=CONFIG):
-    """The whole study; returns (rows, summary)."""
+def run(samples=None, seed=None, scheduler=None, workers=None, quick=False, out=OUT / "montecarlo", config=CONFIG,
+        params_file=None):
+    """The whole study; returns (rows, summary). ``params_file``: the nominal plant's start values (a parameter
+    file, harness identify --out): PARAMS spread about its values, its other real parameters (the geometry,
+    g, the viscoelastic branches) held in every sample; default Table 3. The plant stays the surrogate."""
     cfg = load_config(config)
+    fixed = {}
+    if params_file is not None:
+        fixed = {k: v for k, v in read_parameter_file(params_file).items() if isinstance(v, float)}
     if quick:
         cfg = {**cfg, "loops": cfg["quick_loops"], "samples": cfg.get("quick_samples", 8)}
     samples = int(cfg["samples"] if samples is None else samples)
     seed = int(cfg["seed"] if seed is None else seed)
-    nominal = {k: getattr(TABLE3, k) for k in PARAMS}
+    nominal = {k: fixed.get(k, getattr(TABLE3, k)) for k in PARAMS}
+    held = {k: v for k, v in fixed.items() if k not in PARAMS}
     sets = draw(samples, seed, cfg.get("spread", {}), nominal)
     ensure_fmus(quiet=True)
-    cases = [dict(sample=i, params=p, cfg={"loops": cfg["loops"]}) for i, p in enumerate(sets)]
+    cases = [dict(sample=i, params={**held, **p}, cfg={"loops": cfg["loops"]}) for i, p in enumerate(sets)]
     per_sample = sweep.run(run_sample, cases, scheduler=scheduler, files={"fmu": FMU_PATHS["native"]},
                            desc="monte carlo", workers=workers)
     rows = [r for rs in per_sample for r in rs]
-    small_gain_columns(rows, sets, nominal, cfg)
+    physical = {f.name for f in fields(TABLE3)}  # the core's parameters (the numerics are the FMU's alone)
+    core_held = {k: v for k, v in held.items() if k in physical}
+    small_gain_columns(rows, [{**core_held, **p} for p in sets], {**core_held, **nominal}, cfg)
     summary = dict(samples=samples, seed=seed, spread=cfg.get("spread", {}), loops_s=cfg["loops"],
                    controllers=summarize(rows), errors=[r["message"] for r in rows if r["status"] == "error"][:5])
     out.mkdir(parents=True, exist_ok=True)
