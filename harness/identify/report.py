@@ -45,7 +45,8 @@ def toml_text(result, problem_, argv=None) -> str:
     vals = result["values"]
     lines = ["# python -m harness " + (" ".join(argv) if argv else "identify"),
              "# [start_values]: the FMU's start values (fmpy: simulate_fmu(fmu, start_values=...)).",
-             "# [plant]: what a scene's [plant] accepts (no scene key for mu, eps, R, H, L, the branches).",
+             "# [plant]: what a scene's [plant] accepts; the whole file: a scene's [plant] parameters = FILE,",
+             "# harness design --params FILE, harness montecarlo --params FILE.",
              "[start_values]"]
     lines += [f"{k} = {_toml_value(vals[k])}" for k in ["shape_model", *PHYSICAL] if k in vals]
     lines += ["", "[plant]", f"shape_model = {_toml_value(problem_.shape_model)}"]
