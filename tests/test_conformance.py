@@ -68,6 +68,7 @@ REFUSALS = {
     "negative_visco_G": {"visco_G2": -1.0}, "nan_visco_G": {"visco_G1": float("nan")},
     "inf_visco_G": {"visco_G3": float("inf")}, "zero_visco_tau": {"visco_G1": 1e4, "visco_tau1": 0.0},
     "negative_visco_tau": {"visco_tau2": -1.0}, "inf_visco_tau": {"visco_tau3": float("inf")},
+    "denormal_visco_tau": {"visco_G1": 1e4, "visco_tau1": 5e-324},  # > 0, but 1/tau is not finite
 }
 KINDS = {v.name: v.kind for v in VARIABLES}
 TOL = 1e-12

@@ -367,7 +367,8 @@ def test_model_exchange_refuses_states_outside_the_model(native):
     branches = [1.0] * (nx - 3)
     for bad in ([float("nan"), 0.0, 0.0] + branches, [0.0, 0.0, 0.0] + branches, [-0.01, 0.0, 0.0] + branches,
                 [1e308, 0.0, 0.0] + branches, [kept[0], 0.0, 0.0, 0.0] + branches[1:],
-                [kept[0], 0.0, 0.0] + branches[:-1] + [-1.0]):  # a branch's A_n not positive definite
+                [kept[0], 0.0, 0.0] + branches[:-1] + [-1.0],  # a branch's A_n not positive definite
+                [kept[0], 0.0, 0.0] + branches[:-1] + [1e308]):  # nor of a tube's deformation
         x[:] = bad
         with pytest.raises(FMICallException) as err:
             fmu.setContinuousStates(x, nx)

@@ -54,6 +54,11 @@ STATES = (
 )
 
 
+#: A branch whose tau is below this fraction of a step that failed is named in the refusal (the explicit
+#: stepper follows it with sub-steps of about 3 tau); the native FMUs' header has it.
+STIFF_TAU_FRACTION = 1e-2
+
+
 def branch_states(n: int) -> tuple:
     """The two states of Maxwell branch n (:mod:`tubular_dea.viscoelastic`): A_n's axial and thickness
     entries, dimensionless, 1 when unstrained, lambda^-2 and lambda^2 when relaxed at stretch lambda."""
@@ -93,6 +98,11 @@ class DynamicModel:
         self._inv_L = 1.0 / params.L
         #: the branches that are on: (n, 2 pi R H G_n, 1/tau_n)
         self.branches = tuple((n, 2.0 * math.pi * params.R * params.H * G, 1.0 / tau) for n, G, tau in params.branches)
+        for n, coef, inv_tau in self.branches:  # finite parameters whose products are not (5e-324 s, 1e308 Pa)
+            if not (math.isfinite(inv_tau) and math.isfinite(coef)):
+                raise ValueError(f"visco_tau{n} = {getattr(params, f'visco_tau{n}')!r} s, visco_G{n} = "
+                                 f"{getattr(params, f'visco_G{n}')!r} Pa: the branch's rate 1/tau or its force "
+                                 "scale 2 pi R H G is not finite")
         if self.branches:
             self.states = type(self).states + tuple(spec for n, _, _ in self.branches for spec in branch_states(n))
             self.branch_factor = viscoelastic.energy_factor(self.spring)
@@ -121,6 +131,17 @@ class DynamicModel:
         nominal values (the stepper's atol = tolerance * (L * in_L + absolute), as the native FMUs')."""
         specs = {s.name: s for s in self.states}
         return tuple((specs[n].nominal_in_L, specs[n].nominal_abs) for n in self.internal_states)
+
+    def stiffness_hint(self, h: float) -> str:
+        """'; visco_tau1 = 1e-09 s is far below this step: ...' when a branch relaxes much faster than the
+        step h (the explicit integration follows it with sub-steps of about 3 tau), else ''."""
+        if not self.branches:
+            return ""
+        n, _, inv_tau = max(self.branches, key=lambda b: b[2])
+        if not 1.0 / inv_tau < STIFF_TAU_FRACTION * h:
+            return ""
+        return (f"; visco_tau{n} = {1.0 / inv_tau:.3g} s is far below this step: the explicit integration follows "
+                "the branch with sub-steps of about 3 tau, so take shorter steps, or model exchange")
 
     def internal_rest(self, x1: float) -> tuple:
         """The internal states at rest at x1: each branch relaxed there, (lambda^-2, lambda^2) (none in the

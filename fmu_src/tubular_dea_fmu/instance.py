@@ -20,7 +20,8 @@ from tubular_dea.surrogate_table import A_RANGE
 from tubular_dea.threads import OneBlasThread
 from tubular_dea.viscoelastic import relaxed
 
-from .variables import (COMPUTED, P, PARAMETERS, PHYSICAL, STATES, SURROGATE_TABLE, VARIABLES, X1_MAX_IN_L)
+from .variables import (BRANCH_STATE_MAX, COMPUTED, P, PARAMETERS, PHYSICAL, STATES, SURROGATE_TABLE, VARIABLES,
+                        X1_MAX_IN_L)
 
 
 class StepRejected(Exception):
@@ -111,10 +112,11 @@ class TubularDEAModel:
         if not 0.0 < x1 <= X1_MAX_IN_L * self.L:
             return (f"x1 = {x1!r} m is outside (0, {X1_MAX_IN_L:g} L]: the disk would be at or above the top "
                     f"disk, or the tube no tube; refused, state kept")
-        bad = [f"{n} = {x!r}" for n, x in zip(STATES, values) if n.startswith("visco_") and not x > 0.0]
+        bad = [f"{n} = {x!r}" for n, x in zip(STATES, values)
+               if n.startswith("visco_") and not 0.0 < x <= BRANCH_STATE_MAX]
         if bad:
-            return (f"{', '.join(bad)}: a branch's internal variables must be > 0 (A_n positive definite); "
-                    "refused, state kept")
+            return (f"{', '.join(bad)}: a branch's internal variables must be in (0, {BRANCH_STATE_MAX:g}] (A_n "
+                    "positive definite, of a tube's deformation); refused, state kept")
         named = dict(zip(STATES, values))
         self.plant.states = [named[n] for n in self._index]
         for n in self._held:
@@ -345,7 +347,8 @@ class TubularDEAModel:
                                terminal=True) from None
         except ConvergenceError as exc:
             self._retry = (t, h, self.u, self.F_ext, *self.plant.states)
-            raise StepRejected(f"step from t = {t:.9g} s by {h:.3g} s rejected, state kept: {exc}") from None
+            raise StepRejected(f"step from t = {t:.9g} s by {h:.3g} s rejected, state kept: {exc}"
+                               f"{self.plant.model.stiffness_hint(h)}") from None
         except Exception as exc:  # noqa: BLE001 -- an unexpected failure must not become fmiFatal
             raise StepRejected(f"step from t = {t:.9g} s rejected, state kept: {_internal(exc)}",
                                error=True) from None

@@ -155,6 +155,9 @@ COMPUTED = ("phi_out", "F_el", "F_visc", "stretch", "r_min", "n_shape_solves")  
 PARAMETERS = tuple(v.name for v in VARIABLES if v.causality == "parameter")
 #: The largest x1 a model-exchange importer may set, in lengths L: beyond it the tube is no tube.
 X1_MAX_IN_L = 100.0
+#: The largest branch state (a1, a3) a model-exchange importer may set: relaxed at the largest stretch
+#: (6: params.STRETCH_MAX) a3 is 36; beyond 1e3 a state is no deformation of the tube.
+BRANCH_STATE_MAX = 1e3
 
 
 def state_nominals(L):

@@ -35,7 +35,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from tubular_dea import ELECTRICAL_MODELS, SHAPE_MODELS
-from tubular_dea.viscoelastic import MATERIALS, material_parameters
+from tubular_dea.viscoelastic import MATERIALS, material, material_parameters
 
 from ..common import U_BIAS
 from ..control.demo_controllers import ALL_CONTROLLERS
@@ -50,6 +50,15 @@ OUTPUTS = ("x1", "v", "phi", "F_el", "F_visc", "stretch", "r_min", "n_shape_solv
 
 class SceneError(ValueError):
     """A scene file with an unknown key, an unknown effect or a value out of range."""
+
+
+def _is_material(name):
+    """A material preset's name, spelled as ``harness design --material`` takes it (case, '-' and '_' aside)."""
+    try:
+        material(name)
+    except ValueError:
+        return False
+    return True
 
 
 def _pos(x):
@@ -82,7 +91,7 @@ SCHEMA = {
         "tau": (None, _pos, "a time constant > 0 in s"),
         "x1_0": (None, _pos, "an initial position > 0 in m"),
         "v_0": (None, _finite, "a finite initial velocity in m/s"),
-        "material": (None, lambda x: x in MATERIALS, "one of " + ", ".join(MATERIALS)),
+        "material": (None, lambda x: isinstance(x, str) and _is_material(x), "one of " + ", ".join(MATERIALS)),
         "parameters": (None, lambda x: isinstance(x, str) and x.endswith(".toml"),
                        "a parameter file's path (.toml; relative to the scene file)"),
     },
@@ -160,7 +169,7 @@ class Scene:
             if p[key] is not None:
                 params[fmu_name] = p[key]
         if p["material"] is not None:
-            params.update(material_parameters(MATERIALS[p["material"]]))
+            params.update(material_parameters(material(p["material"])))
         if p["x1_0"] is not None:
             params.update(init_equilibrium=False, x1_0=p["x1_0"], v_0=p["v_0"] or 0.0,
                           phi_0=self["input.u0"])

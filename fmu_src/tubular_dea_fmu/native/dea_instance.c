@@ -403,9 +403,10 @@ DiStatus di_set_states(DeaInstance *c, const double x[], size_t nx, const char *
         return di_error(c, "%s: x1 = %g m is outside (0, %g L]: the disk would be at or above the top disk, or "
                         "the tube no tube; refused, state kept", fn, x[DEA_S_x1], DEA_X1_MAX_IN_L);
     for (int j = DEA_S_BRANCH0; j < DEA_N_STATES; j++)
-        if (!(x[j] > 0.0))
-            return di_error(c, "%s: %s = %g: a branch's internal variables must be > 0 (A_n positive definite); "
-                            "refused, state kept", fn, DEA_STATE_NAMES[j], x[j]);
+        if (!(x[j] > 0.0 && x[j] <= DEA_BRANCH_STATE_MAX))
+            return di_error(c, "%s: %s = %g: a branch's internal variables must be in (0, %g] (A_n positive "
+                            "definite, of a tube's deformation); refused, state kept", fn, DEA_STATE_NAMES[j], x[j],
+                            DEA_BRANCH_STATE_MAX);
     memcpy(c->m.x, x, sizeof c->m.x);
     return DI_OK;
 }
@@ -468,6 +469,12 @@ DiStatus di_do_step(DeaInstance *c, double t, double h, const char *fn) {
         di_log(c, DI_DISCARD, "%s from t = %.9g s by %.3g s rejected, state kept: %s; no smaller step avoids it: "
                "the simulation cannot go on%s", fn, t, h, c->m.message, hints);
         return DI_DISCARD;
+    }
+    if (r == DEA_CONVERGENCE) {  /* a branch far faster than the step: say which, and what to do */
+        char hint[256];
+        dea_stiffness_hint(&c->m, h, hint, sizeof hint);
+        size_t used = strlen(c->m.message);
+        snprintf(c->m.message + used, DEA_MESSAGE - used, "%s", hint);
     }
     DiStatus s = model_status(c, r, fn);
     if (s == DI_OK) c->time = t + h;

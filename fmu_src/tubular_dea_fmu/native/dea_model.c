@@ -279,6 +279,9 @@ DeaResult dea_initialize(DeaModel *m) {
     m->int_index[1] = DEA_S_v;
     for (int b = 0; b < DEA_N_BRANCHES; b++) {
         if (!(G[b] > 0.0)) continue;
+        if (!isfinite(1.0 / tau[b]) || !isfinite(2.0 * PI * m->R * m->H * G[b]))  /* 5e-324 s, 1e308 Pa */
+            return fail(m, DEA_INVALID, "initialization failed: visco_tau%d = %.17g s, visco_G%d = %.17g Pa: the "
+                        "branch's rate 1/tau or its force scale 2 pi R H G is not finite", b + 1, tau[b], b + 1, G[b]);
         m->br_slot[m->n_branch] = b;
         m->br_coef[m->n_branch] = 2.0 * PI * m->R * m->H * G[b];
         m->br_inv_tau[m->n_branch] = 1.0 / tau[b];
@@ -604,4 +607,15 @@ DeaResult dea_step(DeaModel *m, double h) {
     m->substep = substep; m->has_substep = has_substep;
     m->fsal_phi = dea_membrane_voltage(m, phi, u); m->fsal_F_ext = F_ext; m->has_fsal = 1;
     return DEA_OK;
+}
+
+void dea_stiffness_hint(const DeaModel *m, double h, char *buf, size_t n) {  /* DynamicModel.stiffness_hint */
+    buf[0] = '\0';
+    int fast = -1;
+    for (int b = 0; b < m->n_branch; b++)
+        if (fast < 0 || m->br_inv_tau[b] > m->br_inv_tau[fast]) fast = b;
+    if (fast < 0 || !(1.0 / m->br_inv_tau[fast] < DEA_STIFF_TAU_FRACTION * h)) return;
+    snprintf(buf, n, "; visco_tau%d = %.3g s is far below this step: the explicit integration follows the branch "
+             "with sub-steps of about 3 tau, so take shorter steps, or model exchange", m->br_slot[fast] + 1,
+             1.0 / m->br_inv_tau[fast]);
 }

@@ -72,6 +72,8 @@ int dea_output_gradient(DeaModel *m, unsigned vr, double row[DEA_N_STATES + 2]);
 DeaResult dea_step(DeaModel *m, double h);
 /* F_visc: the branches' axial force at the current state (tubular_dea.viscoelastic), N; 0 with none on. */
 DeaResult dea_branch_force(const DeaModel *m, double *F);
+/* "; visco_tau1 = 1e-09 s is far below this step: ..." when a branch relaxes much faster than h, else "". */
+void dea_stiffness_hint(const DeaModel *m, double h, char *buf, size_t n);
 /* "; R = 8.2 m: the FMU takes SI units; 8.2 looks like millimetres (...)" for each such value, or "" */
 void dea_unit_hints(const DeaModel *m, char *buf, size_t n);
 
