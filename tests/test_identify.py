@@ -18,11 +18,14 @@ import tomllib
 import numpy as np
 import pytest
 
+from harness import cli
 from harness.fmus.catalog import fmu_for
 from harness.fmus.runner import CoSimFMU
 from harness.identify import run
 from harness.identify.fit import _covariance, residual
 from harness.identify.records import read_record
+from tubular_dea import DynamicModel, Parameters, Plant
+from tubular_dea.params import TABLE1, TABLE3
 from tubular_dea.viscoelastic import VHB_4910, material_parameters
 
 TRUTH = {"mu": 58700.0, "c": 0.331, "tau": 0.212}
@@ -154,6 +157,17 @@ BAD_FILES = {
     "backwards.csv": ("time,u,dx\n0,0,0\n0.002,0,0\n0.001,0,0\n0.003,0,0\n0.004,0,0\n", "row 4: time"),
     "few.csv": ("time,u,dx\n0,0,0\n0.001,0,0\n0.002,0,0\n", "3 sample(s) for 3 fitted"),
     "freq.csv": ("frequency,gain\n1,1e-6\n2,1e-6\n", "missing column(s) phase"),
+    # static records (no time, no frequency column; sigma required)
+    "nosigma.csv": ("u,strain\n0,0.038\n", "missing column(s) sigma"),
+    "nostrain.csv": ("u,sigma\n0,0.001\n", "missing column(s) x1 or strain"),
+    "both.csv": ("u,x1,strain,sigma\n0,0.08,0.03,0.001\n", "both x1 and strain given"),
+    "sigma0.csv": ("u,strain,sigma\n0,0.038,0.001\n0,0.038,0\n", "row 3, column 'sigma'"),
+    "statictext.csv": ("u,strain,sigma\n0,abc,0.001\n", "row 2, column 'strain'"),
+    "percent.csv": ("u,strain,sigma\n0,-3.846,0.1\n", "row 2, column 'strain'"),
+    "badR.csv": ("u,strain,sigma,R\n0,0.038,0.001,-0.02\n", "row 2, column 'R': R = -0.02 m violates"),
+    "onerow.csv": ("u,strain,sigma\n0,0.038,0.001\n", "1 residual(s) in all the records for 3 fitted"),
+    "freqL.csv": ("frequency,gain,phase,L\n" + "".join(f"{f},1e-6,-10,{0.08 if f < 3 else 0.09}\n" for f in range(1, 7)),
+                  "row 4, column 'L': 0.09 differs from row 2's 0.08"),
 }
 BAD_OPTIONS = {
     "unknown parameter": (dict(fit="mu,cc"), "'cc' is not a real parameter of the FMU; did you mean c?"),
@@ -196,3 +210,91 @@ def test_a_parameter_the_residuals_ignore_has_an_infinite_standard_error_alone()
     cov = _covariance(J, 1.0)
     assert np.all(np.isfinite(cov[:2, :2])) and np.isinf(cov[2, 2])
     assert np.allclose(cov[:2, :2], np.linalg.inv(J[:, :2].T @ J[:, :2]))
+
+
+# -- static records (issue 27, item 5): the relaxed equilibrium, each row's own tube ----------------------------
+STATIC_TRUTH = {"mu": 21700.0, "eps": 4.9e-11}  # neither a preset's (13 209, 76 500 Pa; 5.6234e-11 F/m)
+
+
+def _reference(geom, u, F_ext=0.0, shape_model="cylinder"):
+    """The core's static equilibrium x1 (m) of a tube at the truth, computed here (the test's reference)."""
+    return DynamicModel(Parameters(**geom, **STATIC_TRUTH), shape_model).equilibrium(u, F_ext)
+
+
+def test_static_records_of_two_tubes_identify_the_truth(tmp_path):
+    """Table 1 rows as strain (the 20.04 g and a 35 g load, 0 and 6 kV) and Table 3 rows as x1 with an
+    F_ext (0 and 4 kV), from the core's equilibrium at the truth: mu and eps identified back, the model
+    values the reference's."""
+    t1 = dict(R=TABLE1.R, H=TABLE1.H, L=TABLE1.L)
+    rows1 = [(0.0, 0.02004), (6000.0, 0.02004), (0.0, 0.035)]
+    strain = [_reference({**t1, "m": m}, u) / TABLE1.L - 1.0 for u, m in rows1]
+    (tmp_path / "t1.csv").write_text("u,strain,sigma,R,H,L,m\n" + "".join(
+        f"{u!r},{s!r},1e-5,{t1['R']!r},{t1['H']!r},{t1['L']!r},{m!r}\n" for (u, m), s in zip(rows1, strain)))
+    rows3 = [(0.0, 0.01), (4000.0, 0.0)]
+    x1 = [_reference(dict(R=TABLE3.R, H=TABLE3.H, L=TABLE3.L, m=TABLE3.m), u, F) for u, F in rows3]
+    (tmp_path / "t3.csv").write_text("u,F_ext,x1,sigma\n" + "".join(
+        f"{u!r},{F!r},{x!r},1e-7\n" for (u, F), x in zip(rows3, x1)))  # the command's tube: --geometry table3
+    files = [tmp_path / "t1.csv", tmp_path / "t3.csv"]
+    status, out = _identify(files, fit="mu,eps", geometry="table3", shape_model="cylinder", as_json=True,
+                            out=tmp_path / "plots")
+    assert status == 0, out
+    res = json.loads(out)
+    for name, truth in STATIC_TRUTH.items():
+        assert res["estimates"][name] == pytest.approx(truth, rel=1e-6), name
+    assert res["warnings"] == []
+    got = res["static"]
+    assert [r["model"] for r in got[str(files[0])]] == pytest.approx(strain, abs=1e-9)
+    assert [r["model"] for r in got[str(files[1])]] == pytest.approx(x1, abs=1e-10)
+    assert set(res["rms_residual_strain"]) == {str(files[0])} and set(res["rms_residual_m"]) == {str(files[1])}
+    assert (tmp_path / "plots" / "t1.png").exists()
+
+
+def test_a_static_record_and_a_frequency_record_each_on_its_own_tube(tmp_path):
+    """A frequency record's R, H, L, m columns are its tube's (the command's geometry is another's), the
+    static record's per row: the Table 1 strain and a Table 3 response at the truth, fitted on the
+    cylinder from the Table 1 preset's geometry."""
+    p3 = Parameters(**{**{k: getattr(TABLE3, k) for k in ("R", "H", "L", "m", "c", "tau")}, **STATIC_TRUTH})
+    dm = DynamicModel(p3, "cylinder")
+    A, B = dm.linearize(Plant(dm, dm.equilibrium(2000.0), 0.0, 2000.0).states, 2000.0)
+    f = np.geomspace(0.05, 20.0, 12)
+    h = np.array([np.linalg.solve(2j * math.pi * fk * np.eye(len(A)) - A, B[:, 0])[0] for fk in f])
+    geo = f"{p3.R!r},{p3.H!r},{p3.L!r},{p3.m!r}"
+    (tmp_path / "bode.csv").write_text("frequency,gain,phase,R,H,L,m\n" + "".join(
+        f"{float(fk)!r},{float(abs(hk))!r},{math.degrees(float(np.angle(hk)))!r},{geo}\n" for fk, hk in zip(f, h)))
+    strain = _reference(dict(R=TABLE1.R, H=TABLE1.H, L=TABLE1.L, m=0.02004), 0.0) / TABLE1.L - 1.0
+    (tmp_path / "t1.csv").write_text(f"u,strain,sigma\n0,{strain!r},1e-4\n")  # the command's tube: table1
+    status, out = _identify([tmp_path / "t1.csv", tmp_path / "bode.csv"], fit="mu,c,tau", geometry="table1",
+                            fix=[f"eps={STATIC_TRUTH['eps']}"], bias=2000.0, shape_model="cylinder",
+                            as_json=True, out=tmp_path / "plots")
+    assert status == 0, out
+    res = json.loads(out)
+    assert res["estimates"]["mu"] == pytest.approx(STATIC_TRUTH["mu"], rel=1e-5)
+    assert res["estimates"]["c"] == pytest.approx(p3.c, rel=1e-5)
+    assert res["estimates"]["tau"] == pytest.approx(p3.tau, rel=1e-5)
+
+
+def test_a_records_own_geometry_may_not_be_fitted(tmp_path, capsys):
+    path = tmp_path / "t1.csv"
+    path.write_text("u,strain,sigma,m\n0,0.038,0.001,0.02\n0,0.05,0.001,0.03\n0,0.06,0.001,0.035\n")
+    assert run([path], fit="mu,m", out=tmp_path / "plots") == 2
+    err = capsys.readouterr().err
+    assert "t1.csv: column 'm' holds m for this record, but --fit names m" in err
+    assert not (tmp_path / "plots").exists()
+
+
+@pytest.mark.fmu  # the surrogate's table (built, as dist/ is: this test builds nothing, and needs no FMU)
+def test_the_joint_fit_of_table1_and_eq38_on_the_command_line(tmp_path, monkeypatch, capsys):
+    """The README's joint fit: the shipped Table 1 strain and eq 38, one material (the elastic model)."""
+    import functools
+    from pathlib import Path
+
+    monkeypatch.setattr(cli, "identify_run", functools.partial(run, out=tmp_path / "plots"))
+    files = [str(Path(cli.__file__).parent / "identify" / n) for n in ("table1_strain.csv", "eq38_bode.csv")]
+    assert cli.main(["identify", *files, "--geometry", "table3", "--bias", "2000", "--json"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    (static,) = res["static"][files[0]]
+    assert static["data"] == 0.03846 and static["sigma"] == 0.0037
+    assert static["model"] == pytest.approx(0.0200, abs=5e-4)  # the README's 2.00 %
+    assert res["rms_residual_log"][files[1]] == pytest.approx(0.260, abs=0.005)
+    assert res["estimates"]["mu"] == pytest.approx(25.2e3, rel=0.01)
+    assert len(res["plots"]) == 2

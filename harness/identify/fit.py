@@ -7,7 +7,11 @@ inputs ``u`` and ``F_ext`` of the earlier sample held over it (a zero-order hold
 command is). Frequency records are the small-signal response x1/u of the physics core's linearization
 (eq 32 over every state, the viscoelastic branches' too) at the relaxed equilibrium at the bias: the
 same equations the FMU integrates, without an FMU (its model exchange would give the same A, B by finite
-differences, more slowly).
+differences, more slowly). Static records are the core's static equilibrium
+(``DynamicModel.equilibrium(u, F_ext)``) of each row's tube: with viscoelastic branches that is the
+relaxed equilibrium, the branches' forces zero, i.e. the elastic model's at mu = G_eq (the branch moduli
+and times do not enter). A record's own geometry and load columns (R, H, L, m) replace the command's for
+that record (a static record's per row).
 
 The parameters are fitted in log scale (theta = log(p / p_start)): positive by construction (the FMU's
 lower bounds are 0), and of one scale whatever the unit. The statistics are computed here, from the
@@ -68,12 +72,14 @@ class Simulator:
 
     def __init__(self, problem):
         self.problem = problem
-        self.path = fmu_for(problem.shape_model)
-        self.unzipdir = extract(str(self.path))
+        self.path = self.unzipdir = None  # the FMU, extracted at the first time record (the others need none)
         self.evaluations = 0
 
     def time_record(self, record, values):
         """The model's x1 (or dx) at the record's samples (zero-order hold of u and F_ext)."""
+        if self.unzipdir is None:
+            self.path = fmu_for(self.problem.shape_model)
+            self.unzipdir = extract(str(self.path))
         c = record.columns
         t, u, F = c["time"], c["u"], c["F_ext"]
         try:
@@ -93,8 +99,24 @@ class Simulator:
             fmu.close()
         return x - x[0] if record.output == "dx" else x
 
+    def static_record(self, record, values):
+        """The model's relaxed static x1 (m) or strain x1/L - 1 at each row's u and F_ext, tube and load."""
+        c, out, models = record.columns, np.empty(len(record)), {}
+        for i in range(len(record)):
+            vals = record.row_values(values, i)
+            try:
+                p = Parameters(**{n: vals[n] for n in PHYSICAL})
+                if p not in models:  # the rows of one tube share its model
+                    models[p] = core_model(self.problem.shape_model, p)
+                x1 = models[p].equilibrium(float(c["u"][i]), float(c["F_ext"][i]))
+            except ValueError as exc:  # no equilibrium (past pull-in), outside the model's domain
+                raise SimulationRefused(f"{record.name}: row {i + 2}", str(exc)) from None
+            out[i] = x1 / p.L - 1.0 if record.output == "strain" else x1
+        return out
+
     def freq_record(self, record, values):
         """The model's complex x1/u (m/V) at the record's frequencies, about the bias."""
+        values = record.row_values(values)
         try:
             p = Parameters(**{n: values[n] for n in PHYSICAL})
             dm = core_model(self.problem.shape_model, p)
@@ -109,22 +131,24 @@ class Simulator:
 
     def model(self, record, values):
         self.evaluations += 1
-        return (self.time_record if record.kind == "time" else self.freq_record)(record, values)
+        return {"time": self.time_record, "freq": self.freq_record, "static": self.static_record}[record.kind](
+            record, values)
 
 
 def measured(record):
     """The record's data: x1 or dx (m), or the complex response gain exp(j phase) (m/V)."""
     c = record.columns
-    if record.kind == "time":
+    if record.kind != "freq":
         return c[record.output]
     return c["gain"] * np.exp(1j * np.radians(c["phase"]))
 
 
 def residual(record, model):
-    """Model minus data: m for a time record; for a frequency record the complex log ratio's real part
-    (log gain, a relative error) and imaginary part (the phase error in rad, wrapped), stacked."""
+    """Model minus data: m for a time record, m or strain for a static one (unweighted); for a frequency
+    record the complex log ratio's real part (log gain, a relative error) and imaginary part (the phase
+    error in rad, wrapped), stacked."""
     data = measured(record)
-    if record.kind == "time":
+    if record.kind != "freq":
         return model - data
     d = np.log(model / data)
     return np.concatenate([d.real, np.angle(np.exp(1j * d.imag))])
@@ -134,7 +158,9 @@ class Fit:
     """One fit: the residual function of theta, its least-squares solution and the statistics.
 
     Records of both kinds are weighted by their own noise (one s per kind, from a first fit's residuals),
-    since metres and log ratios share no scale; records of one kind share one noise level.
+    since metres and log ratios share no scale; records of one kind share one noise level. A static
+    record has no noise estimate of its own (often one row): each row is divided by its stated ``sigma``,
+    always, so it enters as a z-score beside the other kinds' residuals over their own noise.
     """
 
     def __init__(self, problem, records, simulator=None):
@@ -149,7 +175,8 @@ class Fit:
     def residuals(self, theta, weighted=True):
         """Every record's residual, concatenated (weighted by 1/noise of the kind when both kinds are fitted)."""
         vals = self.values(theta)
-        parts = [residual(r, self.sim.model(r, vals)) * (self.weight[r.kind] if weighted else 1.0)
+        parts = [residual(r, self.sim.model(r, vals)) / r.columns["sigma"] if r.kind == "static" else
+                 residual(r, self.sim.model(r, vals)) * (self.weight[r.kind] if weighted else 1.0)
                  for r in self.records]
         return np.concatenate(parts)
 
@@ -181,8 +208,9 @@ class Fit:
         res = least_squares(self._safe, theta0, **opts)
         kinds = {r.kind for r in self.records}
         if len(kinds) > 1 and res.status > 0:
-            # both kinds: weight each by the noise its residuals show, and refit from there
-            for kind in kinds:
+            # several kinds: weight each by the noise its residuals show, and refit from there (a static
+            # record keeps its stated sigma)
+            for kind in kinds - {"static"}:
                 rk = np.concatenate([residual(r, self.sim.model(r, self.values(res.x)))
                                      for r in self.records if r.kind == kind])
                 self.weight[kind] = 1.0 / max(float(np.sqrt(np.mean(rk ** 2))), 1e-300)
@@ -223,8 +251,11 @@ class Fit:
         for rec in self.records:
             model = self.sim.model(rec, values)
             res = residual(rec, model)
-            per_record.append(dict(file=str(rec.path), kind=rec.kind, samples=len(rec), model=model,
-                                   residual=res, rms=float(np.sqrt(np.mean(res ** 2)))))
+            entry = dict(file=str(rec.path), kind=rec.kind, samples=len(rec), model=model, residual=res,
+                         rms=float(np.sqrt(np.mean(res ** 2))), output=rec.output)
+            if rec.kind == "static":
+                entry.update(data=measured(rec), sigma=rec.columns["sigma"], u=rec.columns["u"])
+            per_record.append(entry)
         return dict(names=names, estimates=dict(zip(names, p.tolist())), stderr=dict(zip(names, stderr.tolist())),
                     correlation=corr.tolist(), noise_variance=s2, samples=N, values=values, records=per_record,
                     warnings=warnings, start=dict(zip(names, self.p0.tolist())))

@@ -1,12 +1,17 @@
 """The measured records of ``harness identify``: CSV files read and checked before anything is simulated.
 
-Two kinds, told apart by their header:
+Three kinds, told apart by their header:
 
 * a time record: ``time`` (s), ``u`` (V), and ``x1`` (m, the bottom disk's absolute position) or ``dx``
   (m, displacement from the first sample, as a laser gives it); ``F_ext`` (N) optional. Any sampling,
   uniform or not; time strictly increasing.
 * a frequency record: ``frequency`` (Hz), ``gain`` (m/V), ``phase`` (deg): the small-signal response
-  x1/u about the bias ``--bias``.
+  x1/u about the bias ``--bias``. Optional ``R``, ``H``, ``L`` (m) and ``m`` (kg), constant over the rows:
+  the tube the response was measured on, over the command's ``--geometry`` and ``--mass``.
+* a static record (no ``time``, no ``frequency`` column): ``u`` (V), ``x1`` (m) or ``strain`` (1, x1/L - 1),
+  ``sigma`` (the row's measurement uncertainty, in the unit of ``x1`` or ``strain``: a static point has no
+  noise estimate of its own), ``F_ext`` (N) optional, and optional ``R``, ``H``, ``L`` (m), ``m`` (kg) per
+  row, each row's tube and load over the command's. The model is the relaxed static equilibrium.
 
 Every refusal is an :class:`IdentifyError` naming the file and, where there is one, the row (the
 file's line number, the header being line 1).
@@ -20,12 +25,35 @@ from pathlib import Path
 
 import numpy as np
 
+from tubular_dea.params import UNITS
+from tubular_dea_fmu.variables import VARIABLES
+
 TIME_COLUMNS = ("time", "u")
 FREQ_COLUMNS = ("frequency", "gain", "phase")
+STATIC_COLUMNS = ("u", "sigma")
+#: Per-record (frequency) or per-row (static) geometry and load, over the command's --geometry and --mass.
+OVERRIDES = ("R", "H", "L", "m")
+
+
+#: The FMU's real parameters by name (physical ones, initial states, numerics).
+REAL_PARAMETERS = {v.name: v for v in VARIABLES if v.causality == "parameter" and v.kind == "real"}
 
 
 class IdentifyError(ValueError):
     """Bad input to ``harness identify`` (a record, an option, a parameter): exit status 2, nothing written."""
+
+
+def check_bounds(name, value, option):
+    """Refuse a value outside the variable table's [min, max] (a strict min refused itself)."""
+    v = REAL_PARAMETERS[name]
+    unit = UNITS.get(name, v.unit or "")
+    if not math.isfinite(value):
+        raise IdentifyError(f"{option}: {name} = {value!r} is not finite")
+    if v.min is not None and (value < v.min or (v.min_strict and value == v.min)):
+        raise IdentifyError(f"{option}: {name} = {value:g} {unit} violates the FMU's bound {name} "
+                            f"{'>' if v.min_strict else '>='} {v.min:g}")
+    if v.max is not None and value > v.max:
+        raise IdentifyError(f"{option}: {name} = {value:g} violates the FMU's bound {name} <= {v.max:g}")
 
 
 @dataclass
@@ -36,18 +64,32 @@ class Record:
     ----------
     path : Path
         The CSV file.
-    kind : {"time", "freq"}
+    kind : {"time", "freq", "static"}
     columns : dict
         name -> numpy array: ``time``, ``u``, ``F_ext`` (zeros if absent) and ``x1`` or ``dx`` for a time
-        record; ``frequency``, ``gain``, ``phase`` for a frequency record.
+        record; ``frequency``, ``gain``, ``phase`` for a frequency record; ``u``, ``F_ext``, ``sigma`` and
+        ``x1`` or ``strain`` for a static record; and the ``overrides`` given.
     output : str
-        The measured column compared with the model: ``x1``, ``dx`` or ``response`` (frequency).
+        The measured column compared with the model: ``x1``, ``dx``, ``strain`` or ``response`` (frequency).
+    overrides : tuple of str
+        The geometry and load columns the record gives (of ``R``, ``H``, ``L``, ``m``).
     """
 
     path: Path
     kind: str
     columns: dict = field(default_factory=dict)
     output: str = "x1"
+    overrides: tuple = ()
+
+    def row_values(self, values, i=0) -> dict:
+        """``values`` (FMU start values) with row ``i``'s geometry and load, where the record gives them."""
+        if not self.overrides:
+            return values
+        return {**values, **{n: float(self.columns[n][i]) for n in self.overrides}}
+
+    @property
+    def residual_count(self) -> int:
+        return 2 * len(self) if self.kind == "freq" else len(self)
 
     @property
     def name(self) -> str:
@@ -100,21 +142,31 @@ def read_record(path) -> Record:
         raise IdentifyError(f"{path}: a column is named twice in the header {header}")
     if "frequency" in header:
         need, kind = FREQ_COLUMNS, "freq"
+    elif "time" not in header and ("strain" in header or "sigma" in header):
+        need, kind = STATIC_COLUMNS, "static"
     else:
         need, kind = TIME_COLUMNS, "time"
     missing = [c for c in need if c not in header]
     if kind == "time" and "x1" not in header and "dx" not in header:
         missing.append("x1 or dx")
+    if kind == "static" and "x1" not in header and "strain" not in header:
+        missing.append("x1 or strain")
     if missing:
         raise IdentifyError(f"{path}: missing column(s) {', '.join(missing)} (header: {', '.join(header)}); a time "
                             "record has time, u and x1 or dx (F_ext optional), a frequency record frequency, gain "
-                            "and phase")
+                            "and phase, a static record u, x1 or strain, and sigma (F_ext, R, H, L, m optional)")
     if kind == "time" and "x1" in header and "dx" in header:
         raise IdentifyError(f"{path}: both x1 and dx given: say which one the record measures")
+    if kind == "static" and "x1" in header and "strain" in header:
+        raise IdentifyError(f"{path}: both x1 and strain given: say which one the record measures")
     data = _numbers(path, header, lines[1:])
     if len(data) == 0:
         raise IdentifyError(f"{path}: no samples below the header")
     cols = {h: data[:, j] for j, h in enumerate(header)}
+    overrides = tuple(n for n in OVERRIDES if n in cols)
+    _check_overrides(path, cols, overrides, constant=(kind == "freq"))
+    if kind == "static":
+        return _static(path, cols, overrides)
     axis = "time" if kind == "time" else "frequency"
     steps = np.diff(cols[axis])
     if np.any(steps <= 0.0):
@@ -126,20 +178,70 @@ def read_record(path) -> Record:
             bad = np.flatnonzero(cols[name] <= 0.0)
             if bad.size:
                 raise IdentifyError(f"{path}: row {bad[0] + 2}: {name} must be > 0, got {float(cols[name][bad[0]])!r}")
-        return Record(path, "freq", {c: cols[c] for c in FREQ_COLUMNS}, "response")
+        return Record(path, "freq", {c: cols[c] for c in (*FREQ_COLUMNS, *overrides)}, "response", overrides)
     output = "x1" if "x1" in cols else "dx"
     keep = {"time": cols["time"], "u": cols["u"], "F_ext": cols.get("F_ext", np.zeros(len(data))),
             output: cols[output]}
     return Record(path, "time", keep, output)
 
 
+def _check_overrides(path, cols, overrides, constant):
+    """The geometry and load columns: within the FMU's bounds (row named); a frequency record's constant."""
+    for n in overrides:
+        col = cols[n]
+        for i, value in enumerate(col):
+            try:
+                check_bounds(n, float(value), f"column {n!r}")
+            except IdentifyError as exc:
+                raise IdentifyError(f"{path}: row {i + 2}, {exc}") from None
+        if constant and np.any(col != col[0]):
+            k = int(np.argmax(col != col[0]))
+            raise IdentifyError(f"{path}: row {k + 2}, column {n!r}: {float(col[k])!r} differs from row 2's "
+                                f"{float(col[0])!r} (a frequency record is one tube: its {n} is constant)")
+
+
+def _static(path, cols, overrides) -> Record:
+    output = "x1" if "x1" in cols else "strain"
+    bad = np.flatnonzero(cols["sigma"] <= 0.0)
+    if bad.size:
+        raise IdentifyError(f"{path}: row {bad[0] + 2}, column 'sigma': the measurement uncertainty must be > 0, got "
+                            f"{float(cols['sigma'][bad[0]])!r}")
+    if output == "x1":
+        bad = np.flatnonzero(cols["x1"] <= 0.0)
+        if bad.size:
+            raise IdentifyError(f"{path}: row {bad[0] + 2}, column 'x1': the tube's length must be > 0 m, got "
+                                f"{float(cols['x1'][bad[0]])!r}")
+    elif np.any(cols["strain"] <= -1.0):
+        k = int(np.argmax(cols["strain"] <= -1.0))
+        raise IdentifyError(f"{path}: row {k + 2}, column 'strain': {float(cols['strain'][k])!r} is not > -1 "
+                            "(strain is x1/L - 1, a fraction, not %)")
+    keep = {"u": cols["u"], "F_ext": cols.get("F_ext", np.zeros(len(cols["u"]))), output: cols[output],
+            "sigma": cols["sigma"], **{n: cols[n] for n in overrides}}
+    return Record(path, "static", keep, output, overrides)
+
+
 def read_records(paths, n_parameters) -> list:
-    """Every record, each with more samples than fitted parameters (the noise is estimated from them)."""
+    """Every record, each time or frequency record with more samples than fitted parameters (its noise is
+    estimated from them); a static record states its uncertainty (``sigma``) and may have one row, the
+    residuals of all records together must outnumber the parameters."""
     if not paths:
         raise IdentifyError("no record given: name one or more CSV files")
     records = [read_record(p) for p in paths]
     for r in records:
-        if len(r) <= n_parameters:
+        if r.kind != "static" and len(r) <= n_parameters:
             raise IdentifyError(f"{r.path}: {len(r)} sample(s) for {n_parameters} fitted parameter(s): a fit needs "
                                 "more samples than parameters")
+    total = sum(r.residual_count for r in records)
+    if total <= n_parameters:
+        raise IdentifyError(f"{records[0].path}: {total} residual(s) in all the records for {n_parameters} fitted "
+                            "parameter(s): a fit needs more residuals than parameters")
     return records
+
+
+def check_fitted(records, fit):
+    """A record's own geometry or load is held for it: refuse one that is also fitted."""
+    for r in records:
+        both = [n for n in r.overrides if n in fit]
+        if both:
+            raise IdentifyError(f"{r.path}: column {both[0]!r} holds {both[0]} for this record, but --fit names "
+                                f"{both[0]}: fit it from records without the column, or drop --fit {both[0]}")

@@ -25,7 +25,7 @@ from tubular_dea_fmu.variables import PHYSICAL
 
 from ..common import OUT, pyplot, safe_name
 from .fit import Fit, SimulationRefused
-from .records import IdentifyError, read_records
+from .records import IdentifyError, check_fitted, read_records
 from .spec import problem
 
 #: Scene keys (harness.scenes.schema's [plant]) of the FMU's parameters.
@@ -60,14 +60,21 @@ def toml_text(result, problem_, argv=None) -> str:
 
 
 def summary(result) -> dict:
-    """The --json object: estimates, stderr, correlation (by name), rms_residual_m (time records, by file),
-    rms_residual_log (frequency records: the complex log ratio's), evaluations, wall_s, warnings."""
+    """The --json object: estimates, stderr, correlation (by name), rms_residual_m (time records and static
+    ones in x1, by file), rms_residual_strain (static records in strain), rms_residual_log (frequency
+    records: the complex log ratio's), static (by file: each row's u, model, data, sigma), evaluations,
+    wall_s, warnings."""
     names = result["names"]
     corr = {a: {b: _finite(result["correlation"][i][j]) for j, b in enumerate(names)} for i, a in enumerate(names)}
     return dict(estimates=result["estimates"], stderr={k: _finite(v) for k, v in result["stderr"].items()},
                 correlation=corr, noise_std=math.sqrt(result["noise_variance"]),
-                rms_residual_m={r["file"]: r["rms"] for r in result["records"] if r["kind"] == "time"},
+                rms_residual_m={r["file"]: r["rms"] for r in result["records"]
+                                if r["kind"] == "time" or r["output"] == "x1"},
+                rms_residual_strain={r["file"]: r["rms"] for r in result["records"] if r["output"] == "strain"},
                 rms_residual_log={r["file"]: r["rms"] for r in result["records"] if r["kind"] == "freq"},
+                static={r["file"]: [dict(u=float(u), model=float(mo), data=float(d), sigma=float(sg))
+                                    for u, mo, d, sg in zip(r["u"], r["model"], r["data"], r["sigma"])]
+                        for r in result["records"] if r["kind"] == "static"},
                 evaluations=result["evaluations"], wall_s=result["wall_s"], warnings=result["warnings"],
                 start=result["start"], plots=result.get("plots", []), out=result.get("out"))
 
@@ -90,8 +97,13 @@ def print_table(result, file=sys.stdout):
     print(f"noise (from the residuals): s = {math.sqrt(result['noise_variance']):.4g}, "
           f"{result['samples']} residuals", file=file)
     for r in result["records"]:
-        unit = "m" if r["kind"] == "time" else "(log ratio: relative gain, phase in rad)"
+        unit = {"freq": "(log ratio: relative gain, phase in rad)", "strain": "(strain)"}.get(
+            r["kind"] if r["kind"] == "freq" else r["output"], "m")
         print(f"RMS residual {r['file']}: {r['rms']:.4g} {unit} ({r['samples']} samples)", file=file)
+        if r["kind"] == "static":
+            for i, (u, mo, d, sg) in enumerate(zip(r["u"], r["model"], r["data"], r["sigma"])):
+                print(f"  row {i + 2}: u = {u:g} V: {r['output']} model {mo:.6g} against {d:.6g} (sigma {sg:.3g}, "
+                      f"{(mo - d) / sg:+.2f} sigma)", file=file)
     print(f"{result['evaluations']} record simulations, {result['wall_s']:.2f} s", file=file)
     for w in result["warnings"]:
         print(f"WARNING {w}", file=file)
@@ -104,7 +116,16 @@ def plot(result, records, out) -> list:
     paths = []
     for rec, r in zip(records, result["records"]):
         fig, (ax, axr) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-        if rec.kind == "time":
+        if rec.kind == "static":
+            k = np.arange(2, len(rec) + 2)
+            scale, unit = (1e3, "mm") if rec.output == "x1" else (1e2, "%")
+            ax.errorbar(k, r["data"] * scale, yerr=r["sigma"] * scale, fmt="o", label="data (sigma)")
+            ax.plot(k, r["model"] * scale, "x", ms=8, label="fitted model (relaxed equilibrium)")
+            ax.set_ylabel(f"{rec.output} ({unit})")
+            axr.plot(k, r["residual"] / r["sigma"], "o")
+            axr.set_ylabel("residual / sigma")
+            axr.set_xlabel("row of the CSV")
+        elif rec.kind == "time":
             t = rec.columns["time"]
             ax.plot(t, rec.columns[rec.output] * 1e3, ".", ms=2, label="data")
             ax.plot(t, r["model"] * 1e3, "-", lw=1, label="fitted model (FMU)")
@@ -136,18 +157,20 @@ def run(files, fit="mu,c,tau", fix=(), start=(), geometry=None, mass=None, shape
         material=None, bias=None, out_toml=None, as_json=False, plots=True, out=OUT / "identify", argv=None,
         before_fit=None):
     """The command: returns the exit status (0 done, 2 bad input, a refused start or no convergence).
-    ``before_fit``: called once the input is checked, before the first simulation (the command line builds
-    the FMUs there, so bad input is refused at once, nothing built)."""
+    ``before_fit``: called once the input is checked, before the first simulation, if a time record needs
+    the FMU (the command line builds the FMUs there, so bad input is refused at once, nothing built;
+    frequency and static records need only the physics core)."""
     try:
         prob = problem(fit, fix, start, geometry, mass, shape_model, material, bias)
         records = read_records(files, len(prob.fit))
+        check_fitted(records, prob.fit)
         if any(r.kind == "freq" for r in records) and prob.bias is None:
             raise IdentifyError(f"{next(r.path for r in records if r.kind == 'freq')}: a frequency record needs "
                                 "--bias V, the voltage its small-signal response is about")
         if out_toml is not None and Path(out_toml).suffix != ".toml":
             raise IdentifyError(f"--out {out_toml}: expected a .toml file")
-        if before_fit is not None:
-            before_fit()
+        if before_fit is not None and any(r.kind == "time" for r in records):
+            before_fit()  # only time records run through the FMU
         result = Fit(prob, records).run()
     except (IdentifyError, SimulationRefused) as exc:
         print(f"identify error: {exc}", file=sys.stderr)

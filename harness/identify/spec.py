@@ -11,14 +11,12 @@ from dataclasses import dataclass
 from difflib import get_close_matches
 
 from tubular_dea import SHAPE_MODELS
-from tubular_dea.params import PRESETS, TABLE3, UNITS
+from tubular_dea.params import PRESETS, TABLE3
 from tubular_dea.viscoelastic import material, material_parameters
-from tubular_dea_fmu.variables import PHYSICAL, VARIABLES
+from tubular_dea_fmu.variables import PHYSICAL
 
-from .records import IdentifyError
+from .records import REAL_PARAMETERS, IdentifyError, check_bounds
 
-#: The FMU's real parameters by name (physical ones, initial states, numerics).
-REAL_PARAMETERS = {v.name: v for v in VARIABLES if v.causality == "parameter" and v.kind == "real"}
 #: What --fit may name: the physical parameters (initial states and tolerances are no property of a tube).
 FITTABLE = PHYSICAL
 DEFAULT_FIT = ("mu", "c", "tau")
@@ -30,19 +28,6 @@ def _known(name, allowed, option):
     close = get_close_matches(name, list(allowed), n=3)
     hint = f"; did you mean {', '.join(close)}?" if close else f"; the FMU's: {', '.join(allowed)}"
     raise IdentifyError(f"{option}: {name!r} is not a real parameter of the FMU{hint}")
-
-
-def check_bounds(name, value, option):
-    """Refuse a value outside the variable table's [min, max] (a strict min refused itself)."""
-    v = REAL_PARAMETERS[name]
-    unit = UNITS.get(name, v.unit or "")
-    if not math.isfinite(value):
-        raise IdentifyError(f"{option}: {name} = {value!r} is not finite")
-    if v.min is not None and (value < v.min or (v.min_strict and value == v.min)):
-        raise IdentifyError(f"{option}: {name} = {value:g} {unit} violates the FMU's bound {name} "
-                            f"{'>' if v.min_strict else '>='} {v.min:g}")
-    if v.max is not None and value > v.max:
-        raise IdentifyError(f"{option}: {name} = {value:g} violates the FMU's bound {name} <= {v.max:g}")
 
 
 def _assignments(items, option):
