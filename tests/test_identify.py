@@ -168,6 +168,8 @@ BAD_FILES = {
     "onerow.csv": ("u,strain,sigma\n0,0.038,0.001\n", "1 residual(s) in all the records for 3 fitted"),
     "freqL.csv": ("frequency,gain,phase,L\n" + "".join(f"{f},1e-6,-10,{0.08 if f < 3 else 0.09}\n" for f in range(1, 7)),
                   "row 4, column 'L': 0.09 differs from row 2's 0.08"),
+    "timem.csv": ("time,u,dx,m\n" + "".join(f"{k * 1e-3},0,0,{0.02 if k < 5 else 0.03}\n" for k in range(8)),
+                  "row 7, column 'm': 0.03 differs from row 2's 0.02"),
 }
 BAD_OPTIONS = {
     "unknown parameter": (dict(fit="mu,cc"), "'cc' is not a real parameter of the FMU; did you mean c?"),

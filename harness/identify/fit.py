@@ -11,7 +11,7 @@ differences, more slowly). Static records are the core's static equilibrium
 (``DynamicModel.equilibrium(u, F_ext)``) of each row's tube: with viscoelastic branches that is the
 relaxed equilibrium, the branches' forces zero, i.e. the elastic model's at mu = G_eq (the branch moduli
 and times do not enter). A record's own geometry and load columns (R, H, L, m) replace the command's for
-that record (a static record's per row).
+that record (constant over a time or frequency record, a static record's per row).
 
 The parameters are fitted in log scale (theta = log(p / p_start)): positive by construction (the FMU's
 lower bounds are 0), and of one scale whatever the unit. The statistics are computed here, from the
@@ -80,6 +80,7 @@ class Simulator:
         if self.unzipdir is None:
             self.path = fmu_for(self.problem.shape_model)
             self.unzipdir = extract(str(self.path))
+        values = record.row_values(values)
         c = record.columns
         t, u, F = c["time"], c["u"], c["F_ext"]
         try:

@@ -4,7 +4,7 @@ Three kinds, told apart by their header:
 
 * a time record: ``time`` (s), ``u`` (V), and ``x1`` (m, the bottom disk's absolute position) or ``dx``
   (m, displacement from the first sample, as a laser gives it); ``F_ext`` (N) optional. Any sampling,
-  uniform or not; time strictly increasing.
+  uniform or not; time strictly increasing. Optional ``R``, ``H``, ``L``, ``m`` as a frequency record's.
 * a frequency record: ``frequency`` (Hz), ``gain`` (m/V), ``phase`` (deg): the small-signal response
   x1/u about the bias ``--bias``. Optional ``R``, ``H``, ``L`` (m) and ``m`` (kg), constant over the rows:
   the tube the response was measured on, over the command's ``--geometry`` and ``--mass``.
@@ -164,7 +164,7 @@ def read_record(path) -> Record:
         raise IdentifyError(f"{path}: no samples below the header")
     cols = {h: data[:, j] for j, h in enumerate(header)}
     overrides = tuple(n for n in OVERRIDES if n in cols)
-    _check_overrides(path, cols, overrides, constant=(kind == "freq"))
+    _check_overrides(path, cols, overrides, constant=(kind != "static"))
     if kind == "static":
         return _static(path, cols, overrides)
     axis = "time" if kind == "time" else "frequency"
@@ -181,8 +181,8 @@ def read_record(path) -> Record:
         return Record(path, "freq", {c: cols[c] for c in (*FREQ_COLUMNS, *overrides)}, "response", overrides)
     output = "x1" if "x1" in cols else "dx"
     keep = {"time": cols["time"], "u": cols["u"], "F_ext": cols.get("F_ext", np.zeros(len(data))),
-            output: cols[output]}
-    return Record(path, "time", keep, output)
+            output: cols[output], **{n: cols[n] for n in overrides}}
+    return Record(path, "time", keep, output, overrides)
 
 
 def _check_overrides(path, cols, overrides, constant):
@@ -197,7 +197,7 @@ def _check_overrides(path, cols, overrides, constant):
         if constant and np.any(col != col[0]):
             k = int(np.argmax(col != col[0]))
             raise IdentifyError(f"{path}: row {k + 2}, column {n!r}: {float(col[k])!r} differs from row 2's "
-                                f"{float(col[0])!r} (a frequency record is one tube: its {n} is constant)")
+                                f"{float(col[0])!r} (a time or frequency record is one tube: its {n} is constant)")
 
 
 def _static(path, cols, overrides) -> Record:
