@@ -280,10 +280,10 @@ def test_a_closed_loop_scene_on_the_vhb_plant_tracks_about_its_own_rest_position
     assert rec["status"] == "ok" and rec["max_abs_error_m"] <= 1.01e-4  # the 0.1 mm step itself, no more
 
 
-def test_a_step_refused_for_a_branch_far_faster_than_it_names_the_branch(native, capfd):
+def test_a_step_refused_for_a_branch_far_faster_than_it_names_the_branch(built_fmus):
     # tau1 = 1e-9 s under 1 ms steps: the explicit stepper gives up at the input step, and both FMUs say which
     # branch and what to do (shorter steps, or model exchange), not only "too many rejected sub-steps"
-    from fmpy.fmi1 import FMICallException
+    from fmpy import simulate_fmu
 
     from tubular_dea_fmu.instance import StepRejected, TubularDEAModel
     params = {"mu": GE, "visco_G1": 35e3, "visco_tau1": 1e-9, "shape_model": "cylinder"}
@@ -295,20 +295,10 @@ def test_a_step_refused_for_a_branch_far_faster_than_it_names_the_branch(native,
     with pytest.raises(StepRejected, match="visco_tau1 = 1e-09 s is far below this step"):
         for k in range(50):
             py.step(k * 1e-3, 1e-3)
-    md, unzip, vr = native
-    f = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier,
-                  instanceName="stiff")
-    f.instantiate(loggingOn=True)  # fmpy's default logger prints the FMU's messages
-    f.setupExperiment(startTime=0.0)
-    f.enterInitializationMode()
-    f.setString([vr["shape_model"]], ["cylinder"])
-    for k in ("mu", "visco_G1", "visco_tau1"):
-        f.setReal([vr[k]], [params[k]])
-    f.exitInitializationMode()
-    f.setReal([vr["u"]], [2000.0])
-    with pytest.raises(FMICallException):
-        for k in range(50):
-            f.doStep(k * 1e-3, 1e-3)
-    assert "visco_tau1 = 1e-09 s is far below this step" in capfd.readouterr().out
-    f.terminate()
-    f.freeInstance()
+    messages = []
+    u = np.array([(0.0, 0.0), (0.01, 0.0), (0.01, 2000.0), (0.05, 2000.0)], dtype=[("time", float), ("u", float)])
+    r = simulate_fmu(str(built_fmus[0].parent / "TubularDEA_native_fmi2.fmu"), start_values=params, input=u,
+                     stop_time=0.05, step_size=1e-3,
+                     logger=lambda env, name, status, category, message: messages.append(message.decode()))
+    assert r["time"][-1] < 0.05  # refused at the input step, not run on
+    assert any("visco_tau1 = 1e-09 s is far below this step" in m for m in messages), messages
