@@ -114,6 +114,26 @@ def test_the_toml_reproduces_the_data_to_the_printed_rms(step_sweep_fit):
     assert rms == pytest.approx(res["rms_residual_m"][str(path)], rel=1e-9)
 
 
+def test_a_dx_record_whose_first_reading_is_off_is_not_anchored_by_it(built_fmus, tmp_path):
+    # A laser's dx is measured from its first reading, whose noise every sample shares: here that reading is
+    # off by 10 um (five times the noise). The fit profiles the offset out; the truth stays within 3 standard
+    # errors (anchored to the first sample, mu came out tens of standard errors off: the user trial's finding).
+    rng = np.random.default_rng(11)
+    t = _times(8.0, rng)
+    path = _write(tmp_path / "dx.csv", t, _step_sweep(t, t_sweep=1.0), TRUTH, rng=rng)
+    rows = list(csv.reader(open(path)))
+    i = rows[0].index("dx")
+    for r in rows[1:]:
+        r[i] = repr(float(r[i]) + 10e-6)
+    with open(path, "w", newline="") as fh:
+        csv.writer(fh).writerows(rows)
+    status, out = _identify([path], as_json=True, out=tmp_path)
+    assert status == 0
+    res = json.loads(out)
+    for name, truth in TRUTH.items():
+        assert abs(res["estimates"][name] - truth) <= 3.0 * res["stderr"][name], (name, res["estimates"][name])
+
+
 def test_creep_under_a_load_step(built_fmus, tmp_path):
     """A 5 s record at 1 kV with a 50 mN load step at 0.5 s (absolute x1, F_ext column): mu and c."""
     rng = np.random.default_rng(5)
@@ -178,6 +198,8 @@ BAD_OPTIONS = {
     "fix unknown": (dict(fix=["muu=1"]), "'muu' is not a real parameter"),
     "fit and fix": (dict(fix=["mu=5e4"]), "mu is also in --fit"),
     "freq without bias": (None, "needs --bias"),
+    "geometry in millimetres": (dict(geometry="8.2,0.52,80"), "looks like millimetres"),
+    "mass in grams": (dict(mass=20.04), "looks like grams"),
 }
 
 

@@ -15,7 +15,8 @@ that record (constant over a time or frequency record, a static record's per row
 
 The parameters are fitted in log scale (theta = log(p / p_start)): positive by construction (the FMU's
 lower bounds are 0), and of one scale whatever the unit. The statistics are computed here, from the
-Jacobian at the optimum (central differences): cov(theta) = s^2 (J^T J)^-1 with s^2 = RSS / (N - p),
+Jacobian at the optimum (central differences): cov(theta) = s^2 (J^T J)^-1 with s^2 = RSS / (N - p - d),
+d the dx records (each one's offset, the first sample's noise, profiled out of its residuals),
 stderr(p) = p stderr(theta).
 """
 from __future__ import annotations
@@ -150,7 +151,12 @@ def residual(record, model):
     error in rad, wrapped), stacked."""
     data = measured(record)
     if record.kind != "freq":
-        return model - data
+        r = model - data
+        if record.kind == "time" and record.output == "dx":
+            # dx is measured from the first sample, whose noise every sample then shares: profile that
+            # offset out (the residuals' mean), so no single noisy reading anchors the fit
+            r = r - r.mean()
+        return r
     d = np.log(model / data)
     return np.concatenate([d.real, np.angle(np.exp(1j * d.imag))])
 
@@ -231,7 +237,8 @@ class Fit:
         r = self.residuals(theta)
         J = self.jacobian(theta)
         N, k = len(r), len(theta)
-        s2 = float(r @ r) / (N - k)
+        offsets = sum(1 for rec in self.records if rec.kind == "time" and rec.output == "dx")  # profiled out
+        s2 = float(r @ r) / (N - k - offsets)
         cov = _covariance(J, s2)
         se_theta = np.sqrt(np.diag(cov))
         stderr = p * se_theta
@@ -242,6 +249,12 @@ class Fit:
             if not np.isfinite(stderr[i]) or stderr[i] > p[i]:
                 warnings.append(f"{n}: the data cannot determine it (standard error {stderr[i]:.3g} against the "
                                 f"estimate {p[i]:.4g})")
+        spans = [float(rec.columns["time"][-1] - rec.columns["time"][0]) for rec in self.records if rec.kind == "time"]
+        for i, n in enumerate(names):  # a relaxation longer than the records: its tail never seen
+            if spans and (n == "tau" or n.startswith("visco_tau")) and 3.0 * p[i] > max(spans):
+                warnings.append(f"{n}: its estimate {p[i]:.3g} s is more than a third of the longest time record "
+                                f"({max(spans):.3g} s): the relaxation is not seen through, the estimate and its "
+                                "standard error are not to be trusted")
         for i in range(k):
             for j in range(i + 1, k):
                 if np.isfinite(corr[i, j]) and abs(corr[i, j]) > MAX_CORRELATION:

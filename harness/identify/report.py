@@ -172,6 +172,8 @@ def run(files, fit="mu,c,tau", fix=(), start=(), geometry=None, mass=None, shape
         if before_fit is not None and any(r.kind == "time" for r in records):
             before_fit()  # only time records run through the FMU
         result = Fit(prob, records).run()
+        if prob.bias is not None and not any(r.kind == "freq" for r in records):
+            result["warnings"].append(f"--bias {prob.bias:g} V: no frequency record takes it (ignored)")
     except (IdentifyError, SimulationRefused) as exc:
         print(f"identify error: {exc}", file=sys.stderr)
         return 2

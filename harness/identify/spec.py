@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from difflib import get_close_matches
 
 from tubular_dea import SHAPE_MODELS
-from tubular_dea.params import PRESETS, TABLE3
+from tubular_dea.params import PRESETS, TABLE3, unit_hints
 from tubular_dea.viscoelastic import material, material_parameters
 from tubular_dea_fmu.variables import PHYSICAL
 
@@ -132,6 +132,11 @@ def problem(fit="mu,c,tau", fix=(), start=(), geometry_text=None, mass=None, sha
     for n in names:
         if values[n] <= 0.0:  # fitted in log scale
             raise IdentifyError(f"--start {n}: the start must be > 0 (the fit is in log scale), got {values[n]:g}")
+    given = {k: v for k, v in {**geometry(geometry_text), **({"m": mass} if mass is not None else {}), **fixes,
+                               **starts}.items()}
+    hints = unit_hints(given)  # a tube in millimetres or a load in grams: refused, not fitted in metres
+    if hints:
+        raise IdentifyError("; ".join(hints) + " (--geometry, --mass, --fix and --start take SI units)")
     if bias is not None and not (math.isfinite(bias) and bias >= 0.0):
         raise IdentifyError(f"--bias {bias!r}: expected a finite voltage >= 0 V")
     fixed = {"shape_model": shape_model, **{k: v for k, v in values.items() if k not in names}}
