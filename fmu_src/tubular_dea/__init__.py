@@ -15,6 +15,8 @@ Pure numpy/scipy; no FMI import. Modules, one concept each:
 * :mod:`~tubular_dea.models` -- the registry of shape and electrical models;
 * :mod:`~tubular_dea.dynamics` -- the lumped model and its linearization (eqs 27-37);
 * :mod:`~tubular_dea.stepping` -- the plant's states and their time stepping;
+* :mod:`~tubular_dea.viscoelastic` -- the Maxwell branches (Wang et al. 2016) and their lumping;
+* :mod:`~tubular_dea.capacitance` -- the deformed membrane's capacitance, every shape model;
 * :mod:`~tubular_dea.errors` -- the limits of the model's domain.
 """
 from .dynamics import DynamicModel, Linearization, analytic_linearization
