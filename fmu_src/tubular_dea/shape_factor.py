@@ -46,6 +46,9 @@ from .closed_form import SHAPE_FACTOR_AT_REST
 from .surrogate_table import interpolation_matrix, lam_of_x, lobatto, shape_factor_at, shape_factor_solver
 
 #: The exact spring's shape factor is interpolated on [1, LAM_K] (above it: one exact solve per call).
+#: Points in x = sqrt(lambda - 1) on [0, 1] of the shape factor's cubic: within 1e-10 of the
+#: Chebyshev interpolant at L/R in [2, 20] (the interpolation in L/R costs more: 7e-8).
+RESAMPLE_K = 257
 LAM_K = 3.0
 U_K = math.sqrt(LAM_K - 1.0)
 #: Lobatto nodes in x: from K_NODES_START, doubled (the nodes nest, each solve is kept) until the tail of

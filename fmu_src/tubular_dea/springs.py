@@ -26,7 +26,7 @@ from .closed_form import (cylinder_stretch_dimensionless, uniaxial_force_dimensi
 from .errors import ContactError, NoPositiveRootError, PullInError, SlackMembraneError
 from .params import Parameters
 from .shape import ShapeSolver
-from .shape_factor import ExactShapeFactor
+from .shape_factor import RESAMPLE_K, U_K, ExactShapeFactor
 
 
 def _check_static(e: float, F: float, phi: float) -> None:
@@ -253,6 +253,14 @@ class ExactSpring:
             return self.solver.solve_displacement(x1, phi).r_min
         except SlackMembraneError:
             return self.p.R  # slack: no taut shape; the disks' radius is what remains defined
+
+    def energy_factor(self):
+        """The viscoelastic branches' energy factor lambda -> (rho, rho') (:mod:`tubular_dea.viscoelastic`):
+        :func:`~tubular_dea.viscoelastic.rho_cubic` over the exact shape factor's nodes (stretch 1 to 3;
+        above, a DomainError)."""
+        from . import viscoelastic
+
+        return viscoelastic.rho_cubic(self._k.curve.nodes, U_K, RESAMPLE_K)
 
     def shape_factor(self, lam: float) -> float:
         """k_s(lambda) = t_s(lambda, 0)/(lambda - lambda^-3) of the full shape, a plain float.

@@ -33,7 +33,7 @@ import numpy as np
 from .errors import DomainError, NoPositiveRootError, SlackMembraneError
 from .params import TABLE3, Parameters
 from .shape import ShapeSolver
-from .shape_factor import ExactShapeFactor, resampled_cubic
+from .shape_factor import RESAMPLE_K, U_K, ExactShapeFactor, resampled_cubic  # noqa: F401 -- RESAMPLE_K: native.py's
 from .shape_factor import PlainCubic as _PlainCubic
 from .springs import EQUILIBRIUM_LAM_LOW, FD_PHI_FLOOR, FD_STEP
 from .surrogate_table import (A_RANGE, K_LAM_MAX, K_U_MAX, T_FLOOR, SurrogateTable, interpolation_matrix, lam_of_x,
@@ -48,9 +48,6 @@ RESAMPLE_ENDS = 512
 INV_PI = 1.0 / math.pi
 UPPER_SLACK = 1.0 + 1e-12  # x1/L rounds: the upper end's last ulps still belong to the table
 RESAMPLE_FORCE = 64
-#: Lobatto points in x = sqrt(lambda - 1) on [0, 1] of the shape factor's cubic: within 1e-10 of the
-#: Chebyshev interpolant at L/R in [2, 20] (the interpolation in L/R costs more: 7e-8).
-RESAMPLE_K = 257
 
 
 class _Patch:
@@ -278,24 +275,16 @@ class SurrogateSpring:
 
     def energy_factor(self):
         """The viscoelastic branches' energy factor lambda -> (rho, rho') (:mod:`tubular_dea.viscoelastic`):
-        from the table's k nodes at this aspect ratio (``viscoelastic.rho_from_k`` on RESAMPLE_K uniform
-        points of x, a not-a-knot cubic; the native surrogate computes the same numbers); above stretch 2,
-        or outside the table, the exact shape's (``viscoelastic.TabulatedRho``)."""
+        :func:`~tubular_dea.viscoelastic.rho_cubic` over the table's k nodes at this aspect ratio (RESAMPLE_K
+        uniform points of x; the native surrogate computes the same numbers); above stretch 2, or outside
+        the table, the exact shape's (:meth:`tubular_dea.springs.ExactSpring.energy_factor`'s, built when
+        first needed)."""
         from . import viscoelastic as V
 
-        exact = []
-
-        def beyond(lam):
-            if not exact:
-                exact.append(V.TabulatedRho(lambda l: self._k_exact(l) * (l - l ** -3)))
-            return exact[0](lam)
-
+        exact = V.LazyRho(lambda: V.rho_cubic(self._k_exact.curve.nodes, U_K, RESAMPLE_K))
         if self._k is None:
-            return beyond
-        nodes = self.table.k_at_aspect_ratio(self.aspect_ratio)
-        x = np.linspace(0.0, 1.0, RESAMPLE_K)  # uniform: the hot path indexes its piece (CubicRho)
-        rho = V.rho_from_k(lambda xs: interpolation_matrix(len(nodes), xs) @ nodes, K_U_MAX, x)
-        return V.CubicRho(x, rho, K_U_MAX, beyond)
+            return exact
+        return V.rho_cubic(self.table.k_at_aspect_ratio(self.aspect_ratio), K_U_MAX, RESAMPLE_K, beyond=exact)
 
     @property
     def shape_factor_solves(self) -> int:

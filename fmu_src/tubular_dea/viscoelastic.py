@@ -190,83 +190,11 @@ def material(name: str) -> ViscoMaterial:
 
 
 # -- the shape models' energy factor rho(lambda) = W_s / w_c ---------------------------------------------
-#: The stretch up to which a tabulated energy factor is built from the spring's own 0-V force (the exact
-#: shape's); above it the branches have no lumping here (a DomainError, as outside the spring's domain).
-RHO_LAM_MAX = 3.0
-RHO_NODES = 40  # Chebyshev points of t_s(lambda, 0) on [1, RHO_LAM_MAX] (measured: 1e-10 against direct solves)
-RHO_S_MIN = 0.01  # s = sqrt(lambda - 1) of the lowest point solved (strain 1e-4; g is continued below)
-RHO_SAMPLES = 400  # where the cubic that the hot path evaluates is fitted to the Chebyshev series
-
-
-class TabulatedRho:
-    """(rho, rho') of a shape model from its own 0-V force: rho = W_s/w_c (module docstring).
-
-    The full shape's force at 0 V is not analytic at lambda = 1: near the undeformed tube the disks'
-    boundary layers make t_s = 3 (lambda - 1)(1 + alpha sqrt(lambda - 1) + ...) (measured: t_s/t_c
-    0.75016, 0.75052, 0.7519 at strains 1e-5, 1e-4, 1e-3), so a polynomial in lambda converges
-    slowly there. In s = sqrt(lambda - 1) it is smooth: g(s) = t_s/s^2 is interpolated on Chebyshev
-    points of [0.01, sqrt(lam_max - 1)] (nearer the undeformed tube the solver needs too many points;
-    the interpolant continues g over the last 0.7 % of the interval), and
-
-        W_s = 2 s^4 Q(s),  Q(s) = integral from 0 to 1 of g(s u) u^3 du,
-        w_c = s^4 (s^2 + 2)^2 / (2 (1 + s^2)^2),   so   rho = 4 Q (1 + s^2)^2 / (s^2 + 2)^2,
-
-    sampled and fitted with a not-a-knot cubic in s for the hot path; rho' = (d rho/ds)/(2 s). rho
-    has a term linear in s, so rho' grows like 1/sqrt(lambda - 1) near the undeformed tube (the
-    branch force rho' psi stays finite: psi vanishes there unless the branch was relaxed elsewhere).
-    """
-
-    def __init__(self, t0, lam_max=RHO_LAM_MAX, n=RHO_NODES, samples=RHO_SAMPLES):
-        import numpy as np
-        from numpy.polynomial import chebyshev as C
-        from scipy.interpolate import CubicSpline
-
-        self.lam_max = lam_max
-        s_max = math.sqrt(lam_max - 1.0)
-        mid, half = 0.5 * (s_max + RHO_S_MIN), 0.5 * (s_max - RHO_S_MIN)
-        xk = np.cos(np.pi * (np.arange(n) + 0.5) / n)  # Gauss points in s from RHO_S_MIN
-        sk = mid + half * xk
-        g = np.array([t0(1.0 + sq * sq) / (sq * sq) for sq in sk])
-        coef = C.chebfit(xk, g, n - 1)
-        u, w = np.polynomial.legendre.leggauss(n)
-        u, w = 0.5 * (u + 1.0), 0.5 * w
-        ss = 0.5 * s_max * (1.0 - np.cos(np.pi * np.arange(samples) / (samples - 1)))  # Lobatto points in s
-        Q = (C.chebval((ss[:, None] * u[None, :] - mid) / half, coef) * u ** 3 * w).sum(axis=1)
-        q = 1.0 + ss * ss
-        rho = 4.0 * Q * q * q / ((q + 1.0) ** 2)
-        spline = CubicSpline(ss, rho)
-        self.x = ss.tolist()
-        self.c = np.asarray(spline.c.T).tolist()
-        self.n = samples - 2
-        self.rho1 = float(rho[0])
-
-    def __call__(self, lam):
-        from bisect import bisect_right
-
-        if lam <= 1.0:
-            return self.rho1, 0.0  # a shortened (slack) tube: the factor's value at 1, no slope
-        if lam > self.lam_max:
-            from .errors import DomainError
-            raise DomainError(f"stretch {lam:.6g} is above {self.lam_max:g}, where the branches' lumping onto "
-                              "the full shape is tabulated")
-        s = math.sqrt(lam - 1.0)
-        i = min(bisect_right(self.x, s) - 1, self.n)
-        d = s - self.x[i]
-        c0, c1, c2, c3 = self.c[i]
-        return ((c0 * d + c1) * d + c2) * d + c3, ((3.0 * c0 * d + 2.0 * c1) * d + c2) / (2.0 * s)
-
-    def curvature(self, lam):
-        """rho'' = (rho_ss s - rho_s)/(4 s^3), s = sqrt(lambda - 1); 0 at and below the undeformed tube."""
-        from bisect import bisect_right
-
-        if lam <= 1.0 or lam > self.lam_max:
-            return 0.0
-        s = math.sqrt(lam - 1.0)
-        i = min(bisect_right(self.x, s) - 1, self.n)
-        d = s - self.x[i]
-        c0, c1, c2, _ = self.c[i]
-        rs, rss = (3.0 * c0 * d + 2.0 * c1) * d + c2, 6.0 * c0 * d + 2.0 * c1
-        return (rss * s - rs) / (4.0 * s ** 3)
+# The full shape's force at 0 V is not analytic at lambda = 1: near the undeformed tube the disks' boundary
+# layers make t_s = 3 (lambda - 1)(1 + alpha sqrt(lambda - 1) + ...), k_s = t_s/t_c = 3/4 + c sqrt(lambda - 1)
+# (tubular_dea.shape_factor). In x = sqrt(lambda - 1)/u_max it is smooth, so both tabulated shape models
+# (exact, surrogate) give rho from their k nodes on Lobatto points of x (rho_from_k, rho_cubic): one
+# mechanism, the native surrogate's sums the same.
 
 
 def cylinder_rho(lam: float) -> tuple:
@@ -276,21 +204,17 @@ def cylinder_rho(lam: float) -> tuple:
 
 def energy_factor(spring):
     """The function lambda -> (rho, rho') of a spring (module docstring): closed forms for the cylinder
-    and the free uniaxial state, the spring's own (``energy_factor()``: the surrogate's table) where it
-    has one, else tabulated from its 0-V shape factor or force (:class:`TabulatedRho`)."""
+    and the free uniaxial state, else the spring's own ``energy_factor()`` (the exact shape's and the
+    surrogate's: :func:`rho_cubic` over their 0-V shape factor's nodes)."""
     name = getattr(spring, "name", None)
     if name == "cylinder":
         return cylinder_rho
     if name == "uniaxial":
         return uniaxial_rho
     own = getattr(spring, "energy_factor", None)
-    if own is not None:  # the surrogate: from its table, as the native FMU computes it
-        return own()
-    k = getattr(spring, "shape_factor", None)
-    if k is not None:  # t_s = k_s t_c from the spring's 0-V shape factor (its own solves: no warm start moves)
-        return TabulatedRho(lambda lam: k(lam) * (lam - lam ** -3))
-    fs, L = spring.p.force_scale, spring.p.L
-    return TabulatedRho(lambda lam: spring.force(lam * L, 0.0) / fs)
+    if own is None:
+        raise TypeError(f"{type(spring).__name__} has no energy factor for the viscoelastic branches")
+    return own()  # the exact shape's and the surrogate's: rho_cubic over their 0-V shape factor's nodes
 
 
 def rates_source(n_branches: int, cylinder: bool, inline_cubic: bool = False) -> str:
@@ -377,8 +301,9 @@ def rho_from_k(k_at, u_max, x):
 
     ``k_at(xs)`` gives k at an array of x. With s = u_max x and lambda = 1 + s^2, t_s = k t_c and
     t_c = s^2 (lambda + 1)(lambda^2 + 1)/lambda^3, so g = t_s/s^2 = k (lambda + 1)(lambda^2 + 1)/lambda^3,
-    Q(s) = sum over the Gauss points of g(s w) w^3 and rho = 4 Q (1 + s^2)^2/(s^2 + 2)^2 (TabulatedRho's
-    formulas; at s = 0, rho = k(1)). The native surrogate computes the same sums (dea_surrogate.c).
+    Q(s) = sum over the Gauss points of g(s w) w^3 (W_s = 2 s^4 Q) and, with w_c = s^4 (s^2 + 2)^2 /
+    (2 (1 + s^2)^2), rho = 4 Q (1 + s^2)^2/(s^2 + 2)^2 (at s = 0, rho = k(1)). The native surrogate
+    computes the same sums (dea_surrogate.c).
     """
     import numpy as np
 
@@ -395,7 +320,7 @@ def rho_from_k(k_at, u_max, x):
 class CubicRho:
     """(rho, rho') from a not-a-knot cubic of rho over x = sqrt(lambda - 1)/u_max on a uniform grid of [0, 1]
     (lambda in [1, 1 + u_max^2]: the hot path finds its piece by arithmetic, and the generated rates
-    inline it); above that, ``beyond`` (a callable, e.g. the exact shape's TabulatedRho)."""
+    inline it); above that, ``beyond`` (another energy factor, e.g. the exact shape's), or a DomainError."""
 
     def __init__(self, x, rho, u_max, beyond=None):
         import numpy as np
@@ -413,38 +338,70 @@ class CubicRho:
         self.rho1 = float(rho[0])
         self.beyond = beyond
 
+    def _beyond(self, lam):
+        if self.beyond is None:
+            from .errors import DomainError
+            raise DomainError(f"stretch {lam:.6g} is above {self.lam_max:g}, where the branches' energy "
+                              "factor is tabulated")
+        return self.beyond
+
+    def _piece(self, lam):
+        """(x, x - x_i, the piece's coefficients) of lambda in (1, lam_max]."""
+        x = math.sqrt(lam - 1.0) * self.inv_u
+        i = int(x * self.nm1)
+        if i > self.n:
+            i = self.n
+        return x, x - self.x[i], self.c[i]
+
     def __call__(self, lam):
         if lam <= 1.0:
             return self.rho1, 0.0
         if lam > self.lam_max:
-            if self.beyond is None:
-                from .errors import DomainError
-                raise DomainError(f"stretch {lam:.6g} is above {self.lam_max:g}, where the branches' energy "
-                                  "factor is tabulated")
-            return self.beyond(lam)
-        x = math.sqrt(lam - 1.0) * self.inv_u
-        i = int(x * self.nm1)
-        if i > self.n:
-            i = self.n
-        d = x - self.x[i]
-        c0, c1, c2, c3 = self.c[i]
+            return self._beyond(lam)(lam)
+        x, d, (c0, c1, c2, c3) = self._piece(lam)
         return ((c0 * d + c1) * d + c2) * d + c3, ((3.0 * c0 * d + 2.0 * c1) * d + c2) * self.scale / x
 
     def curvature(self, lam):
-        """rho'' = (rho_xx x - rho_x) scale^2/x^3 (the native dea_surrogate_rho's); 0 at and below 1 and
-        above the table (there, ``beyond``'s own where it has one)."""
+        """rho'' = (rho_xx x - rho_x) scale^2/x^3 (the native dea_surrogate_rho's); 0 at and below 1."""
         if lam <= 1.0:
             return 0.0
         if lam > self.lam_max:
-            return self.beyond.curvature(lam) if hasattr(self.beyond, "curvature") else 0.0
-        x = math.sqrt(lam - 1.0) * self.inv_u
-        i = int(x * self.nm1)
-        if i > self.n:
-            i = self.n
-        d = x - self.x[i]
-        c0, c1, c2, _ = self.c[i]
+            return self._beyond(lam).curvature(lam)
+        x, d, (c0, c1, c2, _) = self._piece(lam)
         rx, rxx = (3.0 * c0 * d + 2.0 * c1) * d + c2, 6.0 * c0 * d + 2.0 * c1
         return (rxx * x - rx) * self.scale * self.scale / (x * x * x)
+
+
+class LazyRho:
+    """An energy factor built at its first use (``make()``): the exact shape's above the surrogate's table,
+    which costs 0.2-0.3 s of solves that most runs never need."""
+
+    def __init__(self, make):
+        self._make, self._rho = make, None
+
+    def _get(self):
+        if self._rho is None:
+            self._rho = self._make()
+        return self._rho
+
+    def __call__(self, lam):
+        return self._get()(lam)
+
+    def curvature(self, lam):
+        return self._get().curvature(lam)
+
+
+def rho_cubic(nodes, u_max, samples, beyond=None) -> CubicRho:
+    """The energy factor of a shape model from its 0-V shape factor's nodes (k at the Lobatto points of
+    x = sqrt(lambda - 1)/u_max): :func:`rho_from_k` on ``samples`` uniform points of x, a not-a-knot cubic
+    (:class:`CubicRho`)."""
+    import numpy as np
+
+    from .surrogate_table import interpolation_matrix
+
+    nodes = np.asarray(nodes, dtype=float)
+    x = np.linspace(0.0, 1.0, samples)  # uniform: the hot path indexes its piece
+    return CubicRho(x, rho_from_k(lambda xs: interpolation_matrix(len(nodes), xs) @ nodes, u_max, x), u_max, beyond)
 
 
 def curvature(factor, lam: float) -> float:
