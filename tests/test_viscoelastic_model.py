@@ -5,6 +5,8 @@ Parameters unlike the VHB preset's, so that nothing here matches a preset by con
 import ctypes
 import math
 import shutil
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -283,8 +285,6 @@ def test_a_closed_loop_scene_on_the_vhb_plant_tracks_about_its_own_rest_position
 def test_a_step_refused_for_a_branch_far_faster_than_it_names_the_branch(built_fmus):
     # tau1 = 1e-9 s under 1 ms steps: the explicit stepper gives up at the input step, and both FMUs say which
     # branch and what to do (shorter steps, or model exchange), not only "too many rejected sub-steps"
-    from fmpy import simulate_fmu
-
     from tubular_dea_fmu.instance import StepRejected, TubularDEAModel
     params = {"mu": GE, "visco_G1": 35e3, "visco_tau1": 1e-9, "shape_model": "cylinder"}
     py = TubularDEAModel()
@@ -295,10 +295,21 @@ def test_a_step_refused_for_a_branch_far_faster_than_it_names_the_branch(built_f
     with pytest.raises(StepRejected, match="visco_tau1 = 1e-09 s is far below this step"):
         for k in range(50):
             py.step(k * 1e-3, 1e-3)
-    messages = []
-    u = np.array([(0.0, 0.0), (0.01, 0.0), (0.01, 2000.0), (0.05, 2000.0)], dtype=[("time", float), ("u", float)])
-    r = simulate_fmu(str(built_fmus[0].parent / "TubularDEA_native_fmi2.fmu"), start_values=params, input=u,
-                     stop_time=0.05, step_size=1e-3,
-                     logger=lambda env, name, status, category, message: messages.append(message.decode()))
-    assert r["time"][-1] < 0.05  # refused at the input step, not run on
+    # the native FMU through fmpy in a child process: a logger passed to simulate_fmu stays behind in fmpy's
+    # logging proxy after the call and crashes a later FMU's message in the same process (fmpy's, not ours)
+    script = (
+        "import sys, numpy as np\n"
+        "from fmpy import simulate_fmu\n"
+        "u = np.array([(0.0, 0.0), (0.01, 0.0), (0.01, 2000.0), (0.05, 2000.0)], dtype=[('time', float), ('u', float)])\n"
+        "msgs = []\n"
+        f"r = simulate_fmu(sys.argv[1], start_values={params!r}, input=u, stop_time=0.05, step_size=1e-3,\n"
+        "                 logger=lambda env, name, status, category, message: msgs.append(message.decode()))\n"
+        "print('END', r['time'][-1]); print('\\n'.join(msgs))\n")
+    out = subprocess.run([sys.executable, "-c", script, str(built_fmus[0].parent / "TubularDEA_native_fmi2.fmu")],
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr[-2000:]
+    lines = out.stdout.splitlines()
+    end = next(float(line.split()[1]) for line in lines if line.startswith("END "))
+    messages = lines[lines.index(f"END {end!r}") + 1:] if f"END {end!r}" in lines else lines
+    assert end < 0.05  # refused at the input step, not run on
     assert any("visco_tau1 = 1e-09 s is far below this step" in m for m in messages), messages
