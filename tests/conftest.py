@@ -57,6 +57,20 @@ def built_fmus():
     return ROOT / "dist" / "TubularDEA.fmu", ROOT / "dist" / "TubularDEA_fmi3.fmu"
 
 
+@pytest.fixture(scope="module")
+def native_fmi2(built_fmus):
+    """The native FMI 2.0 FMU unzipped once per module: (model description, folder, value references)."""
+    import shutil
+
+    from fmpy import extract, read_model_description
+
+    fmu = built_fmus[0].parent / "TubularDEA_native_fmi2.fmu"
+    md = read_model_description(str(fmu))
+    unzip = extract(str(fmu))
+    yield md, unzip, {v.name: v.valueReference for v in md.modelVariables}
+    shutil.rmtree(unzip, ignore_errors=True)
+
+
 def _rss_kib():
     for line in Path("/proc/self/status").read_text().splitlines():
         if line.startswith("VmRSS:"):

@@ -21,7 +21,7 @@ import shutil
 
 import numpy as np
 import pytest
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Model, FMU2Slave
 
@@ -75,12 +75,8 @@ TOL = 1e-12
 
 
 @pytest.fixture(scope="module")
-def native(built_fmus):
-    fmu = built_fmus[0].parent / "TubularDEA_native_fmi2.fmu"
-    md = read_model_description(str(fmu))
-    unzip = extract(str(fmu))
-    yield md, unzip, {v.name: v.valueReference for v in md.modelVariables}
-    shutil.rmtree(unzip, ignore_errors=True)
+def native(native_fmi2):
+    return native_fmi2  # conftest's: the native FMI 2.0 FMU, unzipped once per module
 
 
 @pytest.fixture(scope="module")

@@ -4,13 +4,11 @@ closed form of a relaxation at held stretch, passivity, and a relaxation time fa
 Parameters unlike the VHB preset's, so that nothing here matches a preset by construction."""
 import ctypes
 import math
-import shutil
 import subprocess
 import sys
 
 import numpy as np
 import pytest
-from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Model, FMU2Slave
 from scipy.integrate import solve_ivp
 
@@ -26,12 +24,8 @@ GE, GU = 22e3, 22e3 + 35e3 + 14e3  # the equilibrium and the short-time moduli
 
 
 @pytest.fixture(scope="module")
-def native(built_fmus):
-    fmu = built_fmus[0].parent / "TubularDEA_native_fmi2.fmu"
-    md = read_model_description(str(fmu))
-    unzip = extract(str(fmu))
-    yield md, unzip, {v.name: v.valueReference for v in md.modelVariables}
-    shutil.rmtree(unzip, ignore_errors=True)
+def native(native_fmi2):
+    return native_fmi2  # conftest's: the native FMI 2.0 FMU, unzipped once per module
 
 
 def _native(native, params, me=False):
@@ -152,6 +146,7 @@ def test_passivity_a_free_oscillation_loses_energy_only_with_a_branch_on(shape_m
     # c = 0, 0 V, from 1.12 L at rest (the swing stays taut, above L): the elastic tube keeps its energy (to the stepper's tolerance), the
     # viscoelastic one loses it at every sample. The exact shape's energy is its own (not the cylinder's):
     # there the test is the amplitude of the swing.
+    amp_off = None  # the elastic swing's amplitude (the exact shape): the first run's
     for on in (False, True):
         p = P.with_(c=0.0, **(VISCO if on else {"mu": GE}))
         plant = Plant(DynamicModel(p, shape_model), 1.12 * P.L, 0.0, 0.0, tolerance=1e-10)

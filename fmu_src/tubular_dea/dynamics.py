@@ -151,16 +151,7 @@ class DynamicModel:
 
     def branch_force(self, x1: float, z) -> float:
         """The branches' axial force sum F_n, N (:mod:`tubular_dea.viscoelastic`), z = (a1, a3) per branch."""
-        if not self.branches:
-            return 0.0
-        lam = x1 * self._inv_L
-        rho, drho = self.branch_factor(lam)
-        i3 = 1.0 / (lam * lam * lam)
-        F = 0.0
-        for j, (_, coef, _) in enumerate(self.branches):
-            a1, a3 = z[2 * j], z[2 * j + 1]
-            F += coef * (rho * (lam * a1 - a3 * i3) + drho * viscoelastic.psi(lam, a1, a3))
-        return F
+        return viscoelastic.branch_gradient(self, x1, z)[0] if self.branches else 0.0
 
     def rates(self, F_el: float, x1: float, v: float, *internal_and_F_ext):
         """(dv/dt, d(internal)/dt ...): the integrated states' derivatives beyond dx1/dt = v.

@@ -257,7 +257,8 @@ class TubularDEAModel:
             return 0.0
         try:
             return self.plant.model.branch_force(self.x1, self.plant.y[2:])
-        except DomainError:
+        except DomainError as exc:  # past the exact shape's tabulated stretch 3: said, not a silent NaN
+            self.report(f"t = {self.time:.6g} s: F_visc at x1 = {self.x1!r} m: {exc}; it reads as NaN")
             return math.nan
 
     @property
