@@ -33,6 +33,7 @@ from scipy.linalg import expm
 
 from tubular_dea import TABLE1, TABLE3, Linearization, Plant
 from tubular_dea.dynamics import PAPER
+from tubular_dea.errors import ConvergenceError, DomainError
 from tubular_dea.shape import ShapeSolver
 from tubular_dea.viscoelastic import VHB_4910, with_material
 
@@ -89,7 +90,7 @@ def exact_stretch(params, phi):
     G_eq, the relaxed equilibrium), None if it fails."""
     try:
         return ShapeSolver(params).solve_force(params.weight, phi).x1 / params.L
-    except Exception:  # a reference column only: the table shows it missing
+    except (DomainError, ConvergenceError):  # the solver's refusals only: the table shows the column missing
         return None
 
 
