@@ -1,4 +1,4 @@
-"""The membrane's capacitance C(x1, phi) for every shape model (groundwork of issue 28; no FMU output yet).
+"""The membrane's capacitance C(x1, phi) for every shape model (issue 28), with dC/dx1 and dC/dphi.
 
 A DE actuator is a stretchable capacitor. For the membrane (undeformed radius R, length L, thickness H;
 meridional stretch lambda1(X), hoop stretch lambda2 = r/R, thickness stretch lambda3 = 1/(lambda1
@@ -13,7 +13,10 @@ across it, appendix A) is the area element 2 pi r lambda1 dX over the thickness 
 * Free uniaxial state (lambda2^2 = rho2, uniform along the tube): C = 2 pi eps R L lambda^2 rho2 / H.
 * Full shape (eqs 21-24): the integral over the solved meridian, by the solver's own Clenshaw-Curtis
   weights on the half tube (symmetric about X = L/2): C = (4 pi eps R^2 / H) sum_j w_j rho_j^2 lambda1_j^2,
-  rho = r/R, the weights on xi = X/R in [0, L/(2R)].
+  rho = r/R, the weights on xi = X/R in [0, L/(2R)]. Its derivatives come from the solve's own
+  sensitivities d(rho, lambda1)/d(zeta, e) (the implicit function theorem on the collocation system,
+  :mod:`tubular_dea.collocation`): dC/dzeta = (4 pi eps R^2/H) sum_j w_j 2 rho_j lambda1_j
+  (lambda1_j drho_j + rho_j dlambda1_j), zeta = x1/(2R), and the same in e = eps phi^2/(mu H^2).
 
 If the force at fixed voltage derives from the free energy W - C Phi^2 / 2 minimized over the shape,
 the envelope theorem gives dF_el/dPhi = -Phi dC/dx1 (the total derivative along the equilibrium
@@ -44,6 +47,52 @@ def uniaxial(params: Parameters, x1: float, phi: float) -> float:
         raise ValueError(f"x1/L = {lam:.6g} at phi = {phi:.6g} V: no free uniaxial state (1 - e lambda^2 <= 0)")
     rho2 = 1.0 / math.sqrt(lam * lam * a)
     return 2.0 * math.pi * params.eps * params.R * params.L * lam * lam * rho2 / params.H
+
+
+def cylinder_and_gradient(params: Parameters, x1: float, phi: float = 0.0):
+    """(C, dC/dx1, dC/dphi) of the uniform cylinder, F, F/m, F/V: C = K lambda^2, K = 2 pi eps R L/H."""
+    lam = x1 / params.L
+    k = 2.0 * math.pi * params.eps * params.R * params.L / params.H
+    return k * lam * lam, 2.0 * k * lam / params.L, 0.0
+
+
+def uniaxial_and_gradient(params: Parameters, x1: float, phi: float):
+    """(C, dC/dx1, dC/dphi) of the free uniaxial state: C = K lambda/sqrt(1 - e lambda^2) (rho2 of
+    :func:`uniaxial`), so dC/dlambda = K (1 - e lambda^2)^-3/2 and dC/de = K lambda^3/2 (1 - e lambda^2)^-3/2,
+    de/dphi = 2 eps phi/(mu H^2); ValueError where the state does not exist."""
+    p = params
+    lam = x1 / p.L
+    e = p.e(phi)
+    a = 1.0 - e * lam * lam
+    if a <= 0.0:
+        raise ValueError(f"x1/L = {lam:.6g} at phi = {phi:.6g} V: no free uniaxial state (1 - e lambda^2 <= 0)")
+    k = 2.0 * math.pi * p.eps * p.R * p.L / p.H
+    s = a ** -1.5
+    return k * lam / math.sqrt(a), k * s / p.L, k * 0.5 * lam ** 3 * s * 2.0 * p.eps * phi / (p.mu * p.H * p.H)
+
+
+def from_state(params: Parameters, st) -> tuple:
+    """(C, dC/dx1, dC/de) from a converged half-tube collocation state with exact sensitivities
+    (:class:`tubular_dea.collocation.CollocationState`: rho, lam on the Chebyshev grid, dy =
+    d(rho, theta, lam, t)/d(zeta, e)), F, F/m, F (e = eps phi^2/(mu H^2), dimensionless)."""
+    p = params
+    n = st.n
+    _, _, w = grid(n, 0.5 * p.L / p.R)
+    rho, lam = st.rho, st.lam
+    d_rho, d_lam = st.dy[: n + 1], st.dy[2 * n + 2: 3 * n + 3]  # rows of rho and lam; columns zeta, e
+    k = 4.0 * math.pi * p.eps * p.R ** 2 / p.H
+    g = w * rho * lam
+    C = k * float((g * rho * lam).sum())
+    dz, de = (2.0 * k * (g[:, None] * (lam[:, None] * d_rho + rho[:, None] * d_lam)).sum(axis=0))
+    return C, float(dz) / (2.0 * p.R), float(de)
+
+
+def exact_and_gradient(params: Parameters, x1: float, phi: float, solver: ShapeSolver | None = None) -> tuple:
+    """(C, dC/dx1, dC/dphi) of the full shape at (x1, phi), F, F/m, F/V: one displacement-controlled solve
+    (warm from ``solver``'s last shape) with exact sensitivities, then :func:`from_state`."""
+    solver = solver or ShapeSolver(params)
+    C, dx, de = from_state(params, solver.displacement_state(x1, phi))
+    return C, dx, de * 2.0 * params.eps * phi / (params.mu * params.H * params.H)
 
 
 def exact(params: Parameters, x1: float, phi: float, solver: ShapeSolver | None = None) -> float:

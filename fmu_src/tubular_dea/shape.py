@@ -196,6 +196,11 @@ class ShapeSolver:
         st = self._displacement_state(x1, phi, warm)
         return self.solution(st, phi)
 
+    def displacement_state(self, x1: float, phi: float, warm: bool = True) -> CollocationState:
+        """The half tube's converged collocation state at (x1, phi), its sensitivities exact (dy: the
+        shape's derivatives in zeta = x1/(2R) and e), e.g. for :func:`tubular_dea.capacitance.from_state`."""
+        return self._displacement_state(x1, phi, warm)
+
     def force(self, x1: float, phi: float, warm: bool = True) -> float:
         """Membrane axial force F_el(x1, phi) in N (displacement-controlled; the sensitivities not refreshed)."""
         st = self._displacement_state(x1, phi, warm, False)
