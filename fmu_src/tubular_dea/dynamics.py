@@ -13,6 +13,23 @@ the displacement-controlled shape problem (:mod:`tubular_dea.springs`). At
 rest F_el = m g + F_ext: the quasi-static problem of section 2. A slack
 membrane carries no force, so the disk then falls freely. With the ideal
 electrical model phi = u and there is no phi state.
+
+The charge circuit (``electrical_model = "charge"``, issue 28) replaces eq 31's fitted lag by the
+circuit it stands for: the amplifier drives the membrane's charge Q = C(x1, phi) phi through a series
+resistance R_s, and a leakage resistance R_leak (none by default) lets it through the wall,
+
+    dQ/dt = (u - phi)/R_s - phi/R_leak,          C: :mod:`tubular_dea.capacitance` (every shape model).
+
+The state stays phi (the FMUs' declared state; Q is an output): with dQ/dt = (C + phi dC/dphi) dphi/dt
++ phi (dC/dx1) v,
+
+    dphi/dt = [(u - phi)/R_s - phi/R_leak - phi (dC/dx1) v] / (C + phi dC/dphi),
+
+the same ODE as in Q, explicit (C depends on phi through the shape, so phi = Q/C(x1, phi) would be an
+implicit equation at every call). phi (dC/dx1) v is the motional current of a capacitor whose plates
+move. With C constant and no leakage it is eq 31 with tau = R_s C; the default R_s makes R_s (C + phi
+dC/dphi) = tau at the 2 kV rest point of Table 3 (:class:`tubular_dea.params.Parameters`). Unlike eq 31
+it is integrated with the mechanics (Dormand-Prince), not exactly.
 """
 from __future__ import annotations
 
@@ -23,6 +40,7 @@ from typing import NamedTuple
 import numpy as np
 
 from . import viscoelastic
+from .errors import DomainError
 from .models import ELECTRICAL_MODELS, make_spring
 from .params import Parameters
 
@@ -76,8 +94,9 @@ class DynamicModel:
     params : Parameters
     shape_model : {"cylinder", "uniaxial", "surrogate", "exact"}
         The spring F_el(x1, phi), see :mod:`tubular_dea.models`.
-    electrical_model : {"rc", "ideal"}
-        ``rc``: tau dphi/dt = u - phi; ``ideal``: phi = u.
+    electrical_model : {"rc", "ideal", "charge"}
+        ``rc``: tau dphi/dt = u - phi; ``ideal``: phi = u; ``charge``: the membrane's charge through
+        R_series, with its capacitance and leakage (module docstring).
     """
 
     def __init__(self, params: Parameters, shape_model: str = "cylinder",
@@ -95,6 +114,9 @@ class DynamicModel:
         self._g = params.g
         self._inv_tau = 1.0 / params.tau
         self._ideal = electrical_model == "ideal"
+        self._charge = electrical_model == "charge"
+        self._inv_rs = 1.0 / params.R_series
+        self._inv_leak = 1.0 / params.R_leak  # 0 for R_leak = inf: no leakage
         self._inv_L = 1.0 / params.L
         #: the branches that are on: (n, 2 pi R H G_n, 1/tau_n)
         self.branches = tuple((n, 2.0 * math.pi * params.R * params.H * G, 1.0 / tau) for n, G, tau in params.branches)
@@ -103,14 +125,61 @@ class DynamicModel:
                 raise ValueError(f"visco_tau{n} = {getattr(params, f'visco_tau{n}')!r} s, visco_G{n} = "
                                  f"{getattr(params, f'visco_G{n}')!r} Pa: the branch's rate 1/tau or its force "
                                  "scale 2 pi R H G is not finite")
+        if self._charge:  # phi is integrated with the mechanics
+            self.states = self.states[:2] + (self.states[2]._replace(integrated=True),)
         if self.branches:
-            self.states = type(self).states + tuple(spec for n, _, _ in self.branches for spec in branch_states(n))
+            self.states = self.states + tuple(spec for n, _, _ in self.branches for spec in branch_states(n))
             self.branch_factor = viscoelastic.energy_factor(self.spring)
             self.rates = viscoelastic.rates_function(self)  # generated: the stepper calls it at every stage
+        if self._charge:
+            self.rates = self._charge_rates(self.rates)
 
     #: The states in their declared order (:data:`STATES`); with viscoelastic branches on, two per branch
     #: follow (integrated: the stepper's Dormand-Prince method takes them with x1 and v).
     states = STATES
+
+    @property
+    def phi_integrated(self) -> bool:
+        """True when phi is integrated with the mechanics (the charge circuit): the stepper's states are then
+        (x1, v, phi, branches), and ``rates`` takes u after F_ext."""
+        return self._charge
+
+    def _charge_rates(self, mech):
+        """rates(F_el, x1, v, phi, *z, F_ext, u) -> (dv/dt, dphi/dt, dz/dt ...): the mechanics' ``mech`` and
+        the charge circuit's voltage rate (module docstring)."""
+        cap = self.spring.capacitance
+        inv_rs, inv_leak = self._inv_rs, self._inv_leak
+
+        def rates(F_el, x1, v, phi, *rest):
+            C, Cx, Cp = cap(x1, phi)
+            D = C + phi * Cp
+            if not D > 0.0:
+                raise DomainError(f"x1 = {x1!r} m, phi = {phi!r} V: the membrane's differential capacitance "
+                                  f"C + phi dC/dphi = {D!r} F is not positive")
+            k = mech(F_el, x1, v, *rest[:-1])
+            return (k[0], ((rest[-1] - phi) * inv_rs - phi * inv_leak - phi * Cx * v) / D, *k[1:])
+
+        return rates
+
+    def charge(self, x1: float, phi: float) -> float:
+        """The membrane's charge Q = C(x1, phi) phi, C (every electrical model: the voltage across it)."""
+        return self.spring.capacitance(x1, phi)[0] * phi
+
+    def amplifier_current(self, x1: float, v: float, phi: float, u: float) -> float:
+        """The current drawn from the amplifier, A: (u - phi)/R_series for the charge circuit; for rc and
+        ideal, where the circuit is not modelled, the membrane's charging current dQ/dt = (C + phi dC/dphi)
+        dphi/dt + phi (dC/dx1) v (ideal: the voltage held over a step, dphi/dt = 0)."""
+        if self._charge:
+            return (u - phi) * self._inv_rs
+        C, Cx, Cp = self.spring.capacitance(x1, phi)
+        return (C + phi * Cp) * self.voltage_rate(phi, u) + phi * Cx * v
+
+    def steady_voltage(self, u: float) -> float:
+        """The membrane voltage at rest under a held u: u (rc, ideal), u R_leak/(R_leak + R_series) (charge:
+        the divider the leakage makes; u without leakage)."""
+        if not self._charge or self._inv_leak == 0.0:
+            return u
+        return u * self._inv_rs / (self._inv_rs + self._inv_leak)
 
     @property
     def state_names(self) -> tuple:
@@ -123,6 +192,7 @@ class DynamicModel:
 
     @property
     def internal_states(self) -> tuple:
+        """The integrated states beyond x1 and v (the branches'; phi first with the charge circuit)."""
         return self.integrated_states[2:]
 
     @property
@@ -183,6 +253,8 @@ class DynamicModel:
         x1, v, phi, *z = states
         if F_el is None:
             F_el = self.spring.force(x1, self.membrane_voltage(phi, u))
+        if self._charge:
+            return (v, *self.rates(F_el, x1, v, phi, *z, F_ext, u))
         rest = self.rates(F_el, x1, v, *z, F_ext)
         return (v, rest[0], self.voltage_rate(phi, u), *rest[1:])
 
@@ -196,7 +268,8 @@ class DynamicModel:
         return self.derivatives(states, inputs[0], inputs[1] if len(inputs) > 1 else 0.0, F_el)
 
     def equilibrium(self, phi: float, F_ext: float = 0.0) -> float:
-        """Static x1 (m) with F_el(x1, phi) = m g + F_ext: the force-controlled problem."""
+        """Static x1 (m) with F_el(x1, phi) = m g + F_ext: the force-controlled problem (phi the membrane
+        voltage: :meth:`steady_voltage` of a held u)."""
         return self.spring.equilibrium(self.p.m * self.p.g + F_ext, phi)
 
     def linearize(self, states, u: float, F_ext: float = 0.0):
@@ -262,6 +335,8 @@ class DynamicModel:
             A[1, 2] = -Fp * inv_m
             A[2, 2] = -self._inv_tau
             B[2, 0] = self._inv_tau
+        if self._charge:
+            A[2, :3], B[2, 0] = self._charge_row(x1, states[1], phi, u)
         B[1, 1] = inv_m
         lam = x1 * self._inv_L
         for j, (_, _, inv_tau) in enumerate(self.branches):
@@ -272,6 +347,21 @@ class DynamicModel:
             A[i3, 0] = 2.0 * inv_tau * lam * self._inv_L
             A[i3, i3] = -inv_tau
         return A, B
+
+    def _charge_row(self, x1, v, phi, u):
+        """d(dphi/dt)/d(x1, v, phi) and d/du of the charge circuit, by central differences of its rate (a
+        closed form in C and its first derivatives; the shape's second derivatives enter only away from
+        rest, through v and the leakage-free balance u - phi)."""
+        rate = self._charge_rates(lambda F, x1, v, *zF: (0.0,))
+        f = lambda z: rate(0.0, z[0], z[1], z[2], 0.0, z[3])[1]  # noqa: E731
+        z0 = np.array([x1, v, phi, u], dtype=float)
+        scale = np.array([self.p.L, 10.0 * self.p.L, max(abs(phi), 1000.0), max(abs(u), 1000.0)])
+        row = np.empty(4)
+        for k in range(4):
+            dz = np.zeros(4)
+            dz[k] = 1e-6 * scale[k]
+            row[k] = (f(z0 + dz) - f(z0 - dz)) / (2.0 * dz[k])
+        return row[:3], row[3]
 
     def jacobian(self, x1: float, phi: float):
         """f1, f2, f3, 1/RC of eq 32 from the spring's own gradient (any shape model)."""

@@ -7,7 +7,9 @@ scenes, the harness's command line):
   linearization), ``uniaxial`` (free uniaxial state), ``surrogate`` (a
   table of exact solutions, :mod:`tubular_dea.surrogate`), ``exact`` (the
   full shape of eqs 21-24 at every call);
-* electrical models: ``rc`` (tau dphi/dt = u - phi, eq 31) and ``ideal`` (phi = u).
+* electrical models: ``rc`` (tau dphi/dt = u - phi, eq 31), ``ideal`` (phi = u) and ``charge`` (the
+  membrane's charge through a series resistance, with its stretch-dependent capacitance and any
+  leakage, :mod:`tubular_dea.dynamics`).
 """
 from __future__ import annotations
 
@@ -18,7 +20,7 @@ from .surrogate import SurrogateSpring
 SPRINGS = {"cylinder": CylinderSpring, "uniaxial": UniaxialSpring, "surrogate": SurrogateSpring,
            "exact": ExactSpring}
 SHAPE_MODELS = tuple(SPRINGS)
-ELECTRICAL_MODELS = ("rc", "ideal")
+ELECTRICAL_MODELS = ("rc", "ideal", "charge")
 
 
 def make_spring(shape_model: str, params: Parameters, **kwargs):

@@ -49,7 +49,7 @@ STRETCH_MAX = 6.0
 
 #: SI unit of each physical parameter.
 UNITS = {"R": "m", "H": "m", "L": "m", "mu": "Pa", "eps": "F/m", "m": "kg", "c": "N.s/m", "tau": "s",
-         "g": "m/s2", "visco_G1": "Pa", "visco_tau1": "s", "visco_G2": "Pa", "visco_tau2": "s",
+         "g": "m/s2", "R_series": "Ohm", "R_leak": "Ohm", "visco_G1": "Pa", "visco_tau1": "s", "visco_G2": "Pa", "visco_tau2": "s",
          "visco_G3": "Pa", "visco_tau3": "s"}
 
 #: The viscoelastic (Maxwell) branches' parameters, (G_n, tau_n) for n = 1, 2, 3
@@ -61,6 +61,9 @@ BRANCHES = (("visco_G1", "visco_tau1"), ("visco_G2", "visco_tau2"), ("visco_G3",
 #: The FMUs' variable table carries them as ``min`` (tubular_dea_fmu.variables), the native FMUs' check
 #: is generated from it.
 LOWER_BOUNDS = {n: (0.0, n not in ("c", "g", *(G for G, _ in BRANCHES))) for n in UNITS}
+
+#: Parameters whose +inf is a value, not an error: R_leak = inf (the default) is no leakage at all.
+INFINITE_MEANS_NONE = ("R_leak",)
 
 #: Ranges of the numerical parameters: the stepper's relative tolerance (below 1e-14 the error estimate
 #: is rounding; above 1e-2 the sub-steps say nothing) and the exact shape solver's (its Chebyshev tail
@@ -127,6 +130,14 @@ class Parameters:
         off). ``mu`` is then the equilibrium (long-term) modulus (:mod:`tubular_dea.viscoelastic`).
     visco_tau1, visco_tau2, visco_tau3 : float
         Their relaxation times, s (> 0); the defaults are Wang et al.'s for VHB 4910.
+    R_series : float
+        The charge circuit's series resistance from the amplifier, Ohm (> 0;
+        ``electrical_model = "charge"``, :mod:`tubular_dea.dynamics`). The default, 607.8 MOhm, is
+        the paper's tau over the membrane's differential capacitance at the 2 kV rest point of
+        Table 3 (full shape, 20.04 g: 469.56 pF), so that the circuit's own time constant there is
+        eq 31's. It lumps the amplifier's bandwidth, not a resistor.
+    R_leak : float
+        Leakage resistance through the membrane, Ohm (> 0; ``inf``, the default: no leakage).
     """
 
     R: float = 8.2e-3
@@ -144,13 +155,15 @@ class Parameters:
     visco_tau2: float = 6.56
     visco_G3: float = 0.0
     visco_tau3: float = 61.25
+    R_series: float = 6.0781e8
+    R_leak: float = math.inf
 
     def __post_init__(self):
         for f in fields(self):
             value = getattr(self, f.name)
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise ValueError(f"parameter {f.name} must be a real number, got {value!r}")
-            if not math.isfinite(value):
+            if not math.isfinite(value) and not (value == math.inf and f.name in INFINITE_MEANS_NONE):
                 raise ValueError(f"parameter {f.name} must be finite, got {value!r}")
             low, strict = LOWER_BOUNDS[f.name]
             if value < low or (strict and value == low):

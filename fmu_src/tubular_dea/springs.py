@@ -8,7 +8,9 @@ Every shape model (the registry is :mod:`tubular_dea.models`; the
 smallest radius, and ``warm_start``/``set_warm_start`` hand over what a
 later call depends on (None for the closed forms), and ``shape_factor`` the
 0-V shape factor k_s(lambda) = t_s(lambda, 0)/(lambda - lambda^-3) that scales the
-viscoelastic branches' force (:mod:`tubular_dea.shape_factor`).
+viscoelastic branches' force (:mod:`tubular_dea.shape_factor`), and ``capacitance`` the membrane's
+capacitance with its derivatives, (C, dC/dx1, dC/dPhi) in F, F/m, F/V (:mod:`tubular_dea.capacitance`;
+the charge circuit calls it at every stage).
 
 * :class:`CylinderSpring` -- the uniform-cylinder approximation behind eq 34
   (theta = 90 deg, r = R, so lambda2 = 1 and lambda1 = x1/L everywhere).
@@ -21,6 +23,7 @@ from __future__ import annotations
 
 import math
 
+from . import capacitance
 from .closed_form import (cylinder_stretch_dimensionless, uniaxial_force_dimensionless, uniaxial_limit,
                           uniaxial_shape_factor)
 from .errors import ContactError, NoPositiveRootError, PullInError, SlackMembraneError
@@ -79,6 +82,7 @@ class _ClosedForm:
         self._fs = params.force_scale
         self._k_e = params.eps / (params.mu * params.H * params.H)
         self._inv_L = 1.0 / params.L
+        self._k_c = 2.0 * math.pi * params.eps * params.R * params.L / params.H  # C of the undeformed tube
 
     def warm_start(self):
         return None
@@ -127,6 +131,12 @@ class CylinderSpring(_ClosedForm):
 
     def r_min(self, x1: float, phi: float) -> float:
         return self.p.R
+
+    def capacitance(self, x1: float, phi: float):
+        """(C, dC/dx1, dC/dphi): C = 2 pi eps R L lambda^2/H, independent of phi (slack too: the wall's area
+        and thickness follow lambda alone)."""
+        lam = x1 * self._inv_L
+        return self._k_c * lam * lam, 2.0 * self._k_c * lam * self._inv_L, 0.0
 
     def shape_factor(self, lam: float) -> float:
         """k_s = 1: at 0 V eq 34 is t = lambda - lambda^-3 itself (every lambda; slack below 1 in force only)."""
@@ -189,6 +199,12 @@ class UniaxialSpring(_ClosedForm):
     def r_min(self, x1: float, phi: float) -> float:
         _, _, _, rho2 = self._state(x1, phi)
         return self.p.R * min(1.0, math.sqrt(rho2))
+
+    def capacitance(self, x1: float, phi: float):
+        """(C, dC/dx1, dC/dphi) of the free uniaxial state (:func:`tubular_dea.capacitance.uniaxial_and_gradient`:
+        C = K lambda/sqrt(1 - Phi*^2 lambda^2)); NoPositiveRootError where the state does not exist."""
+        self._state(x1, phi)  # refuses 1 - Phi*^2 lambda^2 <= 0 as the force does
+        return capacitance.uniaxial_and_gradient(self.p, x1, phi)
 
     def shape_factor(self, lam: float) -> float:
         """k_u = lambda (lambda^2 + lambda + 1)/((lambda + 1)(lambda^2 + 1)), a plain float.
@@ -253,6 +269,16 @@ class ExactSpring:
             return self.solver.solve_displacement(x1, phi).r_min
         except SlackMembraneError:
             return self.p.R  # slack: no taut shape; the disks' radius is what remains defined
+
+    def capacitance(self, x1: float, phi: float):
+        """(C, dC/dx1, dC/dphi) of the solved shape (:func:`tubular_dea.capacitance.exact_and_gradient`:
+        one warm solve with exact sensitivities). Slack, where no taut shape exists: the uniform
+        cylinder's (the wall at r = R, stretched by x1/L)."""
+        _check_contact(x1)
+        try:
+            return capacitance.exact_and_gradient(self.p, x1, phi, self.solver)
+        except SlackMembraneError:
+            return capacitance.cylinder_and_gradient(self.p, x1, phi)
 
     def energy_factor(self):
         """The viscoelastic branches' energy factor lambda -> (rho, rho') (:mod:`tubular_dea.viscoelastic`):

@@ -139,12 +139,25 @@ class Plant:
     def __init__(self, model, x1: float, v: float = 0.0, phi: float = 0.0, tolerance: float = 1e-8,
                  internal=None):
         self.model = model
-        self.y = (x1, v, *(model.internal_rest(x1) if internal is None else internal))
-        self.phi = phi
+        self._charge = getattr(model, "phi_integrated", False)  # the charge circuit: phi is y[2]
+        z = model.internal_rest(x1) if internal is None else internal
+        self.y = (x1, v, phi, *z) if self._charge else (x1, v, *z)
+        self._phi = phi
         self.tolerance = tolerance
         self._substep = None
         self._fsal = None
-        self._integrate = integrator(len(self.y))  # generated for the model's number of states
+        self._integrate = integrator(len(self.y), self._charge)  # generated for the model's states
+
+    @property
+    def phi(self) -> float:
+        return self.y[2] if self._charge else self._phi
+
+    @phi.setter
+    def phi(self, value):
+        if self._charge:
+            self.y = (self.y[0], self.y[1], value, *self.y[3:])
+        else:
+            self._phi = value
 
     @property
     def x1(self) -> float:
@@ -165,12 +178,17 @@ class Plant:
     @property
     def states(self) -> tuple:
         """All states in the model's declared order (x1, v, phi, internal states)."""
-        return (self.y[0], self.y[1], self.phi, *self.y[2:])
+        if self._charge:
+            return self.y
+        return (self.y[0], self.y[1], self._phi, *self.y[2:])
 
     @states.setter
     def states(self, values):
+        if self._charge:
+            self.y = tuple(values)
+            return
         x1, v, phi, *z = values
-        self.y, self.phi = (x1, v, *z), phi
+        self.y, self._phi = (x1, v, *z), phi
 
     def derivatives(self, u: float, F_ext: float = 0.0, F_el: float | None = None):
         """The states' time derivatives in their declared order (eqs 29-31); see DynamicModel.rhs."""
@@ -190,19 +208,19 @@ class Plant:
         spring = self.model.spring
         warm = spring.warm_start() if spring.has_warm_start else None
         try:  # the integrator also refuses a non-finite end state and x1 <= 0 (ContactError)
-            y, phi, substep, fsal = self._integrate(self.model, self.y, self.phi, h, u, F_ext, self.tolerance,
+            y, phi, substep, fsal = self._integrate(self.model, self.y, self._phi, h, u, F_ext, self.tolerance,
                                                     self._substep, self._fsal)
         except BaseException:
             if spring.has_warm_start:  # a rejected step leaves no trace, in the solver's warm start neither
                 spring.set_warm_start(warm)
             raise
-        self.y, self.phi, self._substep, self._fsal = y, phi, substep, fsal
+        self.y, self._phi, self._substep, self._fsal = y, phi, substep, fsal
 
     def snapshot(self) -> PlantState:
-        return PlantState(self.y, self.phi, self._substep, self._fsal, self.model.spring.warm_start())
+        return PlantState(self.y, self._phi, self._substep, self._fsal, self.model.spring.warm_start())
 
     def restore(self, state: PlantState) -> None:
-        self.y, self.phi, self._substep, self._fsal, warm = state
+        self.y, self._phi, self._substep, self._fsal, warm = state
         self.model.spring.set_warm_start(warm)
 
 
@@ -227,17 +245,18 @@ def integrate(model, y, phi0, h, u, F_ext, rtol, substep=None, fsal=None):
     operation, the hand-unrolled stepper it replaced (the stored
     trajectories are unchanged to the bit).
     """
-    return integrator(len(y))(model, y, phi0, h, u, F_ext, rtol, substep, fsal)
+    charge = getattr(model, "phi_integrated", False)
+    return integrator(len(y), charge)(model, y, phi0, h, u, F_ext, rtol, substep, fsal)
 
 
 _INTEGRATORS = {}
 
 
-def integrator(n: int):
-    """The integrator of n states (:func:`integrate`'s body), generated once per n."""
-    fn = _INTEGRATORS.get(n)
+def integrator(n: int, charge: bool = False):
+    """The integrator of n states (:func:`integrate`'s body), generated once per (n, charge)."""
+    fn = _INTEGRATORS.get((n, charge))
     if fn is None:
-        fn = _INTEGRATORS[n] = _compile(n)
+        fn = _INTEGRATORS[n, charge] = _compile(n, charge)
     return fn
 
 
@@ -246,15 +265,17 @@ def _lin(coefs, names):
     return " + ".join(f"{c} * {n}" for c, n in zip(coefs, names) if c is not None)
 
 
-def integrator_source(n: int) -> str:
+def integrator_source(n: int, charge: bool = False) -> str:
     """The Python source of the integrator of n states (x1, v and n - 2 internal states).
 
     State j at stage i is ``y{j}_{i}``, its derivative ``k{j}_{i}``; x1's
     derivative is v (eq 29); the others are the model's: eq 30's
-    acceleration alone for n = 2, ``model.rates`` otherwise.
+    acceleration alone for n = 2, ``model.rates`` otherwise. With ``charge`` (the charge circuit) y2
+    is phi, integrated with the rest: each stage's force is at its own y2, ``rates`` takes u after
+    F_ext, and the FSAL key is u (the rates depend on it directly) instead of the membrane voltage.
     """
-    if n < 2:
-        raise ValueError("the integrated states are x1, v and any internal states: n >= 2")
+    if n < (3 if charge else 2):
+        raise ValueError("the integrated states are x1, v (phi with the charge circuit) and any internal states")
     J = range(n)
     # the tableau's numbers as literals (constants to the byte code, not globals looked up at every stage)
     a_names = [[f"({_TB.a[i][j]!r})" if _TB.a[i][j] != 0.0 else None for j in range(len(_TB.a[i]))]
@@ -281,7 +302,7 @@ def integrator_source(n: int) -> str:
               f"        atol{j} += rtol * ia[{j - 2}][1]"]
     L += ["    s = 0.0",
           "    hs = substep if substep is not None else min(h, FIRST_SUBSTEP)  # the loop cuts it to h",
-          "    if fsal is not None and fsal[0] == y and fsal[1] == phi_start and fsal[2] == F_ext:",
+          f"    if fsal is not None and fsal[0] == y and fsal[1] == {'u' if charge else 'phi_start'} and fsal[2] == F_ext:",
           f"        {', '.join(f'k{j}_1' for j in range(1, n))}, = fsal[3]",
           "    else:"]
 
@@ -290,6 +311,9 @@ def integrator_source(n: int) -> str:
         yi = (lambda j: f"y{j}_{i}") if i != 1 else (lambda j: f"y{j}")
         if n == 2:
             return [f"{indent}k1_{i} = acc(force({yi(0)}, {ph}), {yi(1)}, F_ext)"]
+        if charge:
+            return [f"{indent}{', '.join(f'k{j}_{i}' for j in range(1, n))}, = rates(force({yi(0)}, {yi(2)}), {st}, "
+                    "F_ext, u)"]
         return [f"{indent}{', '.join(f'k{j}_{i}' for j in range(1, n))}, = rates(force({yi(0)}, {ph}), {st}, F_ext)"]
 
     L += rhs(1, "u + d0", "        ")
@@ -325,7 +349,7 @@ def integrator_source(n: int) -> str:
         ind = "            "
     for i in range(2, 8):  # stages 2..7 (7: the solution, FSAL)
         row = a_names[i - 2]
-        if i == 6:
+        if i == 6 and not charge:
             L.append(f"{ind}ph_end = u + d0 * exp(-(s + hs) * inv_tau)")
         for j in J:
             ks = [f"k{j}_{m + 1}" for m in range(len(row))]
@@ -334,7 +358,7 @@ def integrator_source(n: int) -> str:
             else:
                 L.append(f"{ind}y{j}_{i} = y{j} + hs * ({_lin(row, ks)})")
         L.append(f"{ind}k0_{i} = y1_{i}")
-        ph = "ph_end" if i >= 6 else f"u + d0 * exp(-(s + {_TB.c[i - 2]!r} * hs) * inv_tau)"
+        ph = None if charge else "ph_end" if i >= 6 else f"u + d0 * exp(-(s + {_TB.c[i - 2]!r} * hs) * inv_tau)"
         L += rhs(i, ph, ind)
     for j in J:
         L.append(f"{ind}e{j} = hs * ({_lin(e_names, [f'k{j}_{m + 1}' for m in range(7)])})")
@@ -372,17 +396,18 @@ def integrator_source(n: int) -> str:
           "    if y0 <= 0.0:",
           "        raise ContactError(f'the step by {h:.3g} s would take the bottom disk to x1 = {y0:.6g} m, '",
           "                           'through the top disk (x1 <= 0): the model has no contact')",
-          "    phi = u + d0 * exp(-h * inv_tau)",
+          "    phi = y2" if charge else "    phi = u + d0 * exp(-h * inv_tau)",
           "    # k_7 is the derivative at the new state for this membrane voltage and F_ext: reusable while",
           "    # none of them changes (with the ideal source the membrane voltage is the next step's u).",
           f"    y = ({ys},)",
-          f"    return y, phi, substep, (y, phi_m(phi, u), F_ext, ({', '.join(f'k{j}_1' for j in range(1, n))},))"]
+          f"    return y, phi, substep, (y, {'u' if charge else 'phi_m(phi, u)'}, F_ext, "
+          f"({', '.join(f'k{j}_1' for j in range(1, n))},))"]
     return "\n".join(L) + "\n"
 
 
-def _compile(n):
+def _compile(n, charge=False):
     namespace = dict(globals())
-    exec(compile(integrator_source(n), f"<tubular_dea.stepping integrator of {n} states>", "exec"), namespace)
+    exec(compile(integrator_source(n, charge), f"<tubular_dea.stepping integrator of {n} states>", "exec"), namespace)
     return namespace["_integrate"]
 
 
