@@ -67,8 +67,9 @@ def uniaxial_and_gradient(params: Parameters, x1: float, phi: float):
     if a <= 0.0:
         raise ValueError(f"x1/L = {lam:.6g} at phi = {phi:.6g} V: no free uniaxial state (1 - e lambda^2 <= 0)")
     k = 2.0 * math.pi * p.eps * p.R * p.L / p.H
-    s = a ** -1.5
-    return k * lam / math.sqrt(a), k * s / p.L, k * 0.5 * lam ** 3 * s * 2.0 * p.eps * phi / (p.mu * p.H * p.H)
+    s = 1.0 / (a * math.sqrt(a))  # the native FMUs' operations
+    k_e = p.eps / (p.mu * p.H * p.H)
+    return k * lam / math.sqrt(a), k * s / p.L, k * 0.5 * lam * lam * lam * s * 2.0 * k_e * phi
 
 
 def from_state(params: Parameters, st) -> tuple:

@@ -43,6 +43,7 @@ from . import viscoelastic
 from .errors import DomainError
 from .models import ELECTRICAL_MODELS, make_spring
 from .params import Parameters
+from .springs import FD_STEP
 
 
 class StateSpec(NamedTuple):
@@ -67,8 +68,8 @@ class StateSpec(NamedTuple):
 STATES = (
     StateSpec("x1", "m", "m/s", "Position of the bottom disk below the top disk (z(L)); state", 1.0, 0.0),
     StateSpec("v", "m/s", "m/s2", "Velocity of the bottom disk, positive downward; state", 10.0, 0.0),
-    StateSpec("phi", "V", "V/s", "Voltage across the membrane; state with electrical_model = rc, equal to u "
-              "with ideal", 0.0, 1000.0, integrated=False),
+    StateSpec("phi", "V", "V/s", "Voltage across the membrane; state with electrical_model = rc or charge, "
+              "equal to u with ideal", 0.0, 1000.0, integrated=False),
 )
 
 
@@ -349,18 +350,22 @@ class DynamicModel:
         return A, B
 
     def _charge_row(self, x1, v, phi, u):
-        """d(dphi/dt)/d(x1, v, phi) and d/du of the charge circuit, by central differences of its rate (a
-        closed form in C and its first derivatives; the shape's second derivatives enter only away from
-        rest, through v and the leakage-free balance u - phi)."""
+        """d(dphi/dt)/d(x1, v, phi) and d/du of the charge circuit: central differences of its rate, steps
+        FD_STEP times the states' nominals (u: phi's), as the native FMUs' dea_jacobian. The rate holds C and
+        its first derivatives; the row needs their derivatives too, which only the shape model has (the
+        surrogate's as its interpolant's)."""
         rate = self._charge_rates(lambda F, x1, v, *zF: (0.0,))
-        f = lambda z: rate(0.0, z[0], z[1], z[2], 0.0, z[3])[1]  # noqa: E731
-        z0 = np.array([x1, v, phi, u], dtype=float)
-        scale = np.array([self.p.L, 10.0 * self.p.L, max(abs(phi), 1000.0), max(abs(u), 1000.0)])
-        row = np.empty(4)
-        for k in range(4):
-            dz = np.zeros(4)
-            dz[k] = 1e-6 * scale[k]
-            row[k] = (f(z0 + dz) - f(z0 - dz)) / (2.0 * dz[k])
+        z0 = [x1, v, phi, u]
+        L = self.p.L
+        nominal = [s.nominal_in_L * L + s.nominal_abs for s in STATES]
+        row = []
+        for k, h in enumerate((*nominal, nominal[2])):
+            dz = FD_STEP * h
+            zp, zm = list(z0), list(z0)
+            zp[k] += dz
+            zm[k] -= dz
+            row.append((rate(0.0, zp[0], zp[1], zp[2], 0.0, zp[3])[1] - rate(0.0, zm[0], zm[1], zm[2], 0.0, zm[3])[1])
+                       / (2.0 * dz))
         return row[:3], row[3]
 
     def jacobian(self, x1: float, phi: float):

@@ -142,6 +142,8 @@ class TubularDEA(Fmi2Slave):
             if unit:
                 sv.find("Real").set("unit", unit)
             _set_bounds(sv.find("Real"), sv.get("name"))
+            if sv.find("Real") is not None and sv.find("Real").get("start") == "inf":  # xs:double spells it INF
+                sv.find("Real").set("start", "INF")
         structure = root.find("ModelStructure")
         by_index = {i: n for n, i in index.items()}
         for unknown in structure.find("Outputs"):  # co-simulation: only inputs count as direct dependencies

@@ -99,6 +99,8 @@ class TubularDEA(Fmi3Slave, ModelExchange):
                 el.set("min", repr(low))
             if high is not None:
                 el.set("max", repr(high))
+            if el.get("start") == "inf":  # xs:double spells it INF
+                el.set("start", "INF")
         return root
 
     @staticmethod

@@ -65,6 +65,7 @@ class TubularDEAModel:
         self.time = 0.0
         self.plant: Plant | None = None
         self._rmin = (None, None)  # (key, r_min)
+        self._cap = (None, None)  # (key, (C, dC/dx1, dC/dphi))
         self.domain_message = None
         self._retry = None  # a retryable Discard's (t, h, u, F_ext, *states): the same call fails again
         self.resources = None  # the FMU's resources folder (the surrogate table lives there)
@@ -171,8 +172,9 @@ class TubularDEAModel:
     def _initial_state(self, dyn):
         """(x1, v, phi): the static equilibrium for the initial inputs, or x1_0, v_0, phi_0."""
         if self.init_equilibrium:
+            phi = dyn.steady_voltage(self.u)  # u, or the leakage's divider with the charge circuit
             try:
-                return dyn.equilibrium(self.u, self.F_ext), 0.0, self.u
+                return dyn.equilibrium(phi, self.F_ext), 0.0, phi
             except DomainError as exc:
                 raise ValueError(f"no static equilibrium for the initial inputs u = {self.u!r} V, "
                                  f"F_ext = {self.F_ext!r} N: {exc}") from None
@@ -259,6 +261,40 @@ class TubularDEAModel:
             return self.plant.model.branch_force(self.x1, self.plant.y[2:])
         except DomainError as exc:  # past the exact shape's tabulated stretch 3: said, not a silent NaN
             self.report(f"t = {self.time:.6g} s: F_visc at x1 = {self.x1!r} m: {exc}; it reads as NaN")
+            return math.nan
+
+    def _capacitance(self):
+        """(C, dC/dx1, dC/dphi) at the current state, cached on (x1, phi); NaN (said) where the shape model has
+        no shape (model exchange may set any state)."""
+        key = (self.x1, self._phi_eff())
+        if self._cap[0] != key:
+            try:
+                c = self._pure(self.plant.model.spring.capacitance, *key)
+            except DomainError as exc:
+                self.report(f"t = {self.time:.6g} s: C_mem at x1 = {key[0]!r} m, phi = {key[1]!r} V: {exc}; it "
+                            "reads as NaN")
+                c = (math.nan,) * 3
+            self._cap = (key, c)
+        return self._cap[1]
+
+    @property
+    def C_mem(self):
+        if self.plant is None:  # the undeformed tube
+            return 2.0 * math.pi * self.eps * self.R * self.L / self.H
+        return self._capacitance()[0]
+
+    @property
+    def Q_mem(self):
+        return self.C_mem * self._phi_eff()
+
+    @property
+    def I_amp(self):
+        if self.plant is None:
+            return 0.0
+        try:
+            return self._pure(self.plant.model.amplifier_current, self.x1, self.v, self._phi_eff(), self.u)
+        except DomainError as exc:
+            self.report(f"t = {self.time:.6g} s: I_amp at x1 = {self.x1!r} m: {exc}; it reads as NaN")
             return math.nan
 
     @property
@@ -377,7 +413,7 @@ class TubularDEAModel:
         self._held = dict(held)
         if plant is not None and self.plant is not None:
             self.plant.restore(PlantState.from_plain(plant, CollocationState.from_plain))
-        self._rmin = (None, None)
+        self._rmin = self._cap = (None, None)
         self._retry = None  # a restored state's carried sub-step may differ: a retry is a new call
         return None
 

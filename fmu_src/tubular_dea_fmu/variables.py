@@ -31,6 +31,10 @@ UNITS = {
     "1/s": dict(s=-1),
     "Pa": dict(kg=1, m=-1, s=-2),
     "F/m": dict(kg=-1, m=-3, s=4, A=2),
+    "F": dict(kg=-1, m=-2, s=4, A=2),
+    "C": dict(s=1, A=1),
+    "A": dict(A=1),
+    "Ohm": dict(kg=1, m=2, s=-3, A=-2),
     "1": dict(),
 }
 
@@ -100,6 +104,14 @@ VARIABLES = (
     Var("stretch", "real", "output", "continuous", None, "1", "End-to-end stretch x1/L"),
     Var("r_min", "real", "output", "continuous", None, "m",
         "Smallest radius of the tube (R for the cylinder model); computed only when read"),
+    Var("C_mem", "real", "output", "continuous", None, "F",
+        "Capacitance of the deformed membrane wall, (2 pi eps/(H R)) * integral of r^2 lambda1^2 dX over the "
+        "shape of the shape model at (x1, phi) (cylinder: 2 pi eps R L (x1/L)^2/H)"),
+    Var("Q_mem", "real", "output", "continuous", None, "C", "Charge on the membrane, C_mem * phi"),
+    Var("I_amp", "real", "output", "continuous", None, "A",
+        "Current drawn from the amplifier: (u - phi)/R_series with electrical_model = charge (the membrane's "
+        "charging current plus its leakage); with rc and ideal the charging current dQ_mem/dt (ideal: at the "
+        "voltage held over a step)"),
     Var("n_shape_solves", "integer", "output", "discrete", None, None,
         "Number of shape solves (eqs 21-24) so far: 0 when no effect needs the shape"),
     # physical parameters (Table 3 preset)
@@ -113,6 +125,10 @@ VARIABLES = (
     _physical("c", "Lumped viscous damping of the disk (eq 30)"),
     _physical("tau", "RC time constant of the circuit (eq 31)"),
     _physical("g", "Gravitational acceleration"),
+    _physical("R_series", "Series resistance from the amplifier to the membrane (electrical_model = charge); the "
+              "default gives eq 31's tau at Table 3's 2 kV rest point"),
+    _physical("R_leak", "Leakage resistance through the membrane (electrical_model = charge); INF, the default: "
+              "no leakage"),
     *(v for n, (G, tau) in enumerate(BRANCHES, start=1) for v in (
         _physical(G, f"Modulus of viscoelastic (Maxwell) branch {n}, Wang et al. 2016; 0 switches it off"),
         _physical(tau, f"Relaxation time of viscoelastic branch {n}"))),
@@ -122,7 +138,8 @@ VARIABLES = (
         "free uniaxial state; surrogate: table of exact solutions for L/R in [2, 20], the default; exact: full "
         "shape, eqs 21-24, solved at every call)"),
     Var("electrical_model", "string", "parameter", "fixed", "rc", None,
-        "rc: tau dphi/dt = u - phi; ideal: phi = u"),
+        "rc: tau dphi/dt = u - phi (eq 31); ideal: phi = u; charge: dQ_mem/dt = (u - phi)/R_series - phi/R_leak "
+        "with Q_mem = C_mem phi (the membrane's charge through the series resistance)"),
     # initialization and numerics
     Var("init_equilibrium", "boolean", "parameter", "fixed", True, None,
         "Start at the static equilibrium for the initial inputs (else from x1_0, v_0, phi_0)"),
@@ -135,7 +152,7 @@ VARIABLES = (
     *_derivative_vars(),
 )
 
-PHYSICAL = ("R", "H", "L", "mu", "eps", "m", "c", "tau", "g", *(n for b in BRANCHES for n in b))
+PHYSICAL = ("R", "H", "L", "mu", "eps", "m", "c", "tau", "g", "R_series", "R_leak", *(n for b in BRANCHES for n in b))
 
 #: Direct dependencies of each output and derivative on the states and inputs (ModelStructure).
 #: electrical_model is a structural parameter: with ``ideal`` phi follows u, so phi, F_el and r_min
@@ -144,20 +161,27 @@ PHYSICAL = ("R", "H", "L", "mu", "eps", "m", "c", "tau", "g", *(n for b in BRANC
 _BRANCH_STATES = tuple(s.name for s in STATE_SPECS[len(BASE_STATES):])
 DEPENDENCIES = {
     "x1": ("x1",), "v": ("v",), "phi": ("phi", "u"), "F_el": ("x1", "phi", "u"), "stretch": ("x1",),
-    "r_min": ("x1", "phi", "u"), "n_shape_solves": (), "F_visc": ("x1", *_BRANCH_STATES),
-    "der_x1": ("v",), "der_v": ("x1", "v", "phi", "u", "F_ext", *_BRANCH_STATES), "der_phi": ("phi", "u"),
+    "r_min": ("x1", "phi", "u"), "C_mem": ("x1", "phi", "u"), "Q_mem": ("x1", "phi", "u"),
+    "I_amp": ("x1", "v", "phi", "u"), "n_shape_solves": (), "F_visc": ("x1", *_BRANCH_STATES),
+    "der_x1": ("v",), "der_v": ("x1", "v", "phi", "u", "F_ext", *_BRANCH_STATES), "der_phi": ("x1", "v", "phi", "u"),
     **{b: (b,) for b in _BRANCH_STATES},
     **{f"der_{b}": ("x1", b) for b in _BRANCH_STATES},
 }
 INPUTS = tuple(v.name for v in VARIABLES if v.causality == "input")
 STATES = tuple(s.name for s in STATE_SPECS)
-COMPUTED = ("phi_out", "F_el", "F_visc", "stretch", "r_min", "n_shape_solves")  # outputs computed when read
+COMPUTED = ("phi_out", "F_el", "F_visc", "stretch", "r_min", "C_mem", "Q_mem", "I_amp", "n_shape_solves")  # outputs computed when read
 PARAMETERS = tuple(v.name for v in VARIABLES if v.causality == "parameter")
 #: The largest x1 a model-exchange importer may set, in lengths L: beyond it the tube is no tube.
 X1_MAX_IN_L = 100.0
 #: The largest branch state (a1, a3) a model-exchange importer may set: relaxed at the largest stretch
 #: (6: params.STRETCH_MAX) a3 is 36; beyond 1e3 a state is no deformation of the tube.
 BRANCH_STATE_MAX = 1e3
+
+
+def xml_real(x) -> str:
+    """A real as the modelDescription writes it (xs:double: INF and -INF, not Python's inf)."""
+    x = float(x)
+    return "INF" if x == float("inf") else "-INF" if x == -float("inf") else repr(x)
 
 
 def state_nominals(L):

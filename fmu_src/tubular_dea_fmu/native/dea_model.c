@@ -125,6 +125,55 @@ DeaResult dea_force_gradient(const DeaModel *m, double x1, double phi, double *F
     return DEA_OK;
 }
 
+/* -- the membrane's capacitance (capacitance.py; C = K c, K = 2 pi eps R L/H) -------------------- */
+DeaResult dea_capacitance(const DeaModel *m, double x1, double phi, double *C, double *Cx, double *Cp) {
+    const double K = m->k_c;
+    if (m->shape_model == DEA_CYLINDER) {  /* K lambda^2, whatever phi */
+        const double lam = x1 * m->inv_L;
+        *C = K * lam * lam; *Cx = 2.0 * K * lam * m->inv_L; *Cp = 0.0;
+        return DEA_OK;
+    }
+    const double e = m->k_e * phi * phi;
+    if (m->shape_model == DEA_UNIAXIAL) {  /* capacitance.uniaxial_and_gradient: K lambda/sqrt(1 - e lambda^2) */
+        const double lam = x1 / m->L, a = 1.0 - e * lam * lam;
+        if (a <= 0.0) return fail(m, DEA_DOMAIN,
+            "x1/L = %.6g at Phi*^2 = %.6g: 1 - Phi*^2 lambda^2 <= 0, no free uniaxial state", lam, e);
+        const double s = 1.0 / (a * sqrt(a));
+        *C = K * lam / sqrt(a); *Cx = K * s / m->L; *Cp = K * 0.5 * lam * lam * lam * s * 2.0 * m->k_e * phi;
+        return DEA_OK;
+    }
+    double c[3];
+    if (e >= 1.0) return fail(m, DEA_DOMAIN, "phi = %.6g V: A = 1 - Phi*^2 <= 0, eq 24 has no positive root", phi);
+    if (dea_surrogate_c(m->sur, x1 * m->inv_L, e, c))
+        return fail(m, DEA_DOMAIN, "x1/L = %.6g, Phi*^2 = %.6g lies outside the surrogate's table: no capacitance "
+                    "there (the native FMU has no exact shape solver; the Python FMUs continue there)",
+                    x1 * m->inv_L, e);
+    *C = K * c[0]; *Cx = K * c[1] * m->inv_L; *Cp = K * c[2] * 2.0 * m->k_e * phi;
+    return DEA_OK;
+}
+
+/* dphi/dt of the charge circuit (dynamics.py): [(u - phi)/R_s - phi/R_leak - phi (dC/dx1) v]/(C + phi dC/dphi). */
+static DeaResult charge_rate(const DeaModel *m, double x1, double v, double phi, double u, double *dphi) {
+    double C, Cx, Cp;
+    DeaResult r = dea_capacitance(m, x1, phi, &C, &Cx, &Cp);
+    if (r != DEA_OK) return r;
+    const double D = C + phi * Cp;
+    if (!(D > 0.0)) return fail(m, DEA_DOMAIN, "x1 = %.17g m, phi = %.17g V: the membrane's differential "
+                                "capacitance C + phi dC/dphi = %.17g F is not positive", x1, phi, D);
+    *dphi = ((u - phi) * m->inv_rs - phi * m->inv_leak - phi * Cx * v) / D;
+    return DEA_OK;
+}
+
+DeaResult dea_amplifier_current(const DeaModel *m, double x1, double v, double phi, double u, double *I) {
+    if (m->charge) { *I = (u - phi) * m->inv_rs; return DEA_OK; }
+    double C, Cx, Cp;
+    DeaResult r = dea_capacitance(m, x1, phi, &C, &Cx, &Cp);
+    if (r != DEA_OK) return r;
+    const double rate = m->electrical_model == DEA_IDEAL ? 0.0 : (u - phi) * m->inv_tau;
+    *I = (C + phi * Cp) * rate + phi * Cx * v;
+    return DEA_OK;
+}
+
 /* -- static equilibrium (the force-controlled problem) -------------------------------------- */
 static double quartic_root(double A, double B, double C) {  /* material.positive_quartic_root */
     double lam = B / A + pow(C / A, 0.25);
@@ -216,8 +265,9 @@ void dea_unit_hints(const DeaModel *m, char *buf, size_t n) {  /* tubular_dea.pa
 
 static DeaResult check_parameters(DeaModel *m) {
     /* the variable table's min (strict: the bound itself refused) and max, generated */
-#define DEA_CHECK_LOW(name, unit, low, strict) \
-    if (!isfinite(m->name) || m->name < (low) || ((strict) && m->name == (low))) \
+#define DEA_CHECK_LOW(name, unit, low, strict, inf_ok) \
+    if (!(isfinite(m->name) || ((inf_ok) && m->name == INFINITY)) || m->name < (low) || \
+        ((strict) && m->name == (low))) \
         return fail(m, DEA_INVALID, "initialization failed: parameter %s must be finite and %s %g, got %.17g %s", \
                     #name, (strict) ? ">" : ">=", (double)(low), m->name, unit);
     DEA_PHYSICAL_CHECKS(DEA_CHECK_LOW)
@@ -247,7 +297,7 @@ static DeaResult check_parameters(DeaModel *m) {
     }
     if (m->shape_model < DEA_CYLINDER || m->shape_model > DEA_SURROGATE)
         return fail(m, DEA_INVALID, "initialization failed: unknown shape_model %d", m->shape_model);
-    if (m->electrical_model != DEA_RC && m->electrical_model != DEA_IDEAL)
+    if (m->electrical_model != DEA_RC && m->electrical_model != DEA_IDEAL && m->electrical_model != DEA_CHARGE)
         return fail(m, DEA_INVALID, "initialization failed: unknown electrical_model %d",
                     m->electrical_model);
     return DEA_OK;
@@ -262,6 +312,10 @@ DeaResult dea_initialize(DeaModel *m) {
     m->inv_m = 1.0 / m->m;
     m->inv_tau = 1.0 / m->tau;
     m->voltage_scale = m->H * sqrt(m->mu / m->eps);
+    m->charge = m->electrical_model == DEA_CHARGE;
+    m->inv_rs = 1.0 / m->R_series;
+    m->inv_leak = 1.0 / m->R_leak;  /* 0 for INF: no leakage */
+    m->k_c = 2.0 * PI * m->eps * m->R * m->L / m->H;
     m->has_substep = m->has_fsal = 0;
     /* the branches that are on (DynamicModel.branches) and the states the stepper integrates */
     const double G[DEA_N_BRANCHES] = {
@@ -277,6 +331,8 @@ DeaResult dea_initialize(DeaModel *m) {
     m->n_int = 2;
     m->int_index[0] = DEA_S_x1;
     m->int_index[1] = DEA_S_v;
+    if (m->charge) m->int_index[m->n_int++] = DEA_S_phi;  /* integrated with the mechanics */
+    m->br0 = m->n_int;
     for (int b = 0; b < DEA_N_BRANCHES; b++) {
         if (!(G[b] > 0.0)) continue;
         if (!isfinite(1.0 / tau[b]) || !isfinite(2.0 * PI * m->R * m->H * G[b]))  /* 5e-324 s, 1e308 Pa */
@@ -296,15 +352,16 @@ DeaResult dea_initialize(DeaModel *m) {
                     "[%g, %g]; the native FMU has no exact shape solver (the Python FMUs use it there)",
                     m->L / m->R, DEA_TABLE_A_MIN, DEA_TABLE_A_MAX);
     if (m->init_equilibrium) {
-        double x1 = 0.0;
-        if ((r = equilibrium(m, m->u, &x1)) != DEA_OK) {
+        double x1 = 0.0;  /* the membrane voltage at rest: u, or the leakage's divider (DynamicModel.steady_voltage) */
+        const double phi = !m->charge || m->inv_leak == 0.0 ? m->u : m->u * m->inv_rs / (m->inv_rs + m->inv_leak);
+        if ((r = equilibrium(m, phi, &x1)) != DEA_OK) {
             char why[DEA_MESSAGE];
             memcpy(why, m->message, DEA_MESSAGE);
             snprintf(m->message, DEA_MESSAGE, "initialization failed: no static equilibrium for the initial "
                      "inputs u = %.9g V, F_ext = %.9g N: %.300s", m->u, m->F_ext, why);
             return DEA_INVALID;
         }
-        m->x[DEA_S_x1] = x1; m->x[DEA_S_v] = 0.0; m->x[DEA_S_phi] = m->u;
+        m->x[DEA_S_x1] = x1; m->x[DEA_S_v] = 0.0; m->x[DEA_S_phi] = phi;
     } else {
         if (!isfinite(m->x1_0) || !isfinite(m->v_0) || !isfinite(m->phi_0) || m->x1_0 <= 0.0)
             return fail(m, DEA_INVALID, "initialization failed: x1_0 must be finite and > 0 and v_0, phi_0 "
@@ -383,16 +440,19 @@ static DeaResult branches(const DeaModel *m, double x1, const double *a, double 
  * domain: its result. */
 static DeaResult rates(const DeaModel *m, const double *y, double ph, double F_ext, double *k) {
     double F;
+    const int b0 = m->br0;
+    if (m->charge) ph = y[2];  /* the charge circuit's phi is integrated: its own stage value */
     DeaResult r = dea_force(m, y[0], ph, &F);
     if (r != DEA_OK) return r;
     k[0] = y[1];
+    if (m->charge && (r = charge_rate(m, y[0], y[1], y[2], m->u, &k[2])) != DEA_OK) return r;
     if (m->n_branch) {
         double Fv;
-        if ((r = branches(m, y[0], y + 2, F, &Fv, &F)) != DEA_OK) return r;
+        if ((r = branches(m, y[0], y + b0, F, &Fv, &F)) != DEA_OK) return r;
         const double lam = y[0] * m->inv_L, l2 = lam * lam, il2 = 1.0 / l2;
         for (int b = 0; b < m->n_branch; b++) {
-            k[2 + 2 * b] = (il2 - y[2 + 2 * b]) * m->br_inv_tau[b];
-            k[3 + 2 * b] = (l2 - y[3 + 2 * b]) * m->br_inv_tau[b];
+            k[b0 + 2 * b] = (il2 - y[b0 + 2 * b]) * m->br_inv_tau[b];
+            k[b0 + 1 + 2 * b] = (l2 - y[b0 + 1 + 2 * b]) * m->br_inv_tau[b];
         }
     }
     k[1] = acceleration(m, F, y[1], F_ext);
@@ -403,7 +463,7 @@ DeaResult dea_branch_force(const DeaModel *m, double *F) {
     double a[2 * DEA_N_BRANCHES], total;
     *F = 0.0;
     if (!m->n_branch) return DEA_OK;
-    for (int j = 0; j < 2 * m->n_branch; j++) a[j] = m->x[m->int_index[2 + j]];
+    for (int j = 0; j < 2 * m->n_branch; j++) a[j] = m->x[m->int_index[m->br0 + j]];
     return branches(m, m->x[DEA_S_x1], a, 0.0, F, &total);
 }
 
@@ -416,7 +476,7 @@ DeaResult dea_derivatives(DeaModel *m, double der[DEA_N_STATES]) {
     if (r != DEA_OK)  /* outside the domain there is no force: the caller answers Discard */
         for (int j = 0; j < N; j++) k[j] = j == 0 ? y[1] : NAN;
     for (int j = 0; j < N; j++) der[m->int_index[j]] = k[j];
-    der[DEA_S_phi] = m->electrical_model == DEA_IDEAL ? 0.0 : (m->u - m->x[DEA_S_phi]) * m->inv_tau;
+    if (!m->charge) der[DEA_S_phi] = m->electrical_model == DEA_IDEAL ? 0.0 : (m->u - m->x[DEA_S_phi]) * m->inv_tau;
     return r;
 }
 
@@ -425,7 +485,7 @@ static DeaResult branch_gradient(const DeaModel *m, double F_el, double *dFdx, d
     double a[2 * DEA_N_BRANCHES], f[3], Fv, Ft;
     const int nb = m->n_branch;
     *dFdx = 0.0;
-    for (int j = 0; j < 2 * nb; j++) { a[j] = m->x[m->int_index[2 + j]]; dFda[j] = 0.0; }
+    for (int j = 0; j < 2 * nb; j++) { a[j] = m->x[m->int_index[m->br0 + j]]; dFda[j] = 0.0; }
     const double x1 = m->x[DEA_S_x1], lam = x1 * m->inv_L, l2 = lam * lam, il2 = 1.0 / l2, i3 = il2 / lam;
     DeaResult r = branches(m, x1, a, F_el, &Fv, &Ft);
     if (r != DEA_OK || !(Ft > 0.0)) return r;
@@ -454,7 +514,7 @@ DeaResult dea_jacobian(DeaModel *m, double J[DEA_N_STATES][DEA_N_STATES + 2]) {
         DeaResult rb = branch_gradient(m, F, &Bx, Ba);
         if (rb != DEA_OK) { r = rb; Bx = 0.0; for (int j = 0; j < 2 * m->n_branch; j++) Ba[j] = 0.0; }
         double a[2 * DEA_N_BRANCHES], Fv, Ft;
-        for (int j = 0; j < 2 * m->n_branch; j++) a[j] = m->x[m->int_index[2 + j]];
+        for (int j = 0; j < 2 * m->n_branch; j++) a[j] = m->x[m->int_index[m->br0 + j]];
         if (rb == DEA_OK && branches(m, m->x[DEA_S_x1], a, F, &Fv, &Ft) == DEA_OK && !(Ft > 0.0))
             Fx = Fp = 0.0;  /* clipped: the disk sees no force, and no gradient */
     }
@@ -463,10 +523,27 @@ DeaResult dea_jacobian(DeaModel *m, double J[DEA_N_STATES][DEA_N_STATES + 2]) {
     J[DEA_S_v][DEA_S_v] = -m->c * m->inv_m;
     J[DEA_S_v][ideal ? U : DEA_S_phi] = -Fp * m->inv_m;
     J[DEA_S_v][FE] = m->inv_m;
-    if (!ideal) { J[DEA_S_phi][DEA_S_phi] = -m->inv_tau; J[DEA_S_phi][U] = m->inv_tau; }
+    if (m->charge) {  /* central differences of the charge rate, as DynamicModel._charge_row */
+        const double z0[4] = {m->x[DEA_S_x1], m->x[DEA_S_v], m->x[DEA_S_phi], m->u};
+        const int col[4] = {DEA_S_x1, DEA_S_v, DEA_S_phi, U};
+        for (int k = 0; k < 4; k++) {
+            const int i = k < 3 ? col[k] : DEA_S_phi;  /* u's step: phi's nominal */
+            const double dz = DEA_FD_STEP * (DEA_ATOL_IN_L[i] * m->L + DEA_ATOL_ABS[i]);
+            double zp[4], zm[4], fp, fm;
+            for (int j = 0; j < 4; j++) zp[j] = zm[j] = z0[j];
+            zp[k] += dz;
+            zm[k] -= dz;
+            DeaResult rc = charge_rate(m, zp[0], zp[1], zp[2], zp[3], &fp);
+            if (rc == DEA_OK) rc = charge_rate(m, zm[0], zm[1], zm[2], zm[3], &fm);
+            if (rc != DEA_OK) { r = rc; continue; }
+            J[DEA_S_phi][col[k]] = (fp - fm) / (2.0 * dz);
+        }
+    } else if (!ideal) {
+        J[DEA_S_phi][DEA_S_phi] = -m->inv_tau; J[DEA_S_phi][U] = m->inv_tau;
+    }
     const double lam = m->x[DEA_S_x1] * m->inv_L;
     for (int b = 0; b < m->n_branch; b++) {  /* a1' = (lam^-2 - a1)/tau, a3' = (lam^2 - a3)/tau */
-        const int i1 = m->int_index[2 + 2 * b], i3 = m->int_index[3 + 2 * b];
+        const int i1 = m->int_index[m->br0 + 2 * b], i3 = m->int_index[m->br0 + 1 + 2 * b];
         const double it = m->br_inv_tau[b];
         J[DEA_S_v][i1] = -Ba[2 * b] * m->inv_m;
         J[DEA_S_v][i3] = -Ba[2 * b + 1] * m->inv_m;
@@ -500,7 +577,33 @@ int dea_output_gradient(DeaModel *m, unsigned vr, double row[DEA_N_STATES + 2]) 
         double Bx, Ba[2 * DEA_N_BRANCHES];
         if (!m->n_branch || branch_gradient(m, DBL_MAX, &Bx, Ba) != DEA_OK) return 1;
         row[DEA_S_x1] = Bx;
-        for (int j = 0; j < 2 * m->n_branch; j++) row[m->int_index[2 + j]] = Ba[j];
+        for (int j = 0; j < 2 * m->n_branch; j++) row[m->int_index[m->br0 + j]] = Ba[j];
+        return 1;
+    }
+    const double x1 = m->x[DEA_S_x1], phi = dea_membrane_voltage(m, m->x[DEA_S_phi], m->u);
+    const int P = ideal ? U : DEA_S_phi;  /* the membrane voltage's column */
+    if (vr == VR_C_mem || vr == VR_Q_mem) {  /* d(C phi) = phi C_x dx1 + (C + phi C_phi) dphi */
+        double C, Cx, Cp;
+        if (dea_capacitance(m, x1, phi, &C, &Cx, &Cp) != DEA_OK) return 1;
+        row[DEA_S_x1] = vr == VR_C_mem ? Cx : phi * Cx;
+        row[P] = vr == VR_C_mem ? Cp : C + phi * Cp;
+        return 1;
+    }
+    if (vr == VR_I_amp) {  /* central differences in x1, v, the membrane voltage and u (u twice with ideal) */
+        const double z0[4] = {x1, m->x[DEA_S_v], phi, m->u};
+        const int col[4] = {DEA_S_x1, DEA_S_v, P, U};
+        for (int k = 0; k < 4; k++) {
+            const int i = k < 3 ? (k == 2 ? DEA_S_phi : col[k]) : DEA_S_phi;
+            const double dz = DEA_FD_STEP * (DEA_ATOL_IN_L[i] * m->L + DEA_ATOL_ABS[i]);
+            double zp[4], zm[4], fp, fm;
+            for (int j = 0; j < 4; j++) zp[j] = zm[j] = z0[j];
+            zp[k] += dz;
+            zm[k] -= dz;
+            if (dea_amplifier_current(m, zp[0], zp[1], zp[2], zp[3], &fp) != DEA_OK ||
+                dea_amplifier_current(m, zm[0], zm[1], zm[2], zm[3], &fm) != DEA_OK)
+                continue;
+            row[col[k]] += (fp - fm) / (2.0 * dz);
+        }
         return 1;
     }
     return 0;
@@ -527,7 +630,8 @@ DeaResult dea_step(DeaModel *m, double h) {
     }
     double s = 0.0, hs = m->has_substep ? m->substep : fmin(h, DEA_FIRST_SUBSTEP), substep = m->substep;
     int has_substep = m->has_substep;  /* hs is cut to h by the loop */
-    int fsal = m->has_fsal && m->fsal_phi == phi_start && m->fsal_F_ext == F_ext;
+    const double fsal_key = m->charge ? u : phi_start;  /* the charge circuit's rates depend on u itself */
+    int fsal = m->has_fsal && m->fsal_phi == fsal_key && m->fsal_F_ext == F_ext;
     for (int j = 0; fsal && j < N; j++) fsal = m->fsal_y[j] == y[j];
     if (fsal) {
         k[0][0] = y[1];
@@ -592,7 +696,7 @@ DeaResult dea_step(DeaModel *m, double h) {
             return fail(m, DEA_CONVERGENCE, "internal integration: too many rejected sub-steps");
         hs *= DEA_REJECT_SHRINK;
     }
-    double phi = u + d0 * exp(-h * inv_tau);
+    double phi = m->charge ? y[2] : u + d0 * exp(-h * inv_tau);
     for (int j = 0; j < N; j++)
         if (!isfinite(y[j])) return fail(m, DEA_CONVERGENCE, "the step by %.3g s gave a non-finite state", h);
     if (y[0] <= 0.0)
@@ -605,7 +709,7 @@ DeaResult dea_step(DeaModel *m, double h) {
     }
     m->x[DEA_S_phi] = phi;
     m->substep = substep; m->has_substep = has_substep;
-    m->fsal_phi = dea_membrane_voltage(m, phi, u); m->fsal_F_ext = F_ext; m->has_fsal = 1;
+    m->fsal_phi = m->charge ? u : dea_membrane_voltage(m, phi, u); m->fsal_F_ext = F_ext; m->has_fsal = 1;
     return DEA_OK;
 }
 

@@ -19,7 +19,8 @@
 /* shape_model and electrical_model codes: generated from tubular_dea's lists (dea_variables.h) */
 enum { DEA_CYLINDER = DEA_SHAPE_MODEL_CYLINDER, DEA_UNIAXIAL = DEA_SHAPE_MODEL_UNIAXIAL,
        DEA_SURROGATE = DEA_SHAPE_MODEL_SURROGATE, DEA_EXACT = DEA_SHAPE_MODEL_EXACT };
-enum { DEA_RC = DEA_ELECTRICAL_MODEL_RC, DEA_IDEAL = DEA_ELECTRICAL_MODEL_IDEAL };
+enum { DEA_RC = DEA_ELECTRICAL_MODEL_RC, DEA_IDEAL = DEA_ELECTRICAL_MODEL_IDEAL,
+       DEA_CHARGE = DEA_ELECTRICAL_MODEL_CHARGE };
 
 /* Results of a model call: what an FMI function reports. */
 typedef enum {
@@ -47,8 +48,12 @@ typedef struct {
     int has_fsal;
     /* derived at initialization */
     double fs, k_e, inv_L, inv_m, inv_tau, voltage_scale;
-    /* the integrated states (x1, v, then the branches that are on): their indices in x */
-    int n_int, int_index[DEA_N_INTEGRATED];
+    /* the charge circuit: phi integrated (charge), 1/R_series, 1/R_leak (0: none), the undeformed C */
+    int charge;
+    double inv_rs, inv_leak, k_c;
+    /* the integrated states (x1, v, phi with the charge circuit, then the branches that are on): their indices
+     * in x; br0: the first branch state's place among them */
+    int n_int, br0, int_index[DEA_N_INTEGRATED];
     /* the viscoelastic branches that are on: 2 pi R H G_n, 1/tau_n, and n - 1 (DynamicModel.branches) */
     int n_branch, br_slot[DEA_N_BRANCHES];
     double br_coef[DEA_N_BRANCHES], br_inv_tau[DEA_N_BRANCHES];
@@ -62,12 +67,16 @@ DeaResult dea_initialize(DeaModel *m);
 double dea_membrane_voltage(const DeaModel *m, double phi, double u);
 DeaResult dea_force(const DeaModel *m, double x1, double phi, double *F);
 DeaResult dea_force_gradient(const DeaModel *m, double x1, double phi, double *F, double *dF_dx1, double *dF_dphi);
+/* The membrane's capacitance (tubular_dea/capacitance.py, the springs' capacitance): C, dC/dx1, dC/dphi. */
+DeaResult dea_capacitance(const DeaModel *m, double x1, double phi, double *C, double *dC_dx1, double *dC_dphi);
+/* The current drawn from the amplifier (DynamicModel.amplifier_current), A. */
+DeaResult dea_amplifier_current(const DeaModel *m, double x1, double v, double phi, double u, double *I);
 /* The states' derivatives in their declared order (eqs 29-31). */
 DeaResult dea_derivatives(DeaModel *m, double der[DEA_N_STATES]);
 /* d(der)/d(states, u, F_ext) at the current state: the rows of eq 32's Jacobian, any number of states. */
 DeaResult dea_jacobian(DeaModel *m, double J[DEA_N_STATES][DEA_N_STATES + 2]);
-/* d(output)/d(states, u, F_ext) of an output that depends on them (x1, v, phi, F_el, stretch); 0 when vr
- * is not such an output. */
+/* d(output)/d(states, u, F_ext) of an output that depends on them (x1, v, phi, F_el, F_visc, stretch, C_mem,
+ * Q_mem, I_amp); 0 when vr is not such an output. */
 int dea_output_gradient(DeaModel *m, unsigned vr, double row[DEA_N_STATES + 2]);
 DeaResult dea_step(DeaModel *m, double h);
 /* F_visc: the branches' axial force at the current state (tubular_dea.viscoelastic), N; 0 with none on. */
