@@ -21,6 +21,11 @@ comes from the table's own k nodes, interpolated to the aspect ratio as the forc
 RESAMPLE_K Lobatto points of x = sqrt(lambda - 1) in [0, 1] (stretch 1 to 2) for a cubic spline in
 plain floats; above stretch 2, or for an aspect ratio outside the table, from the exact spring's
 (:class:`~tubular_dea.shape_factor.ExactShapeFactor`).
+
+The membrane's capacitance C(x1, phi) (:meth:`SurrogateSpring.capacitance`) comes from the table's c =
+C H/(2 pi eps R L) nodes (the exact shape's integral of r^2 lambda1^2, eqs 21-24), resampled as t is, with
+the derivatives of the same piecewise polynomials; its near-slack band and the exact solver beyond the table
+as for the force.
 """
 from __future__ import annotations
 
@@ -30,6 +35,7 @@ from math import acos, sqrt
 
 import numpy as np
 
+from . import capacitance as cap
 from .errors import DomainError, NoPositiveRootError, SlackMembraneError
 from .params import TABLE3, Parameters
 from .shape import ShapeSolver
@@ -48,12 +54,17 @@ RESAMPLE_ENDS = 512
 INV_PI = 1.0 / math.pi
 UPPER_SLACK = 1.0 + 1e-12  # x1/L rounds: the upper end's last ulps still belong to the table
 RESAMPLE_FORCE = 64
+#: Below this s (1 - s) the capacitance's slope in s is taken from the curvature in sigma (the limit
+#: dc/ds = +-2 c_sigma_sigma / pi^2 at sigma = 0, 1; relative error about 2 s there) instead of
+#: c_sigma / (pi sqrt(s (1 - s))), whose division amplifies the interpolant's slope residue at the end
+#: (nonzero: an even function of sigma, fitted on [0, 1] alone) without bound.
+C_END_Q = 1e-6
 
 
 class _Patch:
     """One patch at one aspect ratio: ends and force in plain-float piecewise polynomials."""
 
-    def __init__(self, e0, e1, lam_lo, lam_hi, dt_lo, t, n_ends=RESAMPLE_ENDS, n_force=RESAMPLE_FORCE):
+    def __init__(self, e0, e1, lam_lo, lam_hi, dt_lo, t, dc_lo, c, n_ends=RESAMPLE_ENDS, n_force=RESAMPLE_FORCE):
         from scipy.interpolate import CubicSpline, RectBivariateSpline
 
         self.e0, self.e1 = e0, e1
@@ -63,9 +74,11 @@ class _Patch:
         self.lo = _PlainCubic(CubicSpline(u, Me @ lam_lo))
         self.hi = _PlainCubic(CubicSpline(u, Me @ lam_hi))
         self.dt_lo = _PlainCubic(CubicSpline(u, Me @ dt_lo))
+        self.dc_lo = _PlainCubic(CubicSpline(u, Me @ dc_lo))
         u = lobatto(n_force)
         Me, Ms = interpolation_matrix(t.shape[0], u), interpolation_matrix(t.shape[1], u)
         self.t = _PlainBicubic(RectBivariateSpline(u, u, Me @ t @ Ms.T, kx=3, ky=3))
+        self.c = _PlainBicubic(RectBivariateSpline(u, u, Me @ c @ Ms.T, kx=3, ky=3))
 
 
 _TABLES = {}  # sha1 of a table file -> the table: instances share it (each FMU instance has its own copy)
@@ -96,7 +109,8 @@ def _slice(table, aspect_ratio):
         if len(cache) >= _MAX_SLICES:
             cache.clear()
         e_star, data = table.at_aspect_ratio(aspect_ratio)
-        cache[aspect_ratio] = (e_star, tuple(_Patch(*table.e_range(k, e_star), *data[k]) for k in range(2)))
+        cdata = table.c_at_aspect_ratio(aspect_ratio)
+        cache[aspect_ratio] = (e_star, tuple(_Patch(*table.e_range(k, e_star), *data[k], *cdata[k]) for k in range(2)))
     return cache[aspect_ratio]
 
 
@@ -142,6 +156,7 @@ class SurrogateSpring:
         self._fs = params.force_scale
         self._k_e = params.eps / (params.mu * params.H * params.H)
         self._inv_L = 1.0 / params.L
+        self._k_c = 2.0 * math.pi * params.eps * params.R * params.L / params.H  # C = k_c c
         self._e_max = table.e_max if self.covered else -1.0  # uncovered: every call goes to the exact solver
         self._e_star = 0.0
         self._patches = ()
@@ -202,6 +217,58 @@ class SurrogateSpring:
             return self._exact_force(x1, phi)
         s = (lam - lo) / (hi - lo)
         return self._fs * P.t(eta, acos(1.0 - 2.0 * s) * INV_PI if s < 1.0 else 1.0)
+
+    def capacitance(self, x1: float, phi: float):
+        """(C, dC/dx1, dC/dphi) in F, F/m, F/V: C = 2 pi eps R L c/H from the table's c (eqs 21-24's shape).
+
+        c(lambda, e) is the patch's bicubic in (eta, sigma), as the force's t; its derivatives are the
+        bicubic's own (chain rule through sigma(s), s = (lambda - lambda_lo)/(lambda_hi - lambda_lo) and the
+        ends' cubics in eta), so one call costs about one force and the C code's ``dea_surrogate_c`` gives
+        the same numbers. Within C_END_Q of the ends in s(1 - s) the slope in s is the sigma-curvature limit.
+        Below the table's lower end (the near-slack band and below it, where the force is 0) c is continued
+        linearly in lambda from its value and the exact slope dc/dlambda at the lower end (``dc_lo``,
+        tabulated); not clamped: it stays above 0 down to about half the lower end's stretch. Above the
+        upper end, past e_max or outside the table's aspect ratios: the exact shape's
+        (:func:`tubular_dea.capacitance.exact_and_gradient`; the uniform cylinder's where it is slack, as
+        :class:`~tubular_dea.springs.ExactSpring`'s).
+        """
+        e = self._k_e * phi * phi
+        if e >= 1.0:
+            raise NoPositiveRootError(f"phi = {phi:.6g} V: A = 1 - Phi*^2 <= 0, eq 24 has no positive root")
+        if e > self._e_max:
+            return self._exact_capacitance(x1, phi)
+        lam = x1 * self._inv_L
+        P = self._patches[0] if e <= self._e_star else self._patches[1]
+        eta = (e - P.e0) * P.inv_de
+        lo, lo_eta = _value_slope(P.lo, eta)
+        if lam < lo:
+            c0, c0_eta, _, _ = P.c.derivatives(eta, 0.0)
+            g, g_eta = _value_slope(P.dc_lo, eta)
+            c, c_lam, c_eta = c0 + g * (lam - lo), g, c0_eta + g_eta * (lam - lo) - g * lo_eta
+        else:
+            hi, hi_eta = _value_slope(P.hi, eta)
+            if lam > hi * UPPER_SLACK:
+                return self._exact_capacitance(x1, phi)
+            w = hi - lo
+            s = (lam - lo) / w
+            if s >= 1.0:
+                s = 1.0
+            c, c_eta, c_sig, c_sig2 = P.c.derivatives(eta, acos(1.0 - 2.0 * s) * INV_PI)
+            q = s * (1.0 - s)
+            if q > C_END_Q:
+                c_s = c_sig * INV_PI / sqrt(q)
+            else:
+                c_s = 2.0 * INV_PI * INV_PI * (c_sig2 if s < 0.5 else -c_sig2)
+            c_lam = c_s / w
+            c_eta -= c_s * (lo_eta * (1.0 - s) + hi_eta * s) / w
+        k = self._k_c
+        return k * c, k * c_lam * self._inv_L, k * c_eta * P.inv_de * 2.0 * self._k_e * phi
+
+    def _exact_capacitance(self, x1, phi):
+        try:
+            return cap.exact_and_gradient(self.p, x1, phi, self.solver)
+        except SlackMembraneError:
+            return cap.cylinder_and_gradient(self.p, x1, phi)
 
     def _region(self, x1, phi):
         """Which approximation serves (x1, phi): (patch, 'inside' | 'below'), or 'exact'."""
@@ -302,6 +369,14 @@ def _one_sided(f, region_of, f0, h, region):
     return (f(h) - f(-h)) / (2.0 * h)
 
 
+def _value_slope(q: _PlainCubic, x):
+    """(value, slope) of a plain cubic at x (its pieces as PlainCubic.__call__ finds them)."""
+    i = min(max(bisect_right(q.x, x) - 1, 0), q.n)
+    d = x - q.x[i]
+    c0, c1, c2, c3 = q.c[i]
+    return ((c0 * d + c1) * d + c2) * d + c3, (3.0 * c0 * d + 2.0 * c1) * d + c2
+
+
 class _PlainBicubic:
     """A scipy RectBivariateSpline (cubic x cubic) as piecewise bicubic polynomials in plain floats.
 
@@ -341,6 +416,30 @@ class _PlainBicubic:
         p3 = ((c[15] * dy + c[14]) * dy + c[13]) * dy + c[12]
         return ((p3 * dx + p2) * dx + p1) * dx + p0
 
+    def derivatives(self, x, y):
+        """(f, df/dx, df/dy, d2f/dy2) at (x, y): the same piece and Horner scheme as __call__."""
+        i = bisect_right(self.ux, x) - 1
+        i = 0 if i < 0 else (self.nx if i > self.nx else i)
+        j = bisect_right(self.uy, y) - 1
+        j = 0 if j < 0 else (self.ny if j > self.ny else j)
+        dx = x - self.ux[i]
+        dy = y - self.uy[j]
+        c = self.C[i][j]
+        p0 = ((c[3] * dy + c[2]) * dy + c[1]) * dy + c[0]
+        p1 = ((c[7] * dy + c[6]) * dy + c[5]) * dy + c[4]
+        p2 = ((c[11] * dy + c[10]) * dy + c[9]) * dy + c[8]
+        p3 = ((c[15] * dy + c[14]) * dy + c[13]) * dy + c[12]
+        q0 = (3.0 * c[3] * dy + 2.0 * c[2]) * dy + c[1]
+        q1 = (3.0 * c[7] * dy + 2.0 * c[6]) * dy + c[5]
+        q2 = (3.0 * c[11] * dy + 2.0 * c[10]) * dy + c[9]
+        q3 = (3.0 * c[15] * dy + 2.0 * c[14]) * dy + c[13]
+        r0 = 3.0 * 2.0 * c[3] * dy + 2.0 * c[2]
+        r1 = 3.0 * 2.0 * c[7] * dy + 2.0 * c[6]
+        r2 = 3.0 * 2.0 * c[11] * dy + 2.0 * c[10]
+        r3 = 3.0 * 2.0 * c[15] * dy + 2.0 * c[14]
+        return (((p3 * dx + p2) * dx + p1) * dx + p0, (3.0 * p3 * dx + 2.0 * p2) * dx + p1,
+                ((q3 * dx + q2) * dx + q1) * dx + q0, ((r3 * dx + r2) * dx + r1) * dx + r0)
+
 
 # -- accuracy against the exact solver ---------------------------------------------------------
 EDGE_FRACTION = 0.01  # the edge points lie within this fraction of an edge of the domain
@@ -362,22 +461,31 @@ def _draw(rng, n, n_edge, aspect_ratios, e_max):
 
 
 def _point_errors(args):
-    """Errors at one point: (F, dF/dx1, dF/dphi), dimensionless, relative to the bound's scales."""
+    """Errors at one point: (F, dF/dx1, dF/dphi, C, dC/dx1, dC/dphi), dimensionless, relative to the bounds'
+    scales (:func:`accuracy`)."""
     table, a, e, s = args
     p = TABLE3.with_(L=a * TABLE3.R)
     sur = SurrogateSpring(p, table)
     phi = p.voltage_scale * math.sqrt(e)
     lo, hi = sur.bounds(phi)
     x1 = (lo + s * (hi - lo)) * p.L
+    solver = ShapeSolver(p)
     try:
-        ex = ShapeSolver(p).solve_displacement(x1, phi, warm=False)
+        ex = solver.solve_displacement(x1, phi, warm=False)
     except DomainError:
         return None
     F, dx, dp = sur.force_and_gradient(x1, phi)
-    fs, L, vs = p.force_scale, p.L, p.voltage_scale
+    fs, L, vs, k = p.force_scale, p.L, p.voltage_scale, sur._k_c
     t_ex, dl_ex, dp_ex = ex.F / fs, ex.dF_dx1 * L / fs, ex.dF_dphi * vs / fs
+    # the capacitance of the same cold shape (both calls start from it: no other solve)
+    c_ex = cap.exact(p, x1, phi, solver) / k
+    _, cl_ex, cp_ex = cap.exact_and_gradient(p, x1, phi, solver)
+    cl_ex, cp_ex = cl_ex * L / k, cp_ex * vs / k
+    C, cx, cp = sur.capacitance(x1, phi)
     return (a, e, s, abs(F / fs - t_ex) / max(abs(t_ex), T_FLOOR),
-            abs(dx * L / fs - dl_ex) / max(abs(dl_ex), 1.0), abs(dp * vs / fs - dp_ex) / max(abs(dp_ex), 1.0))
+            abs(dx * L / fs - dl_ex) / max(abs(dl_ex), 1.0), abs(dp * vs / fs - dp_ex) / max(abs(dp_ex), 1.0),
+            abs(C / k - c_ex) / abs(c_ex), abs(cx * L / k - cl_ex) / max(abs(cl_ex), 1.0),
+            abs(cp * vs / k - cp_ex) / max(abs(cp_ex), 1.0))
 
 
 def accuracy(table, n=2000, n_edge=200, seed=0, aspect_ratios=None, processes=2):
@@ -387,7 +495,10 @@ def accuracy(table, n=2000, n_edge=200, seed=0, aspect_ratios=None, processes=2)
     within 1 % of one of its six edges; with ``aspect_ratios`` the points
     cycle through those L/R instead. Errors are dimensionless: the force
     relative to max(|t|, T_FLOOR) (T_FLOOR: 2.1 gf for Table 3), the stiffness
-    dt/dlambda and the voltage gain dt/dPhi* relative to max(|exact|, 1).
+    dt/dlambda and the voltage gain dt/dPhi* relative to max(|exact|, 1); the capacitance c = C H/(2 pi eps
+    R L) (``capacitance``, against :func:`tubular_dea.capacitance.exact`) relative to |c| (about 1 or more),
+    dc/dlambda and dc/dPhi* (``capacitance_stretch``, ``capacitance_voltage``, against
+    :func:`~tubular_dea.capacitance.exact_and_gradient`) relative to max(|exact|, 1).
     Returns a dict of the largest of each and where it occurred.
     """
     rng = np.random.default_rng(seed)
@@ -400,7 +511,8 @@ def accuracy(table, n=2000, n_edge=200, seed=0, aspect_ratios=None, processes=2)
     else:
         rows = [r for r in map(_point_errors, jobs) if r is not None]
     out = {"points": len(rows)}
-    for k, name in ((3, "force"), (4, "stiffness"), (5, "voltage_gain")):
+    for k, name in enumerate(("force", "stiffness", "voltage_gain", "capacitance", "capacitance_stretch",
+                              "capacitance_voltage"), start=3):
         worst = max(rows, key=lambda r: r[k])
         out[name] = worst[k]
         out[name + "_at"] = dict(aspect_ratio=worst[0], e=worst[1], s=worst[2])

@@ -36,6 +36,12 @@ on the aspect ratios' nodes times :data:`K_NODES` Lobatto points of x = sqrt(lam
 (boundary layers of width R sqrt(lambda - 1) at the disks), while it is analytic in sqrt(lambda - 1), so
 its Chebyshev interpolant there converges geometrically. The node x = 0 is k(1) = 3/4 (the limit, no
 solve: t and lambda - lambda^-3 both vanish there); the others are exact solves at e = 0.
+
+Beside t, at the same nodes and from the same solves, the dimensionless capacitance of the deformed wall
+c = C H/(2 pi eps R L) = (1/(R^2 L)) integral_0^L r^2 lambda1^2 dX (:mod:`tubular_dea.capacitance`; the shape
+of eqs 21-24), by the solver's Clenshaw-Curtis weights on the half tube (:func:`capacitance_of_state`), and
+its slope dc/dlambda at the lower end, from the lower end's solve's own sensitivities (as dt/dlambda there).
+c is a function of (lambda, e, a) alone, like t (the uniform cylinder: c = lambda^2).
 """
 from __future__ import annotations
 
@@ -45,6 +51,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .chebyshev import grid
 from .closed_form import SHAPE_FACTOR_AT_REST, uniaxial_pull_in_e
 from .errors import ConvergenceError, ShapeFamilyEndError, SlackMembraneError
 from .params import TABLE3
@@ -70,10 +77,10 @@ K_U_MAX = math.sqrt(K_LAM_MAX - 1.0)
 #: the boundary layers at the disks are about R sqrt(lambda - 1) wide there, hence the larger degree.
 K_SOLVE_RTOL = 1e-12
 K_N_MAX = 1000
-#: Version of the saved table's layout: 2 added the shape factor ``k``. A file of another version is
-#: refused by :meth:`SurrogateTable.load` (build_fmu.py caches tables by a hash of these sources, so a
-#: stale one is never picked up by name either).
-TABLE_FORMAT = 2
+#: Version of the saved table's layout: 2 added the shape factor ``k``, 3 the capacitance ``c`` and ``dc_lo``.
+#: A file of another version is refused by :meth:`SurrogateTable.load` (build_fmu.py caches tables by a hash
+#: of these sources, so a stale one is never picked up by name either).
+TABLE_FORMAT = 3
 
 
 def lobatto(n):
@@ -118,7 +125,7 @@ def e_max():
 class SurrogateTable:
     """t, lambda_lo, lambda_hi, dt/dlambda at lambda_lo on the nodes, per patch (index 0 low, 1 high);
     the 0-V shape factor k on the aspect ratios' nodes times the K_NODES Lobatto points of
-    x = sqrt(lambda - 1)/K_U_MAX."""
+    x = sqrt(lambda - 1)/K_U_MAX; the capacitance c on t's nodes and dc/dlambda at lambda_lo."""
 
     a: np.ndarray  # (K,) aspect ratios at the Lobatto points of log a
     e_star: np.ndarray  # (K,) the kink: the limit point at stretch 2
@@ -128,6 +135,8 @@ class SurrogateTable:
     dt_lo: np.ndarray  # (2, K, J)
     t: np.ndarray  # (2, K, J, I)
     k: np.ndarray  # (K, N): k(lambda = 1 + (K_U_MAX x_n)^2) at each aspect ratio, x_n the Lobatto points
+    c: np.ndarray  # (2, K, J, I): c = C H/(2 pi eps R L) at t's nodes
+    dc_lo: np.ndarray  # (2, K, J): dc/dlambda at lambda_lo
 
     @property
     def shape(self):
@@ -138,7 +147,7 @@ class SurrogateTable:
 
     def save(self, path):
         np.savez(path, format=TABLE_FORMAT, a=self.a, e_star=self.e_star, e_max=self.e_max, lam_lo=self.lam_lo,
-                 lam_hi=self.lam_hi, dt_lo=self.dt_lo, t=self.t, k=self.k)
+                 lam_hi=self.lam_hi, dt_lo=self.dt_lo, t=self.t, k=self.k, c=self.c, dc_lo=self.dc_lo)
 
     @classmethod
     def load(cls, path):
@@ -147,10 +156,10 @@ class SurrogateTable:
             found = int(d["format"]) if "format" in d.files else 1
             if found != TABLE_FORMAT:
                 raise ValueError(f"{getattr(path, 'name', path)}: surrogate table of layout {found}, this "
-                                 f"tubular_dea reads layout {TABLE_FORMAT} (with the shape factor k): rebuild "
+                                 f"tubular_dea reads layout {TABLE_FORMAT} (with the capacitance c): rebuild "
                                  "it (tubular_dea_build.fmus.surrogate_table(), or python build_fmu.py)")
             return cls(d["a"], d["e_star"], float(d["e_max"]), d["lam_lo"], d["lam_hi"], d["dt_lo"], d["t"],
-                       d["k"])
+                       d["k"], d["c"], d["dc_lo"])
 
     def covers(self, aspect_ratio: float) -> bool:
         return A_RANGE[0] <= aspect_ratio <= A_RANGE[1]
@@ -162,6 +171,11 @@ class SurrogateTable:
         patches = [tuple(np.tensordot(w, arr[p], axes=1) for arr in (self.lam_lo, self.lam_hi, self.dt_lo, self.t))
                    for p in range(2)]
         return e_star, patches
+
+    def c_at_aspect_ratio(self, aspect_ratio: float):
+        """The capacitance interpolated to one aspect ratio, as the force: [per patch: (dc_lo, c)]."""
+        w = interpolation_matrix(len(self.a), a_coordinate(aspect_ratio))[0]
+        return [tuple(np.tensordot(w, arr[p], axes=1) for arr in (self.dc_lo, self.c)) for p in range(2)]
 
     def k_at_aspect_ratio(self, aspect_ratio: float) -> np.ndarray:
         """The shape factor's nodes (K_NODES values over x) interpolated to one aspect ratio, as the force."""
@@ -203,6 +217,23 @@ def shape_factor_nodes(solver: ShapeSolver, n: int, u_max: float) -> np.ndarray:
     k[0] = SHAPE_FACTOR_AT_REST
     k[:0:-1] = shape_factor_at(solver, lam[:0:-1])
     return k
+
+
+def capacitance_of_state(st, half: float):
+    """(c, dc/dlambda) of a converged half-tube state (dimensionless, lambda = zeta/half).
+
+    c = (1/(R^2 L)) integral_0^L r^2 lambda1^2 dX = (1/half) sum_j w_j rho_j^2 lambda1_j^2 (the Clenshaw-Curtis
+    weights w on xi = X/R in [0, half], the tube symmetric about its middle; eqs 21-24's shape); dc/dlambda
+    from the state's sensitivities d(rho, lambda1)/dzeta (exact at a solve with sensitivities).
+    """
+    n = st.n
+    w = grid(n, half)[2]
+    rho, lam = st.rho, st.lam
+    c = float((w * rho * rho * lam * lam).sum()) / half
+    if st.dy is None:
+        return c, float("nan")
+    d_rho, d_lam = st.dy[: n + 1, 0], st.dy[2 * (n + 1): 3 * (n + 1), 0]
+    return c, 2.0 * float((w * rho * lam * (lam * d_rho + rho * d_lam)).sum())
 
 
 BUILD_RTOL = 1e-8  # the nodes: four orders below the accuracy claim; long tubes near slack at high e need it
@@ -315,7 +346,7 @@ class _Continuation:
         self.lows = []  # (e, zeta) of the lower end so far, for the predictor
 
     def row(self, e, lam_hi, s_nodes):
-        """(lam_lo, dt_lo, t at the s nodes) for one voltage."""
+        """(lam_lo, dt_lo, t at the s nodes, dc_lo, c at the s nodes) for one voltage."""
         p = self.p
         fs, phi, half = p.force_scale, _phi(self.rows, e), self.rows.half
         try:
@@ -328,39 +359,42 @@ class _Continuation:
         lam_lo = lo.zeta / half
         # Each row from its top (well conditioned) down to the near-singular lower end,
         # the top warm-started from the last row's.
-        t = np.empty(len(s_nodes))
+        t, c = np.empty(len(s_nodes)), np.empty(len(s_nodes))
         self.rows.set_warm_start(self.top)
         for i in range(len(s_nodes) - 1, -1, -1):
-            t[i] = _solve(self.rows, (lam_lo + s_nodes[i] * (lam_hi - lam_lo)) * half, e).t
+            st = _solve(self.rows, (lam_lo + s_nodes[i] * (lam_hi - lam_lo)) * half, e)
+            t[i], c[i] = st.t, capacitance_of_state(st, half)[0]
             if i == len(s_nodes) - 1:
                 self.top = self.rows.warm_start()
-        return lam_lo, lo.dt_dzeta * half, t
+        return lam_lo, lo.dt_dzeta * half, t, capacitance_of_state(lo, half)[1], c
 
 
 def _column(args):
-    """Every node of one aspect ratio: (e_star, lam_lo, lam_hi, dt_lo, t) as arrays over both patches, and the
-    shape factor's K_NODES values k."""
+    """Every node of one aspect ratio: (e_star, lam_lo, lam_hi, dt_lo, t) as arrays over both patches, the
+    shape factor's K_NODES values k, then (c, dc_lo) over both patches."""
     a, n_e, n_s, top = args
     c = _Continuation(a)
     eta, s_nodes = lobatto(n_e), s_of_sigma(lobatto(n_s))
     e_star, z_fold = _kink(c.fold)
     lam_lo, lam_hi, dt_lo = (np.empty((2, n_e)) for _ in range(3))
-    t = np.empty((2, n_e, n_s))
+    t, cap = np.empty((2, n_e, n_s)), np.empty((2, n_e, n_s))
+    dc_lo = np.empty((2, n_e))
     lam_hi[:, :] = STRETCH_CAP
     for j in range(n_e - 1, -1, -1):  # low patch, from the kink down (stretch 2 is its upper end)
-        lam_lo[0, j], dt_lo[0, j], t[0, j] = c.row(eta[j] * e_star, STRETCH_CAP, s_nodes)
+        lam_lo[0, j], dt_lo[0, j], t[0, j], dc_lo[0, j], cap[0, j] = c.row(eta[j] * e_star, STRETCH_CAP, s_nodes)
         if j == n_e - 1:
             c.kink_top = c.top
-    lam_lo[1, 0], dt_lo[1, 0], t[1, 0] = lam_lo[0, -1], dt_lo[0, -1], t[0, -1]  # the kink row is shared
+    for arr in (lam_lo, dt_lo, t, dc_lo, cap):  # the kink row is shared
+        arr[1, 0] = arr[0, -1]
     c.lows, c.top = c.lows[:1], c.kink_top
     folds = [(e_star, z_fold)]
     for j in range(1, n_e):  # high patch, from the kink up: the limit point continued
         e = e_star + eta[j] * (top - e_star)
         folds.append((e, _fold(c.fold, e, _extrapolate(folds, e))))
         lam_hi[1, j] = folds[-1][1] / c.fold.half
-        lam_lo[1, j], dt_lo[1, j], t[1, j] = c.row(e, lam_hi[1, j], s_nodes)
+        lam_lo[1, j], dt_lo[1, j], t[1, j], dc_lo[1, j], cap[1, j] = c.row(e, lam_hi[1, j], s_nodes)
     k = shape_factor_nodes(shape_factor_solver(c.p), K_NODES, K_U_MAX)
-    return e_star, lam_lo, lam_hi, dt_lo, t, k
+    return e_star, lam_lo, lam_hi, dt_lo, t, k, cap, dc_lo
 
 
 def build_table(n_a=NODES["n_a"], n_e=NODES["n_e"], n_s=NODES["n_s"], processes=2, progress=None):
@@ -388,4 +422,5 @@ def build_table(n_a=NODES["n_a"], n_e=NODES["n_e"], n_s=NODES["n_s"], processes=
     e_star = np.array([r[0] for r in results])
     stack = [np.stack([r[i] for r in results], axis=1) for i in range(1, 5)]  # (2, K, ...)
     k = np.stack([r[5] for r in results])  # (K, K_NODES)
-    return SurrogateTable(a_nodes, e_star, top, *stack, k)
+    cap, dc_lo = (np.stack([r[i] for r in results], axis=1) for i in (6, 7))  # (2, K, ...)
+    return SurrogateTable(a_nodes, e_star, top, *stack, k, cap, dc_lo)

@@ -121,7 +121,9 @@ def surrogate_table() -> Path:
         n_solved = table.t.size + table.k[:, 1:].size  # k's first node is the limit 3/4, not a solve
         print(f"surrogate table: {n_solved} exact solutions in {seconds:.0f} s; largest error "
               f"against the exact solver over {acc['points']} random points: force {acc['force']:.2e} of "
-              f"max(|F|, T_FLOOR), dF/dx1 {acc['stiffness']:.2e}, dF/dphi {acc['voltage_gain']:.2e}; "
+              f"max(|F|, T_FLOOR), dF/dx1 {acc['stiffness']:.2e}, dF/dphi {acc['voltage_gain']:.2e}; capacitance "
+              f"{acc['capacitance']:.2e} (relative), dC/dx1 {acc['capacitance_stretch']:.2e}, dC/dphi "
+              f"{acc['capacitance_voltage']:.2e}; "
               f"0-V shape factor k_s over {acc_k['points']}: {acc_k['k']:.2e} (relative)")
     return path
 

@@ -195,7 +195,10 @@ def table_header(path) -> str:
         _c_array("DEA_RHO_C", V.rho_quadrature()[1]), "",
         array("DEA_TABLE_E_STAR", table.e_star), array("DEA_TABLE_LAM_LO", table.lam_lo),
         array("DEA_TABLE_LAM_HI", table.lam_hi), array("DEA_TABLE_DT_LO", table.dt_lo), array("DEA_TABLE_T", table.t),
-        array("DEA_TABLE_K", table.k), "", "#endif", ""])
+        array("DEA_TABLE_K", table.k), "",
+        "/* the capacitance c on t's nodes, its slope at the lower end (tubular_dea.surrogate.C_END_Q: see there) */",
+        f"#define DEA_C_END_Q {S.C_END_Q!r}", array("DEA_TABLE_C", table.c), array("DEA_TABLE_DC_LO", table.dc_lo),
+        "", "#endif", ""])
 
 
 def _root(version: str, token_attr: str, token: str) -> Element:

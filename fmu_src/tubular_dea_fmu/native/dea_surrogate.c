@@ -21,8 +21,8 @@ typedef struct {  /* bicubic pieces: C[((i * ny) + j) * 16 + 4 a + d] multiplies
 
 typedef struct {
     double e0, inv_de;
-    Cubic lo, hi, dt_lo;
-    Bicubic t;
+    Cubic lo, hi, dt_lo, dc_lo;
+    Bicubic t, c;  /* the force t and the capacitance c, both in (eta, sigma) */
 } Patch;
 
 struct DeaSurrogate {
@@ -112,6 +112,14 @@ static double cubic_eval(const Cubic *q, double v) {
     return ((c[0] * d + c[1]) * d + c[2]) * d + c[3];
 }
 
+static double cubic_slope(const Cubic *q, double v, double *slope) {  /* value, and its slope in *slope */
+    int i = interval(q->x, q->n, v);
+    double d = v - q->x[i];
+    const double *c = q->c + 4 * i;
+    *slope = (3.0 * c[0] * d + 2.0 * c[1]) * d + c[2];
+    return ((c[0] * d + c[1]) * d + c[2]) * d + c[3];
+}
+
 /* The tensor-product not-a-knot spline of z (nx x ny on the grid u x u) as bicubic pieces:
  * splines along y for each row, then along x for each of their coefficients. */
 static int bicubic_new(Bicubic *b, int n, const double *u, const double *z) {
@@ -147,9 +155,26 @@ static double bicubic_eval(const Bicubic *b, double x, double y) {
     return ((p3 * dx + p2) * dx + p1) * dx + p0;
 }
 
+/* f, df/dx, df/dy, d2f/dy2 of the bicubic pieces (surrogate._PlainBicubic.derivatives, the same operations). */
+static void bicubic_derivatives(const Bicubic *b, double x, double y, double f[4]) {
+    int i = interval(b->ux, b->nx + 1, x), j = interval(b->uy, b->ny + 1, y);
+    double dx = x - b->ux[i], dy = y - b->uy[j], p[4], q[4], r[4];
+    const double *c = b->C + ((size_t)i * b->ny + j) * 16;
+    for (int a = 0; a < 4; a++, c += 4) {
+        p[a] = ((c[3] * dy + c[2]) * dy + c[1]) * dy + c[0];
+        q[a] = (3.0 * c[3] * dy + 2.0 * c[2]) * dy + c[1];
+        r[a] = 3.0 * 2.0 * c[3] * dy + 2.0 * c[2];
+    }
+    f[0] = ((p[3] * dx + p[2]) * dx + p[1]) * dx + p[0];
+    f[1] = (3.0 * p[3] * dx + 2.0 * p[2]) * dx + p[1];
+    f[2] = ((q[3] * dx + q[2]) * dx + q[1]) * dx + q[0];
+    f[3] = ((r[3] * dx + r[2]) * dx + r[1]) * dx + r[0];
+}
+
 static void patch_free(Patch *p) {
     free(p->lo.x); free(p->lo.c); free(p->hi.x); free(p->hi.c); free(p->dt_lo.x); free(p->dt_lo.c);
-    free(p->t.ux); free(p->t.uy); free(p->t.C);
+    free(p->dc_lo.x); free(p->dc_lo.c);
+    free(p->t.ux); free(p->t.uy); free(p->t.C); free(p->c.ux); free(p->c.uy); free(p->c.C);
 }
 
 void dea_surrogate_free(DeaSurrogate *s) {
@@ -161,15 +186,38 @@ void dea_surrogate_free(DeaSurrogate *s) {
     free(s);
 }
 
+/* A patch's surface t (J x I nodes) resampled on the NF x NF Lobatto grid uf: along sigma, then along eta. */
+static void resample(const double *t, const double *uf, double *tmp, double *fine) {
+    enum { J = DEA_TABLE_NE, I = DEA_TABLE_NS, NF = DEA_RESAMPLE_FORCE };
+    double w[J > I ? J : I];
+    for (int q = 0; q < NF; q++) {  /* along sigma */
+        weights(I, uf[q], w);
+        for (int j = 0; j < J; j++) {
+            double sum = 0.0;
+            for (int i = 0; i < I; i++) sum += t[j * I + i] * w[i];
+            tmp[j * NF + q] = sum;
+        }
+    }
+    for (int pidx = 0; pidx < NF; pidx++) {  /* along eta */
+        weights(J, uf[pidx], w);
+        for (int q = 0; q < NF; q++) {
+            double sum = 0.0;
+            for (int j = 0; j < J; j++) sum += w[j] * tmp[j * NF + q];
+            fine[pidx * NF + q] = sum;
+        }
+    }
+}
+
 /* One patch at the weights wa over the table's aspect ratios (surrogate._Patch). */
 static int patch_new(Patch *p, int k, const double *wa, double e0, double e1) {
     enum { J = DEA_TABLE_NE, I = DEA_TABLE_NS, K = DEA_TABLE_NA, NE = DEA_RESAMPLE_ENDS, NF = DEA_RESAMPLE_FORCE };
     double ue[NE], uf[NF];
-    double lo[J] = {0}, hi[J] = {0}, dt[J] = {0}, t[J * I] = {0}, w[J > I ? J : I];
+    double lo[J] = {0}, hi[J] = {0}, dt[J] = {0}, dc[J] = {0}, t[J * I] = {0}, c[J * I] = {0}, w[J];
     double *fine_lo = malloc(NE * sizeof(double)), *fine_hi = malloc(NE * sizeof(double)),
-           *fine_dt = malloc(NE * sizeof(double)), *tmp = malloc(J * NF * sizeof(double)),
-           *fine_t = malloc(NF * NF * sizeof(double));
-    int bad = !fine_lo || !fine_hi || !fine_dt || !tmp || !fine_t;
+           *fine_dt = malloc(NE * sizeof(double)), *fine_dc = malloc(NE * sizeof(double)),
+           *tmp = malloc(J * NF * sizeof(double)), *fine_t = malloc(NF * NF * sizeof(double)),
+           *fine_c = malloc(NF * NF * sizeof(double));
+    int bad = !fine_lo || !fine_hi || !fine_dt || !fine_dc || !tmp || !fine_t || !fine_c;
     p->e0 = e0;
     p->inv_de = 1.0 / (e1 - e0);
     lobatto(NE, ue);
@@ -180,33 +228,26 @@ static int patch_new(Patch *p, int k, const double *wa, double e0, double e1) {
             lo[j] += wa[a] * DEA_TABLE_LAM_LO[o];
             hi[j] += wa[a] * DEA_TABLE_LAM_HI[o];
             dt[j] += wa[a] * DEA_TABLE_DT_LO[o];
-            for (int i = 0; i < I; i++) t[j * I + i] += wa[a] * DEA_TABLE_T[o * I + i];
+            dc[j] += wa[a] * DEA_TABLE_DC_LO[o];
+            for (int i = 0; i < I; i++) {
+                t[j * I + i] += wa[a] * DEA_TABLE_T[o * I + i];
+                c[j * I + i] += wa[a] * DEA_TABLE_C[o * I + i];
+            }
         }
     for (int q = 0; q < NE && !bad; q++) {
         weights(J, ue[q], w);
-        double sl = 0.0, sh = 0.0, sd = 0.0;
-        for (int j = 0; j < J; j++) { sl += w[j] * lo[j]; sh += w[j] * hi[j]; sd += w[j] * dt[j]; }
-        fine_lo[q] = sl; fine_hi[q] = sh; fine_dt[q] = sd;
+        double sl = 0.0, sh = 0.0, sd = 0.0, sc = 0.0;
+        for (int j = 0; j < J; j++) { sl += w[j] * lo[j]; sh += w[j] * hi[j]; sd += w[j] * dt[j]; sc += w[j] * dc[j]; }
+        fine_lo[q] = sl; fine_hi[q] = sh; fine_dt[q] = sd; fine_dc[q] = sc;
     }
-    for (int q = 0; q < NF && !bad; q++) {  /* along sigma */
-        weights(I, uf[q], w);
-        for (int j = 0; j < J; j++) {
-            double sum = 0.0;
-            for (int i = 0; i < I; i++) sum += t[j * I + i] * w[i];
-            tmp[j * NF + q] = sum;
-        }
-    }
-    for (int pidx = 0; pidx < NF && !bad; pidx++) {  /* along eta */
-        weights(J, uf[pidx], w);
-        for (int q = 0; q < NF; q++) {
-            double sum = 0.0;
-            for (int j = 0; j < J; j++) sum += w[j] * tmp[j * NF + q];
-            fine_t[pidx * NF + q] = sum;
-        }
+    if (!bad) {
+        resample(t, uf, tmp, fine_t);
+        resample(c, uf, tmp, fine_c);
     }
     bad = bad || cubic_new(&p->lo, NE, ue, fine_lo) || cubic_new(&p->hi, NE, ue, fine_hi) ||
-          cubic_new(&p->dt_lo, NE, ue, fine_dt) || bicubic_new(&p->t, NF, uf, fine_t);
-    free(fine_lo); free(fine_hi); free(fine_dt); free(tmp); free(fine_t);
+          cubic_new(&p->dt_lo, NE, ue, fine_dt) || cubic_new(&p->dc_lo, NE, ue, fine_dc) ||
+          bicubic_new(&p->t, NF, uf, fine_t) || bicubic_new(&p->c, NF, uf, fine_c);
+    free(fine_lo); free(fine_hi); free(fine_dt); free(fine_dc); free(tmp); free(fine_t); free(fine_c);
     return bad;
 }
 
@@ -288,6 +329,33 @@ int dea_surrogate_t(const DeaSurrogate *s, double lam, double e, double *t) {
     if (lam > hi * DEA_UPPER_SLACK) return 1;
     double sv = (lam - lo) / (hi - lo);
     *t = bicubic_eval(&P->t, eta, sv < 1.0 ? acos(1.0 - 2.0 * sv) / PI : 1.0);
+    return 0;
+}
+
+int dea_surrogate_c(const DeaSurrogate *s, double lam, double e, double c[3]) {
+    if (e > s->e_max) return 1;
+    const Patch *P = &s->patch[e <= s->e_star ? 0 : 1];
+    const double inv_pi = 1.0 / PI;  /* as surrogate.INV_PI: the same roundings as the Python surrogate's */
+    double eta = (e - P->e0) * P->inv_de, lo_eta, lo = cubic_slope(&P->lo, eta, &lo_eta), f[4];
+    if (lam < lo) {  /* below the lower end: linear in lam from its value and exact slope there */
+        double g_eta, g = cubic_slope(&P->dc_lo, eta, &g_eta);
+        bicubic_derivatives(&P->c, eta, 0.0, f);
+        c[0] = f[0] + g * (lam - lo);
+        c[1] = g;
+        c[2] = (f[1] + g_eta * (lam - lo) - g * lo_eta) * P->inv_de;
+        return 0;
+    }
+    double hi_eta, hi = cubic_slope(&P->hi, eta, &hi_eta);
+    if (lam > hi * DEA_UPPER_SLACK) return 1;
+    double w = hi - lo, sv = (lam - lo) / w;
+    if (sv >= 1.0) sv = 1.0;
+    bicubic_derivatives(&P->c, eta, acos(1.0 - 2.0 * sv) * inv_pi, f);
+    /* dc/ds = c_sigma dsigma/ds; near the ends (where that ratio is 0/0) the limit +-2 c_sigma_sigma / pi^2 */
+    double q = sv * (1.0 - sv);
+    double c_s = q > DEA_C_END_Q ? f[2] * inv_pi / sqrt(q) : 2.0 * inv_pi * inv_pi * (sv < 0.5 ? f[3] : -f[3]);
+    c[0] = f[0];
+    c[1] = c_s / w;
+    c[2] = (f[1] - c_s * (lo_eta * (1.0 - sv) + hi_eta * sv) / w) * P->inv_de;
     return 0;
 }
 

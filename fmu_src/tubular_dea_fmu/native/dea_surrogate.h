@@ -21,6 +21,13 @@ double dea_surrogate_e_max(const DeaSurrogate *s);
  * Returns 0 inside the table (or in the near-slack band below it, where the force is continued
  * linearly to zero) and 1 above its upper end or past e_max, where only the exact solver has an answer. */
 int dea_surrogate_t(const DeaSurrogate *s, double lam, double e, double *t);
+/* Dimensionless capacitance c = C H / (2 pi eps R L) of the deformed wall (eqs 21-24's shape) and its
+ * derivatives: c[0] = c, c[1] = dc/dlam, c[2] = dc/de at stretch lam and e = Phi*^2; the Python surrogate's
+ * SurrogateSpring.capacitance to rounding (the same piecewise polynomials and their derivatives). Returns 0
+ * inside the table and below its lower end (c continued linearly in lam from its value and exact slope there),
+ * 1 above its upper end or past e_max (c not written), where only the exact solver has an answer.
+ * C = K c, dC/dx1 = K c[1] / L, dC/dphi = K c[2] 2 eps phi / (mu H^2), K = 2 pi eps R L / H. */
+int dea_surrogate_c(const DeaSurrogate *s, double lam, double e, double c[3]);
 /* The table's ends at e, for the force-controlled solve: returns 1 past e_max. */
 int dea_surrogate_bounds(const DeaSurrogate *s, double e, double *lo, double *hi);
 /* The 0-V shape factor k_s(lam) = t(lam, 0) / (lam - lam^-3) that scales the viscoelastic branches' force
