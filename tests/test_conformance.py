@@ -55,6 +55,15 @@ CASES = {
     "surrogate_visco_table1": ({"shape_model": "surrogate", **T1, "visco_G2": 9e3, "visco_tau2": 0.7}, 0.0),
     "cylinder_visco_free_start": ({"shape_model": "cylinder", "mu": 20e3, "visco_G1": 31e3, "visco_tau1": 0.3,
                                    "init_equilibrium": False, "x1_0": 0.08}, 0.0),
+    # the charge circuit (issue 28): phi integrated with the mechanics, resistances unlike the defaults
+    "cylinder_charge": ({"shape_model": "cylinder", "electrical_model": "charge", "R_series": 2.0e8}, 1000.0),
+    "uniaxial_charge_leak": ({"shape_model": "uniaxial", "electrical_model": "charge", "R_series": 3.0e8,
+                              "R_leak": 2.5e9}, 1500.0),
+    "surrogate_charge": ({"shape_model": "surrogate", "electrical_model": "charge"}, 2000.0),
+    "surrogate_charge_visco": ({"shape_model": "surrogate", "electrical_model": "charge", "R_series": 1.5e8,
+                                "R_leak": 4.0e9, "mu": 55e3, "visco_G1": 33e3, "visco_tau1": 0.2}, 500.0),
+    "surrogate_charge_free_start": ({"shape_model": "surrogate", "electrical_model": "charge",
+                                     "init_equilibrium": False, "x1_0": 0.083, "v_0": -0.01, "phi_0": 800.0}, 0.0),
 }
 #: name -> parameters both implementations refuse at initialization (with a message)
 REFUSALS = {
@@ -69,9 +78,21 @@ REFUSALS = {
     "inf_visco_G": {"visco_G3": float("inf")}, "zero_visco_tau": {"visco_G1": 1e4, "visco_tau1": 0.0},
     "negative_visco_tau": {"visco_tau2": -1.0}, "inf_visco_tau": {"visco_tau3": float("inf")},
     "denormal_visco_tau": {"visco_G1": 1e4, "visco_tau1": 5e-324},  # > 0, but 1/tau is not finite
+    "zero_R_series": {"R_series": 0.0}, "negative_R_series": {"R_series": -1e8},
+    "nan_R_series": {"R_series": float("nan")}, "inf_R_series": {"R_series": float("inf")},
+    "zero_R_leak": {"R_leak": 0.0}, "negative_R_leak": {"R_leak": -1e9}, "nan_R_leak": {"R_leak": float("nan")},
+    "minus_inf_R_leak": {"R_leak": -float("inf")},
 }
 KINDS = {v.name: v.kind for v in VARIABLES}
 TOL = 1e-12
+
+
+def _tol(params):
+    """The comparison's precision for a case. The charge circuit's rate on the surrogate divides by the
+    table's dC/dphi and multiplies its dC/dx1: slopes of an interpolant whose nodes at the tube's L/R Python
+    makes through BLAS and C in loops (last bits apart), so its phi and derivatives agree to 5e-12, not to
+    rounding; 1e-10 holds that on any BLAS kernel. Every other case: TOL."""
+    return 1e-10 if params.get("electrical_model") == "charge" and params["shape_model"] == "surrogate" else TOL
 
 
 @pytest.fixture(scope="module")
@@ -140,10 +161,12 @@ def test_outputs_and_steps_agree(case, native, resources):
     assert err is None
     c = Native(native, params, u)
     try:
-        names = ["x1", "v", "phi", "F_el", "F_visc", "stretch", *STATES[3:], *(f"der_{n}" for n in STATES)]
+        names = ["x1", "v", "phi", "F_el", "F_visc", "stretch", "C_mem", "Q_mem", "I_amp", *STATES[3:],
+                 *(f"der_{n}" for n in STATES)]
         if params["shape_model"] in ("cylinder", "uniaxial"):  # the native FMU has r_min for these
             names.append("r_min")
-        np.testing.assert_allclose(c.get(*names), _py_outputs(py, names), rtol=TOL, atol=TOL)
+        tol = _tol(params)
+        np.testing.assert_allclose(c.get(*names), _py_outputs(py, names), rtol=tol, atol=TOL)
         xs = []
         for k in range(1000):
             uk, F = _drive(k)
@@ -151,12 +174,13 @@ def test_outputs_and_steps_agree(case, native, resources):
             py.u, py.F_ext = uk, F
             c.f.doStep(k * 1e-3, 1e-3)
             py.step(k * 1e-3, 1e-3)
-            xs.append((c.get("x1", "v", "phi", *STATES[3:]), (py.x1, py.v, py.phi_out, *(getattr(py, n) for n in STATES[3:]))))
+            xs.append((c.get("x1", "v", "phi", *STATES[3:], "C_mem"),
+                       (py.x1, py.v, py.phi_out, *(getattr(py, n) for n in STATES[3:]), py.C_mem)))
         xs = np.array(xs)
         assert np.ptp(xs[:, 1, 0]) > 1e-3  # the large sine moves the disk by millimetres
-        assert np.max(np.abs(xs[:, 0, 0] - xs[:, 1, 0])) <= TOL
-        np.testing.assert_allclose(xs[:, 0, 2], xs[:, 1, 2], rtol=TOL)
-        np.testing.assert_allclose(xs[:, 0, 3:], xs[:, 1, 3:], rtol=TOL)  # the branches' states
+        assert np.max(np.abs(xs[:, 0, 0] - xs[:, 1, 0])) <= max(TOL, tol * params.get("L", Parameters().L))
+        np.testing.assert_allclose(xs[:, 0, 2], xs[:, 1, 2], rtol=tol)
+        np.testing.assert_allclose(xs[:, 0, 3:], xs[:, 1, 3:], rtol=tol)  # the branches' states and C_mem
     finally:
         c.close()
 
@@ -176,7 +200,7 @@ def test_model_exchange_and_directional_derivatives_agree(case, native, resource
         assert py.set_states(x) is None
         der = (ctypes.c_double * nx)()
         c.f.getDerivatives(der, nx)
-        np.testing.assert_allclose(list(der), py.derivatives(), rtol=TOL, atol=TOL)
+        np.testing.assert_allclose(list(der), py.derivatives(), rtol=_tol(params), atol=TOL)
         # the whole Jacobian by directional derivatives (the C glue's rows of dea_jacobian, analytic for the
         # branches) against the core's DynamicModel.linearize over the model's states and the inputs (the
         # held states of branches that are off: zero rows and columns), and eq 32's f1, f2, f3
@@ -213,9 +237,22 @@ def test_model_exchange_and_directional_derivatives_agree(case, native, resource
             c.f.setReal([c.vr["u"]], [u])
             atol[0] += 2 * diff / (dm.p.m * dx)
             atol[nx + 0 if ideal else 2] += 2 * diff / (dm.p.m * dp)
-        assert np.all(np.abs(got - expected) <= rtol * np.abs(expected) + atol), (got, expected, atol)
-        if dm.branches:
-            return  # eq 32's f1 is the elastic spring's alone
+        bad = np.abs(got - expected) > rtol * np.abs(expected) + atol
+        assert not bad.any(), [(i, j, got[i, j], expected[i, j], atol[j]) for i, j in np.argwhere(bad)]
+        # the capacitance's directional derivatives (C_mem, Q_mem) against the core's gradient: analytic for the
+        # cylinder and the free uniaxial state (the same operations: rounding only), the same interpolant's for
+        # the surrogate, whose slice at L/R Python makes through BLAS and C in loops: nodes that differ in their
+        # last bits, a slope that divides them by the knot spacing (2e-12 seen; 1e-9 on any BLAS kernel)
+        phi_m = dm.membrane_voltage(x[2], u)
+        C, Cx, Cp = dm.spring.capacitance(x[0], phi_m)
+        j_phi = knowns.index("u") if ideal else 2
+        for out, want in (("C_mem", {0: Cx, j_phi: Cp}), ("Q_mem", {0: phi_m * Cx, j_phi: C + phi_m * Cp})):
+            row = [c.f.getDirectionalDerivative([c.vr[out]], [c.vr[k]], [1.0])[0] for k in knowns]
+            expected_row = [want.get(j, 0.0) for j in range(len(knowns))]
+            rt = 1e-9 if params["shape_model"] == "surrogate" else 1e-12
+            np.testing.assert_allclose(row, expected_row, rtol=rt, atol=rt * max(map(abs, expected_row)))
+        if dm.branches or dm.phi_integrated:
+            return  # eq 32's f1 is the elastic spring's alone, its 1/RC eq 31's
         lin = dm.jacobian(x[0], dm.membrane_voltage(x[2], u))  # eq 32's f1, f2, f3
         j3 = nx if ideal else 2
         assert abs(got[1, 0] - lin.f1) <= rtol * abs(lin.f1) + atol[0]

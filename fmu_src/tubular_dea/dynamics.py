@@ -369,7 +369,12 @@ class DynamicModel:
         return row[:3], row[3]
 
     def jacobian(self, x1: float, phi: float):
-        """f1, f2, f3, 1/RC of eq 32 from the spring's own gradient (any shape model)."""
+        """f1, f2, f3, 1/RC of eq 32 from the spring's own gradient (any shape model; the rc and ideal
+        circuits: the charge circuit's phi row couples to x1 and v, which eq 32 has no place for, so there
+        it is ValueError: use :meth:`linearize`)."""
+        if self._charge:
+            raise ValueError("electrical_model charge: eq 32's f1, f2, f3, 1/RC do not describe its phi row (the "
+                             "motional current couples phi to v); use DynamicModel.linearize over every state")
         _, dF_dx1, dF_dphi = self.spring.force_and_gradient(x1, phi)
         return Linearization(
             f1=-dF_dx1 * self._inv_m, f2=-self._c * self._inv_m,

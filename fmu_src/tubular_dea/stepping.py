@@ -133,7 +133,8 @@ class Plant:
     tolerance : float
         Relative tolerance of the Dormand-Prince 5(4) integration of the mechanics.
     internal : tuple of float
-        Initial internal states (the model's ``internal_states``), default the model's rest values.
+        Initial states of the viscoelastic branches (a1, a3 of each branch on), default the model's
+        rest values (relaxed at x1). With the charge circuit phi is integrated too: it is ``y[2]``.
     """
 
     def __init__(self, model, x1: float, v: float = 0.0, phi: float = 0.0, tolerance: float = 1e-8,

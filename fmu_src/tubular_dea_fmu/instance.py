@@ -258,7 +258,7 @@ class TubularDEAModel:
         if self.plant is None or not self.plant.model.branches:
             return 0.0
         try:
-            return self.plant.model.branch_force(self.x1, self.plant.y[2:])
+            return self.plant.model.branch_force(self.x1, self.plant.states[3:])
         except DomainError as exc:  # past the exact shape's tabulated stretch 3: said, not a silent NaN
             self.report(f"t = {self.time:.6g} s: F_visc at x1 = {self.x1!r} m: {exc}; it reads as NaN")
             return math.nan

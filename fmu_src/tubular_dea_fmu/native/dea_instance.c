@@ -146,6 +146,26 @@ static double r_min(DeaInstance *c) {
     return NAN;
 }
 
+/* C_mem, Q_mem, I_amp (instance.py's): the undeformed tube's C (and no current) before initialization; NaN,
+ * said, where the shape model has no shape (model exchange may set any state). */
+static double electrics(DeaInstance *c, unsigned vr) {
+    DeaModel *m = &c->m;
+    const double phi = dea_membrane_voltage(m, m->x[DEA_S_phi], m->u);
+    if (c->phase != DI_RUNNING) {
+        const double C0 = 2.0 * DEA_PI * m->eps * m->R * m->L / m->H;
+        return vr == VR_C_mem ? C0 : vr == VR_Q_mem ? C0 * phi : 0.0;
+    }
+    double C, Cx, Cp, I;
+    DeaResult r = vr == VR_I_amp ? dea_amplifier_current(m, m->x[DEA_S_x1], m->x[DEA_S_v], phi, m->u, &I)
+                                 : dea_capacitance(m, m->x[DEA_S_x1], phi, &C, &Cx, &Cp);
+    if (r != DEA_OK) {
+        di_log(c, DI_WARNING, "%s at x1 = %.9g m, phi = %.9g V: %s; it reads as NaN",
+               vr == VR_I_amp ? "I_amp" : vr == VR_C_mem ? "C_mem" : "Q_mem", m->x[DEA_S_x1], phi, m->message);
+        return NAN;
+    }
+    return vr == VR_I_amp ? I : vr == VR_C_mem ? C : C * phi;
+}
+
 static int state_index(unsigned vr, const unsigned vrs[DEA_N_STATES]) {
     for (int j = 0; j < DEA_N_STATES; j++)
         if (vr == vrs[j]) return j;
@@ -177,6 +197,7 @@ DiStatus di_get_reals(DeaInstance *c, const unsigned vr[], size_t n, double valu
         }
         else if (vr[i] == VR_stretch) value[i] = c->m.x[DEA_S_x1] / c->m.L;
         else if (vr[i] == VR_r_min) value[i] = r_min(c);
+        else if (vr[i] == VR_C_mem || vr[i] == VR_Q_mem || vr[i] == VR_I_amp) value[i] = electrics(c, vr[i]);
         else if (vr[i] == VR_time && c->has_time_variable) value[i] = c->time;
         else if (jd >= 0) {
             if (!have_der) {
