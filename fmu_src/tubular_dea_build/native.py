@@ -73,7 +73,9 @@ def variables_header(guid="") -> str:
             value = enums[var.name][1].index(value) + 1  # the item's code, counted from 1
         elif isinstance(value, bool):
             value = int(value)
-        lines.append(f"#define DEA_START_{var.name} {value!r}")
+        elif value == float("inf"):  # R_leak: none (math.h's, where the start values are used)
+            value = "INFINITY"
+        lines.append(f"#define DEA_START_{var.name} {value if value == 'INFINITY' else repr(value)}")
     lines += [""] + _model_lines()
     return "\n".join(lines + ["", "#endif", ""])
 
@@ -104,7 +106,7 @@ def _model_lines():
             "/* the declared states (tubular_dea_fmu.variables.STATE_SPECS: the core's x1, v, phi, then two per",
             " * viscoelastic branch): index, value reference, derivative's */",
             f"#define DEA_N_STATES {len(specs)}",
-            f"#define DEA_N_INTEGRATED {sum(1 for x in specs if x.integrated)}",
+            f"#define DEA_N_INTEGRATED {len(specs)}  /* at most: phi too with the charge circuit */",
             f"#define DEA_N_BRANCHES {len(P.BRANCHES)}",
             f"#define DEA_STIFF_TAU_FRACTION {dynamics.STIFF_TAU_FRACTION!r}  /* a refusal names such a branch */",
             f"#define DEA_S_BRANCH0 {len(dynamics.STATES)}  /* branch n's a1, a3: DEA_S_BRANCH0 + 2 (n - 1) + 0, 1 */"]
@@ -154,9 +156,11 @@ def _validity_lines():
     lo, hi = P.ASPECT_RATIO_RANGE
     phys = [v for v in fc.VARIABLES if v.name in P.LOWER_BOUNDS]
     nums = [v for v in fc.VARIABLES if v.name in P.NUMERICS_RANGES]
-    out = ["/* X(name, unit, min, strict): the physical parameters' lower bounds (the table's min) */",
+    out = ["/* X(name, unit, min, strict, inf_ok): the physical parameters' lower bounds (the table's min); inf_ok:",
+           " * +INF is a value (R_leak: no leakage), params.INFINITE_MEANS_NONE */",
            "#define DEA_PHYSICAL_CHECKS(X) " + " ".join(
-               f'X({v.name}, "{v.unit}", {v.min!r}, {int(v.min_strict)})' for v in phys),
+               f'X({v.name}, "{v.unit}", {v.min!r}, {int(v.min_strict)}, {int(v.name in P.INFINITE_MEANS_NONE)})'
+               for v in phys),
            "/* X(name, min, max): the numerical parameters' ranges (the table's min and max) */",
            "#define DEA_NUMERICS_CHECKS(X) " + " ".join(f"X({v.name}, {v.min!r}, {v.max!r})" for v in nums),
            f"#define DEA_ASPECT_MIN {lo!r}", f"#define DEA_ASPECT_MAX {hi!r}",
@@ -234,7 +238,7 @@ def _real_attributes(var, names) -> dict:
         if var.unit in DISPLAY_UNITS:
             t["displayUnit"] = DISPLAY_UNITS[var.unit][0]
     if var.start is not None:
-        t["start"] = repr(var.start)
+        t["start"] = fc.xml_real(var.start)
     if var.min is not None:
         t["min"] = repr(var.min)
     if var.max is not None:
