@@ -227,7 +227,7 @@ class SurrogateSpring:
         the same numbers. Within C_END_Q of the ends in s(1 - s) the slope in s is the sigma-curvature limit.
         Below the table's lower end (the near-slack band and below it, where the force is 0) c is continued
         linearly in lambda from its value and the exact slope dc/dlambda at the lower end (``dc_lo``,
-        tabulated); not clamped: it stays above 0 down to about half the lower end's stretch. Above the
+        tabulated); not clamped: it stays above 0 for lambda > 0.68 (the highest zero, at L/R = 20, e_max). Above the
         upper end, past e_max or outside the table's aspect ratios: the exact shape's
         (:func:`tubular_dea.capacitance.exact_and_gradient`; the uniform cylinder's where it is slack, as
         :class:`~tubular_dea.springs.ExactSpring`'s).
