@@ -121,3 +121,96 @@ def test_bad_resistances_are_refused_by_name(name, value):
 def test_no_leakage_is_an_infinite_leakage_resistance():
     assert Parameters(R_leak=math.inf).R_leak == math.inf
     assert DynamicModel(TABLE3, "cylinder", "charge").steady_voltage(1500.0) == 1500.0
+
+
+# -- through the FMUs --------------------------------------------------------------------------------------
+FMUS = ["TubularDEA.fmu", "TubularDEA_fmi3.fmu", "TubularDEA_native_fmi2.fmu", "TubularDEA_native_fmi3.fmu"]
+
+
+def _initial_outputs(fmu, start, names):
+    """The outputs right after initialization (fmpy's first sample), with these start values."""
+    from fmpy import simulate_fmu
+
+    r = simulate_fmu(str(fmu), stop_time=1e-3, step_size=1e-3, output_interval=1e-3, start_values=start,
+                     output=names)
+    return [float(r[n][0]) for n in names]
+
+
+@pytest.mark.fmu
+@pytest.mark.parametrize("fmu", FMUS)
+def test_C_mem_through_every_fmu_is_the_shapes_integral(fmu, built_fmus):
+    # states the project's tests did not place (a free start), the membrane voltage as the state phi; the
+    # reference: the exact shape solved cold here and integrated (capacitance.exact), the cylinder's closed
+    # form; the surrogate's table holds C within 1e-4 (its accuracy figure is 4e-6)
+    from tubular_dea import TABLE1
+    from tubular_dea.capacitance import exact
+
+    path = built_fmus[0].parent / fmu
+    shapes = ["cylinder", "surrogate"] + (["exact"] if "native" not in fmu else [])
+    for shape, p, stretch, phi in (("cylinder", TABLE3, 1.0731, 3100.0), ("surrogate", TABLE3, 1.0417, 5230.0),
+                                   ("surrogate", TABLE1, 1.0913, 1770.0), ("exact", TABLE3, 1.1210, 2650.0)):
+        if shape not in shapes:
+            continue
+        start = {"shape_model": shape, "init_equilibrium": False, "x1_0": stretch * p.L, "phi_0": phi, "u": phi,
+                 "R": p.R, "H": p.H, "L": p.L, "mu": p.mu}
+        C, Q = _initial_outputs(path, start, ["C_mem", "Q_mem"])
+        want = (2 * math.pi * p.eps * p.R * p.L * stretch ** 2 / p.H if shape == "cylinder"
+                else exact(p, stretch * p.L, phi))
+        assert C == pytest.approx(want, rel=1e-4 if shape == "surrogate" else 1e-9), (fmu, shape)
+        assert Q == pytest.approx(C * phi, rel=1e-12)
+
+
+@pytest.mark.fmu
+@pytest.mark.parametrize("fmu", ["TubularDEA_fmi3.fmu", "TubularDEA_native_fmi2.fmu"])
+def test_the_charge_circuit_in_model_exchange_is_its_co_simulation(fmu, built_fmus):
+    # a 0 -> 4 kV step on the surrogate, with leakage: fmpy's CVode on the model-exchange derivatives against
+    # the co-simulation's own stepper; both at tight tolerances, so they agree to the integration's error
+    from fmpy import simulate_fmu
+
+    path = str(built_fmus[0].parent / fmu)
+    start = {"electrical_model": "charge", "R_leak": 3e9}
+    sig = np.array([(0.0, 4000.0, 0.0), (1.0, 4000.0, 0.0)], dtype=[("time", float), ("u", float), ("F_ext", float)])
+    kw = dict(stop_time=1.0, output_interval=1e-2, start_values=start, input=sig, output=["x1", "phi", "I_amp"])
+    me = simulate_fmu(path, fmi_type="ModelExchange", relative_tolerance=1e-10, **kw)
+    cs = simulate_fmu(path, fmi_type="CoSimulation", step_size=1e-3,
+                      start_values={**start, "cs_tolerance": 1e-11}, **{k: v for k, v in kw.items() if k != "start_values"})
+    phi_inf = 4000.0 * 3e9 / (3e9 + TABLE3.R_series)  # the leakage's divider
+    assert cs["phi"][-1] == pytest.approx(phi_inf, rel=0.02)  # a second after the step: near its end value
+    np.testing.assert_allclose(me["phi"], cs["phi"], rtol=1e-6, atol=1e-3)
+    np.testing.assert_allclose(me["x1"], cs["x1"], rtol=1e-8)
+
+
+@pytest.mark.fmu
+def test_the_charge_circuits_fmu_state_replays_the_trajectory(native_fmi2, built_fmus):
+    # get the FMU state after 50 steps of a 6 kV drive, run 50 more, restore, run them again: the same
+    # numbers to the bit (phi is integrated with the mechanics here, so it lives in the stepper's state too)
+    from fmpy.fmi2 import FMU2Slave
+
+    md, unzip, vr = native_fmi2
+    f = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier,
+                  instanceName="state")
+    f.instantiate()
+    f.setupExperiment(startTime=0.0)
+    f.enterInitializationMode()
+    f.setString([vr["electrical_model"]], ["charge"])
+    f.exitInitializationMode()
+    f.setReal([vr["u"]], [6000.0])
+    names = [vr[n] for n in ("x1", "v", "phi", "C_mem", "I_amp")]
+    try:
+        for k in range(50):
+            f.doStep(k * 1e-3, 1e-3)
+        state = f.getFMUstate()
+        runs = []
+        for _ in range(2):
+            out = []
+            for k in range(50, 100):
+                f.doStep(k * 1e-3, 1e-3)
+                out.append(f.getReal(names))
+            runs.append(out)
+            f.setFMUstate(state)
+        assert runs[0] == runs[1]
+        assert runs[0][-1][2] > 1000.0  # the membrane charged on the way
+        f.freeFMUstate(state)
+    finally:
+        f.terminate()
+        f.freeInstance()
