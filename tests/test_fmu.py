@@ -64,10 +64,11 @@ def test_model_description_declares_units_descriptions_and_structure(fmus, kind)
         assert v.description, v.name
     names = {v.name for v in md.modelVariables}
     assert {"u", "F_ext", "x1", "v", "phi", "F_el", "stretch", "r_min", "R", "H", "L", "mu", "eps",
-            "m", "c", "tau", "g", "shape_model", "electrical_model"} <= names
+            "m", "c", "tau", "g", "R_series", "R_leak", "shape_model", "electrical_model"} <= names
     outputs = {o.variable.name for o in md.outputs}
     branch_states = {f"visco_a{i}_{n}" for n in (1, 2, 3) for i in (1, 3)}  # the viscoelastic branches' states
-    assert outputs == {"x1", "v", "phi", "F_el", "F_visc", "stretch", "r_min", "n_shape_solves", *branch_states}
+    assert outputs == {"x1", "v", "phi", "F_el", "F_visc", "stretch", "r_min", "C_mem", "Q_mem", "I_amp",
+                       "n_shape_solves", *branch_states}
     assert {u.variable.name for u in md.initialUnknowns} >= outputs
     cs = md.coSimulation
     assert cs.canGetAndSetFMUstate
