@@ -17,7 +17,7 @@ import warnings
 from dataclasses import dataclass
 from typing import Callable
 
-from tubular_dea import SHAPE_MODELS
+from tubular_dea import ELECTRICAL_MODELS, SHAPE_MODELS
 
 from .analysis import curves, freqresp, linearize
 from .common import U_BIAS
@@ -28,7 +28,7 @@ from .fmus.runner import InitializationRefused
 from .identify import run as identify_run
 from .perf import bench, bench_shape, scene_bench
 from .scenes import SceneError, load, run_scene
-from .studies import accuracy, demo, montecarlo, sweep, viscoelastic
+from .studies import accuracy, capacitance, demo, montecarlo, sweep, viscoelastic
 
 
 @dataclass(frozen=True)
@@ -76,10 +76,28 @@ def _linearize_args(p):
     p.add_argument("--shape-model", default="cylinder", choices=SHAPE_MODELS)
     p.add_argument("--fmu", choices=CHOICES, help="the FMUs to linearize (default: native where they have the "
                    "shape model)")
+    _circuit_args(p)
+
+
+def _circuit_args(p):
+    p.add_argument("--electrical-model", choices=ELECTRICAL_MODELS, help="rc (eq 31, the default), ideal, or "
+                   "charge (the membrane's charge through R_series: the plant over every state)")
+    p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                   help="an FMU start value (repeatable), e.g. R_series=3e8, R_leak=1e12 or R_leak=none")
 
 
 def _linearize(a):
-    linearize.run(as_json=a.json, shape_model=a.shape_model, fmu=a.fmu)
+    try:
+        params = design.parse_assignments(a.param)
+    except ValueError as exc:
+        print(f"linearize error: {exc}")
+        return 2
+    if params and (a.electrical_model or "rc") == "rc":
+        print("linearize error: --param needs --electrical-model charge or ideal (eq 32's routes take Table 3)")
+        return 2
+    linearize.run(as_json=a.json, shape_model=a.shape_model, fmu=a.fmu, electrical_model=a.electrical_model or "rc",
+                  params={k: v for k, v in params.items() if isinstance(v, float)})
+    return 0
 
 
 def _freqresp_args(p):
@@ -223,6 +241,14 @@ def _viscoelastic(a):
     viscoelastic.run(quick=a.quick, as_json=a.json)
 
 
+def _capacitance_args(p):
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+
+
+def _capacitance(a):
+    capacitance.run(as_json=a.json)
+
+
 # -- control design --------------------------------------------------------------------------------
 def _design_args(p):
     p.add_argument("--fmu", help="native (default where it has the shape model), python, or an FMU's path")
@@ -232,13 +258,15 @@ def _design_args(p):
                    "over every state, its Maxwell branches' too")
     p.add_argument("--params", metavar="FILE.toml", help="the FMU's start values from a parameter file "
                    "(harness identify --out)")
+    _circuit_args(p)
     p.add_argument("--json", action="store_true")
 
 
 def _design(a):
     if a.fmu in (None, "native", "python"):  # the catalog's FMUs; an FMU's path needs no build
         ensure_fmus(quiet=a.json)
-    return design.run(a.fmu, a.voltage, a.shape_model, as_json=a.json, material=a.material, params_file=a.params)
+    return design.run(a.fmu, a.voltage, a.shape_model, as_json=a.json, material=a.material, params_file=a.params,
+                      electrical_model=a.electrical_model, assignments=a.param)
 
 
 # -- identification --------------------------------------------------------------------------------
@@ -329,6 +357,8 @@ COMMANDS = {
                        _regress),
     "viscoelastic": Command("VHB 4910 against the paper's two moduli: Table 1 creep, Table 3 frequency response, "
                             "section 5's loops on the viscoelastic plant", _viscoelastic_args, _viscoelastic),
+    "capacitance": Command("the membrane's capacitance against stretch for both tubes, and its sensitivity at rest",
+                           _capacitance_args, _capacitance),
     "demo": Command("the main job: build the FMUs and run the experiments", _demo_args, _demo),
 }
 

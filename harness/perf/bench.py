@@ -51,6 +51,8 @@ from . import bench_shape
 
 #: Three Maxwell branches on: the VHB 4910 preset's start values (issue 26's speed figures)
 VISCO = material_parameters(VHB_4910)
+#: The charge circuit (issue 28) at its defaults: eq 31's tau at Table 3's 2 kV rest point.
+CHARGE = {"electrical_model": "charge"}
 #: The Table 1 tube (L/R = 3.78) through the FMU's parameters: the surrogate serves it from the shipped table.
 TABLE1_PARAMS = dict(shape_model="surrogate", R=TABLE1.R, H=TABLE1.H, L=TABLE1.L, mu=TABLE1.mu)
 
@@ -118,20 +120,26 @@ def _native(n, quick):
     the paper's 300 s loop through it."""
     with tempfile.TemporaryDirectory() as tmp:
         floor = native_build.build(2, Path(tmp), surrogate_table(), floor=True)
-        f, d, c, v, cv = [], [], [], [], []
+        f, d, c, v, cv, q, cq = [], [], [], [], [], [], []
         for _ in range(3):
             f.append(_per_step(floor, n=5 * n, repeats=1))
             d.append(_per_step(FMU_PATHS["native"], n=5 * n, repeats=1))
             c.append(_per_step(FMU_PATHS["native"], {"shape_model": "cylinder"}, n=5 * n, repeats=1))
             v.append(_per_step(FMU_PATHS["native"], VISCO, n=5 * n, repeats=1))
             cv.append(_per_step(FMU_PATHS["native"], {"shape_model": "cylinder", **VISCO}, n=5 * n, repeats=1))
+            q.append(_per_step(FMU_PATHS["native"], CHARGE, n=5 * n, repeats=1))
+            cq.append(_per_step(FMU_PATHS["native"], {"shape_model": "cylinder", **CHARGE}, n=5 * n, repeats=1))
     res = {"native_floor_us_per_step": statistics.median(f), "native_us_per_step": statistics.median(d),
            "native_cylinder_us_per_step": statistics.median(c), "native_visco_us_per_step": statistics.median(v),
-           "native_cylinder_visco_us_per_step": statistics.median(cv)}
+           "native_cylinder_visco_us_per_step": statistics.median(cv), "native_charge_us_per_step": statistics.median(q),
+           "native_cylinder_charge_us_per_step": statistics.median(cq)}
     res["native_ratio_to_floor"] = res["native_us_per_step"] / res["native_floor_us_per_step"]
     # issue 26's figures: three Maxwell branches on (VHB 4910) against the elastic model, side by side
     res["native_visco_ratio"] = res["native_visco_us_per_step"] / res["native_us_per_step"]
     res["native_cylinder_visco_ratio"] = res["native_cylinder_visco_us_per_step"] / res["native_cylinder_us_per_step"]
+    # issue 28's: the charge circuit (phi integrated with the mechanics, C_mem at every stage) against rc
+    res["native_charge_ratio"] = res["native_charge_us_per_step"] / res["native_us_per_step"]
+    res["native_cylinder_charge_ratio"] = res["native_cylinder_charge_us_per_step"] / res["native_cylinder_us_per_step"]
     for shape, tag in (("cylinder", ""), ("surrogate", "_surrogate")):
         paper = _paper_experiment(FMU_PATHS["native"], quick, shape)
         res.update({f"native_{k}{tag}": v for k, v in paper.items()})
@@ -160,6 +168,9 @@ def run(as_json=False, quick=False, fmu=None):
     res["visco_us_per_step"], res["cylinder_visco_us_per_step"] = pair["visco"], pair["cylinder_visco"]
     res["visco_ratio"] = pair["visco"] / pair["default"]  # three branches on (VHB 4910) against the elastic model
     res["cylinder_visco_ratio"] = pair["cylinder_visco"] / pair["cylinder"]
+    res["charge_us_per_step"], res["cylinder_charge_us_per_step"] = pair["charge"], pair["cylinder_charge"]
+    res["charge_ratio"] = pair["charge"] / pair["default"]  # the charge circuit against eq 31's rc
+    res["cylinder_charge_ratio"] = pair["cylinder_charge"] / pair["cylinder"]
     res["fmi3_cs_us_per_step"] = _per_step(fmi3, {}, n=n)
     res["uniaxial_us_per_step"] = _per_step(fmi2, {"shape_model": "uniaxial"}, n=n)
     res.update(_exact_scenes(fmi2, quick))
@@ -256,15 +267,18 @@ def floor_pair(n):
     fmi2 = FMU_PATHS["fmi2"]
     with tempfile.TemporaryDirectory() as tmp:
         floor = _floor_fmu(tmp)
-        f, d, c, v, cv = [], [], [], [], []
+        f, d, c, v, cv, q, cq = [], [], [], [], [], [], []
         for _ in range(3):
             f.append(_per_step(floor, n=n, output="y", repeats=1))
             d.append(_per_step(fmi2, {}, n=n, repeats=1))
             c.append(_per_step(fmi2, {"shape_model": "cylinder"}, n=n, repeats=1))
             v.append(_per_step(fmi2, VISCO, n=n, repeats=1))
             cv.append(_per_step(fmi2, {"shape_model": "cylinder", **VISCO}, n=n, repeats=1))
+            q.append(_per_step(fmi2, CHARGE, n=n, repeats=1))
+            cq.append(_per_step(fmi2, {"shape_model": "cylinder", **CHARGE}, n=n, repeats=1))
     return {"floor": statistics.median(f), "default": statistics.median(d), "cylinder": statistics.median(c),
-            "visco": statistics.median(v), "cylinder_visco": statistics.median(cv)}
+            "visco": statistics.median(v), "cylinder_visco": statistics.median(cv), "charge": statistics.median(q),
+            "cylinder_charge": statistics.median(cq)}
 
 
 def _per_step_one(path, shape, n):
