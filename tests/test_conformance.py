@@ -60,6 +60,7 @@ CASES = {
     "uniaxial_charge_leak": ({"shape_model": "uniaxial", "electrical_model": "charge", "R_series": 3.0e8,
                               "R_leak": 2.5e9}, 1500.0),
     "surrogate_charge": ({"shape_model": "surrogate", "electrical_model": "charge"}, 2000.0),
+    "cylinder_charge_from_0V": ({"shape_model": "cylinder", "electrical_model": "charge"}, 0.0),  # phi = 0 at start
     "surrogate_charge_visco": ({"shape_model": "surrogate", "electrical_model": "charge", "R_series": 1.5e8,
                                 "R_leak": 4.0e9, "mu": 55e3, "visco_G1": 33e3, "visco_tau1": 0.2}, 500.0),
     "surrogate_charge_free_start": ({"shape_model": "surrogate", "electrical_model": "charge",
@@ -237,7 +238,7 @@ def test_model_exchange_and_directional_derivatives_agree(case, native, resource
             c.f.setReal([c.vr["u"]], [u])
             atol[0] += 2 * diff / (dm.p.m * dx)
             atol[nx + 0 if ideal else 2] += 2 * diff / (dm.p.m * dp)
-        bad = np.abs(got - expected) > rtol * np.abs(expected) + atol
+        bad = ~(np.abs(got - expected) <= rtol * np.abs(expected) + atol)  # NaN is bad too
         assert not bad.any(), [(i, j, got[i, j], expected[i, j], atol[j]) for i, j in np.argwhere(bad)]
         # the capacitance's directional derivatives (C_mem, Q_mem) against the core's gradient: analytic for the
         # cylinder and the free uniaxial state (the same operations: rounding only), the same interpolant's for
@@ -288,6 +289,25 @@ def test_a_step_past_the_voltage_limit_is_refused_in_both_and_the_state_kept(nat
             c.f.doStep(0.0, 1e-3)
         assert call.value.status == 2  # fmi2Discard
         assert (c.get("x1", "v"), (py.x1, py.v)) == before
+    finally:
+        c.close()
+
+
+def test_a_charge_circuit_far_faster_than_the_step_is_refused_in_both_with_what_to_do(native, resources):
+    # R_series = 100 Ohm: R C = 4.5e-8 s under 1 ms steps, far past the explicit integration's stability
+    params = {"shape_model": "cylinder", "electrical_model": "charge", "R_series": 100.0}
+    py, _ = python(params, 0.0, resources)
+    c = Native(native, params, 0.0)
+    try:
+        before = c.get("x1", "phi"), (py.x1, py.phi)
+        c.f.setReal([c.vr["u"]], [2000.0])
+        py.u = 2000.0
+        with pytest.raises(StepRejected, match="charge circuit's time constant R_series C_mem = 4.46e-08 s"):
+            py.step(0.0, 1e-3)
+        with pytest.raises(FMICallException) as call:
+            c.f.doStep(0.0, 1e-3)
+        assert call.value.status == 2  # fmi2Discard
+        assert (c.get("x1", "phi"), (py.x1, py.phi)) == before
     finally:
         c.close()
 

@@ -205,7 +205,15 @@ class DynamicModel:
 
     def stiffness_hint(self, h: float) -> str:
         """'; visco_tau1 = 1e-09 s is far below this step: ...' when a branch relaxes much faster than the
-        step h (the explicit integration follows it with sub-steps of about 3 tau), else ''."""
+        step h (the explicit integration follows it with sub-steps of about 3 tau), or the charge circuit
+        charges much faster, else ''."""
+        if self._charge:  # the circuit's time constant at the undeformed tube's C (the order of magnitude)
+            tau_c = 2.0 * math.pi * self.p.eps * self.p.R * self.p.L / self.p.H / (self._inv_rs + self._inv_leak)
+            if tau_c < STIFF_TAU_FRACTION * h:
+                return (f"; the charge circuit's time constant R_series C_mem = {tau_c:.3g} s is far below this step: "
+                        "the explicit integration follows it with sub-steps of about 3 times that, so take shorter "
+                        "steps, or model exchange, or electrical_model = rc with tau = R_series C_mem (eq 31, "
+                        "integrated exactly)")
         if not self.branches:
             return ""
         n, _, inv_tau = max(self.branches, key=lambda b: b[2])

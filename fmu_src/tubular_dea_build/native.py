@@ -121,9 +121,10 @@ def _model_lines():
             _c_array("DEA_STATE_NOMINAL_IN_L", [x.nominal_in_L for x in specs]),
             _c_array("DEA_STATE_NOMINAL_ABS", [x.nominal_abs for x in specs]),
             "/* each state's absolute tolerance per unit tolerance when integrated: L * IN_L + ABS (x1: L, v: L *",
-            " * VELOCITY_SCALE, an internal state its nominal value; stepping.integrator_source; phi: exact) */",
-            _c_array("DEA_ATOL_IN_L", [1.0, st.VELOCITY_SCALE, 0.0] + [x.nominal_in_L for x in specs[3:]]),
-            _c_array("DEA_ATOL_ABS", [0.0, 0.0, 0.0] + [x.nominal_abs for x in specs[3:]]),
+            " * VELOCITY_SCALE, phi and an internal state its nominal value; stepping.integrator_source; phi only with",
+            " * the charge circuit, else exact) */",
+            _c_array("DEA_ATOL_IN_L", [1.0, st.VELOCITY_SCALE] + [x.nominal_in_L for x in specs[2:]]),
+            _c_array("DEA_ATOL_ABS", [0.0, 0.0] + [x.nominal_abs for x in specs[2:]]),
             "/* the branches' parameters' value references (tubular_dea.params.BRANCHES) */",
             "#define DEA_BRANCH_PARAMS(X) " + " ".join(f"X({G}, {tau})" for G, tau in P.BRANCHES), ""]
     out.append("/* the String parameters' codes: 1 + the item's index in tubular_dea's lists */")

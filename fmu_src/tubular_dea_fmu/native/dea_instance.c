@@ -491,8 +491,8 @@ DiStatus di_do_step(DeaInstance *c, double t, double h, const char *fn) {
                "the simulation cannot go on%s", fn, t, h, c->m.message, hints);
         return DI_DISCARD;
     }
-    if (r == DEA_CONVERGENCE) {  /* a branch far faster than the step: say which, and what to do */
-        char hint[256];
+    if (r == DEA_CONVERGENCE) {  /* a branch or the charge circuit far faster than the step: which, what to do */
+        char hint[DEA_MESSAGE];
         dea_stiffness_hint(&c->m, h, hint, sizeof hint);
         size_t used = strlen(c->m.message);
         snprintf(c->m.message + used, DEA_MESSAGE - used, "%s", hint);

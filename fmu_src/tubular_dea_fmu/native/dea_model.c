@@ -528,7 +528,7 @@ DeaResult dea_jacobian(DeaModel *m, double J[DEA_N_STATES][DEA_N_STATES + 2]) {
         const int col[4] = {DEA_S_x1, DEA_S_v, DEA_S_phi, U};
         for (int k = 0; k < 4; k++) {
             const int i = k < 3 ? col[k] : DEA_S_phi;  /* u's step: phi's nominal */
-            const double dz = DEA_FD_STEP * (DEA_ATOL_IN_L[i] * m->L + DEA_ATOL_ABS[i]);
+            const double dz = DEA_FD_STEP * (DEA_STATE_NOMINAL_IN_L[i] * m->L + DEA_STATE_NOMINAL_ABS[i]);
             double zp[4], zm[4], fp, fm;
             for (int j = 0; j < 4; j++) zp[j] = zm[j] = z0[j];
             zp[k] += dz;
@@ -594,7 +594,7 @@ int dea_output_gradient(DeaModel *m, unsigned vr, double row[DEA_N_STATES + 2]) 
         const int col[4] = {DEA_S_x1, DEA_S_v, P, U};
         for (int k = 0; k < 4; k++) {
             const int i = k < 3 ? (k == 2 ? DEA_S_phi : col[k]) : DEA_S_phi;
-            const double dz = DEA_FD_STEP * (DEA_ATOL_IN_L[i] * m->L + DEA_ATOL_ABS[i]);
+            const double dz = DEA_FD_STEP * (DEA_STATE_NOMINAL_IN_L[i] * m->L + DEA_STATE_NOMINAL_ABS[i]);
             double zp[4], zm[4], fp, fm;
             for (int j = 0; j < 4; j++) zp[j] = zm[j] = z0[j];
             zp[k] += dz;
@@ -715,6 +715,16 @@ DeaResult dea_step(DeaModel *m, double h) {
 
 void dea_stiffness_hint(const DeaModel *m, double h, char *buf, size_t n) {  /* DynamicModel.stiffness_hint */
     buf[0] = '\0';
+    if (m->charge) {  /* the circuit's time constant at the undeformed tube's C (the order of magnitude) */
+        const double tau_c = m->k_c / (m->inv_rs + m->inv_leak);
+        if (tau_c < DEA_STIFF_TAU_FRACTION * h) {
+            snprintf(buf, n, "; the charge circuit's time constant R_series C_mem = %.3g s is far below this step: the "
+                     "explicit integration follows it with sub-steps of about 3 times that, so take shorter steps, or "
+                     "model exchange, or electrical_model = rc with tau = R_series C_mem (eq 31, integrated exactly)",
+                     tau_c);
+            return;
+        }
+    }
     int fast = -1;
     for (int b = 0; b < m->n_branch; b++)
         if (fast < 0 || m->br_inv_tau[b] > m->br_inv_tau[fast]) fast = b;
