@@ -290,7 +290,7 @@ def test_fmu_steps_are_finite_or_discarded_bounded_in_time_and_roll_back_exactly
 @settings(max_examples=40, deadline=None, derandomize=True)
 @given(seq=st.lists(st.tuples(st.sampled_from([0.0, 2000.0, 6000.0, 11000.0, 13360.0, 25000.0, -3000.0]),
                               st.sampled_from([1e-3, 0.02, 10.0, 1e-12])), min_size=1, max_size=25),
-       electrical=st.sampled_from(["rc", "ideal"]))
+       electrical=st.sampled_from(["rc", "ideal", "charge"]))
 def test_after_a_discard_a_valid_input_steps_on_uniaxial(seq, electrical):
     """Issue 19 item 10: from the state a Discard kept, a valid input steps on (no setFMUstate needed)."""
     dm = DynamicModel(TABLE3, "uniaxial", electrical)

@@ -150,6 +150,18 @@ class DynamicModel:
         the charge circuit's voltage rate (module docstring)."""
         cap = self.spring.capacitance
         inv_rs, inv_leak = self._inv_rs, self._inv_leak
+        if not self.branches:  # the elastic model: eq 30 inline, no argument packing (called at every stage)
+            g, c, inv_m = self._g, self._c, self._inv_m
+
+            def elastic(F_el, x1, v, phi, F_ext, u):
+                C, Cx, Cp = cap(x1, phi)
+                D = C + phi * Cp
+                if not D > 0.0:
+                    raise DomainError(f"x1 = {x1!r} m, phi = {phi!r} V: the membrane's differential capacitance "
+                                      f"C + phi dC/dphi = {D!r} F is not positive")
+                return g + (F_ext - F_el - c * v) * inv_m, ((u - phi) * inv_rs - phi * inv_leak - phi * Cx * v) / D
+
+            return elastic
 
         def rates(F_el, x1, v, phi, *rest):
             C, Cx, Cp = cap(x1, phi)

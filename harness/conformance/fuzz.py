@@ -45,13 +45,14 @@ MISUSE = ("get_unknown", "get_wrong_type", "set_output")
 #: sources to fix) answers these with fmi2Fatal and then crashes on a later call or at exit: not fuzzed
 #: there, a known limit (README); the native FMUs and the Python FMI 3.0 FMU answer Error.
 MISUSE_BY_KIND = {"python_fmi2": (), "python_fmi3": MISUSE, "native_fmi2": MISUSE, "native_fmi3": MISUSE}
-OUTPUTS = ("x1", "v", "phi", "F_el", "stretch")
+OUTPUTS = ("x1", "v", "phi", "F_el", "stretch", "C_mem", "I_amp")
 STEPS = (1e-3, 1e-3, 2.5e-4, 0.02, 5e-324, 1e-12, 0.0, -1e-3, math.nan, math.inf, 10.0, 1e4, 1e308)
 INPUT_VALUES = (0.0, 2000.0, 6000.0, 11000.0, 13360.0, 25000.0, -3000.0, math.nan, math.inf, 1e308)
 FORCES = (0.0, 0.01, -0.5, 5.0, -50.0, math.nan)
 PARAMETERS = {"m": (0.02004, 0.05, 0.0, -1.0, math.nan), "L": (0.08, 0.12, 0.0, math.nan),
               "tau": (0.2854, 1e-6, 0.0), "c": (0.25, 0.0, 5.0), "cs_tolerance": (1e-8, 1e-12, 1.0),
-              "shape_model": ("cylinder", "uniaxial", "surrogate"), "electrical_model": ("rc", "ideal"),
+              "shape_model": ("cylinder", "uniaxial", "surrogate"), "electrical_model": ("rc", "ideal", "charge"),
+              "R_series": (6.0781e8, 1e3, 0.0), "R_leak": (math.inf, 1e9, 0.0),
               "init_equilibrium": (True, False), "x1_0": (0.0826, 0.0, 0.2)}
 #: The shape models every FMU has (the native ones have no exact solver).
 NATIVE_SHAPES_ONLY = NATIVE_SHAPES
