@@ -17,6 +17,7 @@ Both give A, B, C, D of eq 32 (python-control StateSpace) and f1, f2, f3,
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import shutil
 from ctypes import c_double
@@ -32,7 +33,9 @@ from tubular_dea.dynamics import PAPER, paper_eq37
 
 from ..common import OUT, U_BIAS
 from ..fmus.catalog import FMU_PATHS, NATIVE_SHAPES, ensure_fmus
+from ..fmus.core import core_model
 from ..fmus.runner import CoSimFMU
+from .state_space import linearize_model_exchange_full
 
 U0 = U_BIAS
 
@@ -174,6 +177,49 @@ def linearize(fmu2_path, fmu3_path, u0=U0, shape_model="cylinder", params=TABLE3
     }
 
 
+def linearize_circuit(fmu3_path, u0=U0, shape_model="cylinder", electrical_model="charge", params=None):
+    """The whole linearization of a circuit eq 32 cannot represent (the charge circuit: its phi row couples
+    to x1 and v; ideal: no phi state), two ways: the FMU's model exchange over every state, and the physics
+    core's :meth:`tubular_dea.DynamicModel.linearize` at the FMU's equilibrium. ``params``: Real start
+    values (R_series, R_leak, ...) over Table 3's."""
+    floats = {k: float(v) for k, v in (params or {}).items()}
+    me = linearize_model_exchange_full(fmu3_path, u0, shape_model, {**floats, "electrical_model": electrical_model})
+    dm = core_model(shape_model, dataclasses.replace(TABLE3, **floats), electrical_model)
+    states = [float(v) for v in me.x0[: len(dm.state_names)]]
+    A_core, B_core = dm.linearize(states, u0)
+    keep = [dm.state_names.index(n) for n in me.names]
+    A_core, B_core = A_core[np.ix_(keep, keep)], B_core[keep, :1]
+    scale = np.maximum(np.abs(A_core), 1e-12 * np.max(np.abs(A_core)))
+    G = ct.ss(me.A, me.B, np.eye(1, len(me.names), me.names.index("x1")) * 1e3, [[0.0]])
+    return {
+        "operating_point": {"u_V": u0, "x1_m": float(me.x0[me.names.index("x1")]), "shape_model": shape_model,
+                            "electrical_model": electrical_model, "core_equilibrium_x1_m": dm.equilibrium(u0),
+                            "parameters": floats},
+        "states": me.names, "A_model_exchange": me.A.tolist(), "B_model_exchange": me.B.tolist(),
+        "A_core": A_core.tolist(), "B_core": B_core.tolist(),
+        "max_relative_difference_A": float(np.max(np.abs(me.A - A_core) / scale)),
+        "max_relative_difference_B": float(np.max(np.abs(me.B - B_core) / np.maximum(np.abs(B_core), 1e-300))),
+        "plant_dc_mm_per_V": float(ct.dcgain(G)),
+        "plant_poles": sorted([[float(p.real), float(p.imag)] for p in np.atleast_1d(G.poles())]),
+    }
+
+
+def report_circuit(result):
+    op = result["operating_point"]
+    lines = [f"operating point: u = {op['u_V']:.0f} V, x1 = {op['x1_m'] * 1e3:.4f} mm (core: "
+             f"{op['core_equilibrium_x1_m'] * 1e3:.4f} mm), shape model {op['shape_model']}, "
+             f"{op['electrical_model']} circuit {op['parameters'] or ''}",
+             f"states {', '.join(result['states'])}; A (model exchange), row by row, and the core's:"]
+    for ra, rc in zip(result["A_model_exchange"], result["A_core"]):
+        lines.append("  " + " ".join(f"{v:14.7g}" for v in ra) + "   |" + " ".join(f"{v:14.7g}" for v in rc))
+    lines.append("B: " + " ".join(f"{b[0]:.7g}" for b in result["B_model_exchange"]) + "   | core: "
+                 + " ".join(f"{b[0]:.7g}" for b in result["B_core"]))
+    lines.append(f"largest relative difference: A {result['max_relative_difference_A']:.2e}, "
+                 f"B {result['max_relative_difference_B']:.2e}; plant DC gain {result['plant_dc_mm_per_V']:.5g} "
+                 f"mm/V, poles {', '.join(f'{p[0]:.5g}{p[1]:+.5g}j' for p in result['plant_poles'])} 1/s")
+    return "\n".join(lines)
+
+
 def export(lin: Linearization, path, operating_point=None):
     """Write the linear model to JSON; :func:`load` returns python-control objects."""
     A, B, C, D = lin.state_space()
@@ -217,15 +263,26 @@ def report(result):
     return "\n".join(lines)
 
 
-def run(as_json=False, shape_model="cylinder", out=OUT / "linearization", fmu=None):
+def run(as_json=False, shape_model="cylinder", out=OUT / "linearization", fmu=None, electrical_model="rc",
+        params=None):
     """fmu: "native" (the native FMI 3.0 ME and FMI 2.0 CS; the default where they have the shape model) or
-    "python" (the pythonfmu3 ME and pythonfmu CS)."""
+    "python" (the pythonfmu3 ME and pythonfmu CS). ``electrical_model`` other than rc: the whole
+    linearization (:func:`linearize_circuit`), written to ``linear_model_<shape>_<circuit>.json``."""
     ensure_fmus(quiet=as_json)
     fmu = fmu or ("native" if shape_model in NATIVE_SHAPES else "python")
     if fmu == "native":
         fmu2, fmu3 = FMU_PATHS["native"], FMU_PATHS["native_fmi3"]
     else:
         fmu2, fmu3 = FMU_PATHS["fmi2"], FMU_PATHS["fmi3"]
+    if electrical_model != "rc":
+        result = linearize_circuit(fmu3, shape_model=shape_model, electrical_model=electrical_model, params=params)
+        result["fmus"] = {"model_exchange": fmu3.name}
+        path = out / f"linear_model_{shape_model}_{electrical_model}.json"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(result, indent=1))
+        print(json.dumps(result) if as_json else f"FMU: model exchange {fmu3.name}\n{report_circuit(result)}\n"
+              f"linear model written to {path}")
+        return result
     result = linearize(fmu2, fmu3, shape_model=shape_model)
     result["fmus"] = {"model_exchange": fmu3.name, "co_simulation": fmu2.name}
     export(Linearization(**result["model_exchange"]), out / f"linear_model_{shape_model}.json",

@@ -26,8 +26,8 @@ from tubular_dea.viscoelastic import material_parameters
 from ..analysis.linearize import linearize_co_simulation
 from ..analysis.state_space import linearize_state_space, plant_mm_per_V
 from ..common import OUT, U_BIAS
-from ..fmus.catalog import FMU_PATHS, NATIVE_SHAPES, fmu_for
-from ..fmus.parameters import read_parameter_file
+from ..fmus.catalog import FMU_PATHS, NATIVE_SHAPES, fmu_for, model_exchange_twin
+from ..fmus.parameters import check_parameters, read_parameter_file
 from . import controllers as C
 
 
@@ -68,33 +68,50 @@ def _margins(L):
             "gain_crossover_rad_s": float(wp)}
 
 
-def _viscoelastic_plant(path, voltage, shape_model, params):
-    """The plant over every state (the branches' too) from the FMU's model exchange (a native FMU, or the
-    Python FMI 3.0 one beside a Python FMI 2.0), with eq 32's entries where they still have a meaning:
-    f1 at high frequency (the branches frozen: the v row's x1 entry) and the relaxed f1 of the DC gain."""
-    md_path = path if path.name != FMU_PATHS["fmi2"].name else FMU_PATHS["fmi3"]
+def needs_state_space(params):
+    """Whether eq 32's three entries cannot represent the plant: viscoelastic branches on (more states),
+    the charge circuit (its phi row couples to x1 and v), or the ideal one (no phi state: the co-simulation
+    pulses of eq 32 have no RC pole to measure)."""
+    return (params.get("electrical_model") in ("charge", "ideal")
+            or any(params.get(f"visco_G{n}", 0.0) > 0.0 for n in (1, 2, 3)))
+
+
+def _state_space_plant(path, voltage, shape_model, params):
+    """The plant over every state (the branches' too, the charge circuit's couplings) from the FMU's model
+    exchange (a native FMU, or the Python FMI 3.0 one beside a Python FMI 2.0), with eq 32's entries where
+    they still have a meaning: f1 at high frequency (the branches frozen: the v row's x1 entry), the relaxed
+    f1 of the DC gain, and the phi row's couplings to x1 (V/(s m)) and v (V/m: the charge circuit's
+    motional current). With the ideal circuit phi is no state: f3 is then the v row's u entry."""
+    md_path = model_exchange_twin(path)
     try:
         A, B, x0, names = linearize_state_space(md_path, voltage, shape_model, params)
     except FMICallException as exc:
         raise DesignError(f"{md_path.name} has no static equilibrium at u = {voltage:g} V with the {shape_model} "
                           f"shape model (past pull-in, or outside its domain): {exc}") from None
     G = plant_mm_per_V(A, B, names)
-    iv, ix, ip = names.index("v"), names.index("x1"), names.index("phi")
-    lin = {"states": names, "f1_high_frequency": float(A[iv, ix]), "f2": float(A[iv, iv]),
-           "f3": float(A[iv, ip]), "inv_rc": float(-A[ip, ip]),
-           "f1_relaxed": float(-A[iv, ip] * B[ip, 0] / (-A[ip, ip]) / (ct.dcgain(G) * 1e-3))}
+    iv, ix = names.index("v"), names.index("x1")
+    lin = {"states": names, "electrical_model": params.get("electrical_model", "rc"),
+           "f1_high_frequency": float(A[iv, ix]), "f2": float(A[iv, iv])}
+    if "phi" in names:
+        ip = names.index("phi")
+        # DC: phi/u = B_phi/(-A_phi,phi) (1 without leakage), x1/u = f3 (phi/u)/(-f1_relaxed)
+        lin.update(f3=float(A[iv, ip]), inv_rc=float(-A[ip, ip]), phi_x1=float(A[ip, ix]), phi_v=float(A[ip, iv]),
+                   f1_relaxed=float(-A[iv, ip] * B[ip, 0] / (-A[ip, ip]) / (ct.dcgain(G) * 1e-3)))
+    else:
+        lin.update(f3=float(B[iv, 0]), inv_rc=None, f1_relaxed=float(-B[iv, 0] / (ct.dcgain(G) * 1e-3)))
     return G, x0, lin, md_path
 
 
 def design(fmu=None, voltage=U_BIAS, shape_model="cylinder", params=None):
     """The design record for one FMU and operating point (see the module docstring). ``params``: FMU start
-    values (a material's: viscoelastic branches on make the plant of every state, by model exchange)."""
+    values (a material's: viscoelastic branches on, or ``electrical_model = "charge"``, make the plant of
+    every state, by model exchange)."""
     if not (math.isfinite(voltage) and voltage >= 0.0):
         raise DesignError(f"voltage must be finite and >= 0, got {voltage!r}")
     path = _fmu_path(fmu, shape_model)
     params = dict(params or {})
-    if any(params.get(f"visco_G{n}", 0.0) > 0.0 for n in (1, 2, 3)):
-        G, x0, linearization, path = _viscoelastic_plant(path, voltage, shape_model, params)
+    if needs_state_space(params):
+        G, x0, linearization, path = _state_space_plant(path, voltage, shape_model, params)
         if not (linearization["f1_relaxed"] < 0.0 and linearization["f3"] > 0.0):
             raise DesignError(f"the linearization at u = {voltage:g} V is singular or unstable: at or past pull-in "
                               "no linear design holds")
@@ -125,40 +142,70 @@ def design(fmu=None, voltage=U_BIAS, shape_model="cylinder", params=None):
     }
 
 
+def parse_assignments(items):
+    """``NAME=VALUE`` strings (``--param``) as start values: checked against the FMU's parameters as a
+    parameter file's are (a number, ``inf``/``none`` for R_leak's no leakage, or a String's item)."""
+    table = {}
+    for item in items or ():
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip():
+            raise ValueError(f"--param {item!r}: expected NAME=VALUE")
+        value = value.strip()
+        if value.lower() == "none":
+            value = math.inf
+        else:
+            try:
+                value = float(value)
+            except ValueError:
+                pass
+        table[name.strip()] = value
+    return check_parameters(table, "--param")
+
+
 def run(fmu=None, voltage=U_BIAS, shape_model=None, as_json=False, out=OUT / "design", material=None,
-        params_file=None):
+        params_file=None, electrical_model=None, assignments=()):
     """The command. ``params_file``: a parameter file's start values (harness identify --out; its
-    shape_model unless one is given); ``material``: a preset's, over them."""
+    shape_model unless one is given); ``material``: a preset's, over them; ``assignments``: ``NAME=VALUE``
+    start values over both (``--param``); ``electrical_model``: rc (eq 31), ideal or charge."""
     params = {}
     try:
         if params_file is not None:
             params = read_parameter_file(params_file)
         if material is not None:
             params.update(material_parameters(named_material(material)))
+        params.update(parse_assignments(assignments))
     except ValueError as exc:
         print(f"design error: {exc}")
         return 2
+    if electrical_model is not None:
+        params["electrical_model"] = electrical_model
     shape_model = shape_model or params.pop("shape_model", None) or "cylinder"
     params.pop("shape_model", None)
-    params = {k: v for k, v in params.items() if isinstance(v, float)}  # the real start values
+    # the real start values and the electrical model (the other Strings and Booleans are not the design's)
+    params = {k: v for k, v in params.items() if isinstance(v, float) or k == "electrical_model"}
     try:
         rec = design(fmu, voltage, shape_model, params)
     except DesignError as exc:
         print(f"design error: {exc}")
         return 2
     out.mkdir(parents=True, exist_ok=True)
-    path = out / f"design_{shape_model}_{voltage:.0f}V{'_' + material if material else ''}.json"
+    circuit = params.get("electrical_model", "rc")
+    path = out / (f"design_{shape_model}_{voltage:.0f}V{'_' + material if material else ''}"
+                  f"{'' if circuit == 'rc' else '_' + circuit}.json")
     path.write_text(json.dumps(rec, indent=1))
     if as_json:
         print(json.dumps(rec))
         return 0
     lin, m = rec["linearization"], rec["margins_reduced"]
-    print(f"{rec['fmu']}, {shape_model}{', ' + material if material else ''}, u = {voltage:g} V: x1 = "
+    print(f"{rec['fmu']}, {shape_model}{', ' + material if material else ''}, {circuit} circuit, u = {voltage:g} V: x1 = "
           f"{1e3 * rec['x_op_m']:.4f} mm")
     if "states" in lin:
         print(f"  {len(lin['states'])} states ({', '.join(lin['states'])}); f1 = {lin['f1_high_frequency']:.6g} 1/s^2 "
               f"with the branches frozen, {lin['f1_relaxed']:.6g} relaxed (the DC gain's), f2 = {lin['f2']:.6g} 1/s, "
               f"f3 = {lin['f3']:.6g} m/(s^2 V); plant DC gain {rec['plant_dc_mm_per_V']:.4g} mm/V")
+        if lin.get("inv_rc") is not None:
+            print(f"  phi row: 1/RC = {lin['inv_rc']:.6g} 1/s, d(dphi/dt)/dx1 = {lin['phi_x1']:.6g} V/(s m), "
+                  f"d(dphi/dt)/dv = {lin['phi_v']:.6g} V/m (the charge circuit's motional current)")
     else:
         print(f"  f1 = {lin['f1']:.6g} 1/s^2, f2 = {lin['f2']:.6g} 1/s, f3 = {lin['f3']:.6g} m/(s^2 V), "
               f"1/RC = {lin['inv_rc']:.6g} 1/s; plant DC gain {rec['plant_dc_mm_per_V']:.4g} mm/V")

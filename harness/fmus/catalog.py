@@ -55,6 +55,14 @@ def fmu_for(shape_model, choice="native"):
     return FMU_PATHS[fmu_key(shape_model, choice)]
 
 
+def model_exchange_twin(path):
+    """The FMU with model exchange for a co-simulation FMU's path: the FMU itself (the native ones and the
+    Python FMI 3.0 one have both interfaces), or for the Python FMI 2.0 FMU (co-simulation only) its FMI 3.0
+    sibling in the same folder."""
+    path = Path(path)
+    return path.with_name(FMU_PATHS["fmi3"].name) if path.name == FMU_PATHS["fmi2"].name else path
+
+
 def ensure_fmus(quiet=False):
     """Build the FMUs (tubular_dea_build, in a separate process) unless they are all in DIST."""
     if not all(p.exists() for p in FMU_PATHS.values()):

@@ -4,9 +4,10 @@ The plant is anything with ``get("x1")`` and ``advance(h, u, F_ext)`` (set the
 inputs, step by h, return x1): the FMI 2.0 or FMI 3.0 FMU through :class:`harness.fmus.runner.CoSimFMU`,
 or :class:`LinearPlant` (a discretized transfer function, for checks).
 
-Per sample k (period ``ts``): the sensor reads y_k = x1(t_k) + noise; the
-controller maps e_k = r_k - y_k (mm) to u_k (V); u_k and the disturbance
-force are held over [t_k, t_k + ts) (zero-order hold); the plant steps.
+Per sample k (period ``ts``): the sensor reads y_k = x1(t_k) + noise (the laser), or a self-sensing
+object gives its estimate of x1(t_k) (``sensor``: :mod:`harness.sensing`); the controller maps
+e_k = r_k - y_k (mm) to u_k (V); u_k and the disturbance force are held over [t_k, t_k + ts)
+(zero-order hold); the plant steps. The tracking error is always the true x1's.
 """
 from __future__ import annotations
 
@@ -69,19 +70,29 @@ class Result:
     u_bias: float
     status: str = "ok"
     extra: dict = field(default_factory=dict)
+    y_est: np.ndarray | None = None  #: the position the controller saw (the laser's reading, or the estimate)
+    sensor: str = "laser"
 
     @property
     def error(self):
         return self.r - self.y
 
     def metrics(self):
-        """RMS (eq 45) of the tracking error (m) and of the control effort u - u_bias (V)."""
-        return dict(rms_error_m=rms(self.error), rms_effort_V=rms(self.u - self.u_bias),
-                    rms_u_V=rms(self.u), max_abs_error_m=float(np.max(np.abs(self.error))))
+        """RMS (eq 45) of the tracking error (m) and of the control effort u - u_bias (V), and of the error of
+        the position the controller saw (the laser's noise, or the estimate's error) against the true x1."""
+        out = dict(rms_error_m=rms(self.error), rms_effort_V=rms(self.u - self.u_bias),
+                   rms_u_V=rms(self.u), max_abs_error_m=float(np.max(np.abs(self.error))))
+        if self.y_est is not None:
+            out["estimate_rms_error_m"] = rms(self.y_est - self.y)
+        return out
 
 
-def run(plant, controller, exp: Experiment, x_op, u_bias, ts=1e-3, progress=None):
+def run(plant, controller, exp: Experiment, x_op, u_bias, ts=1e-3, progress=None, sensor=None):
     """Close the loop for ``exp.t_end`` seconds. Returns a :class:`Result`.
+
+    ``sensor``: None for the laser (x1 plus ``exp.noise_std``), else a self-sensing object
+    (:class:`harness.sensing.SelfSensing`: ``start(plant, n)``, ``read(k)`` -> the position estimate,
+    ``applied(u)``).
 
     A discarded step (the plant left its domain) ends the run early with
     status ``discarded``; a run whose error exceeds 50 times the amplitude is
@@ -92,7 +103,11 @@ def run(plant, controller, exp: Experiment, x_op, u_bias, ts=1e-3, progress=None
     # plain floats on the loop: numpy scalars cost as much as the native FMU's step
     noise = (rng.normal(0.0, exp.noise_std, n) if exp.noise_std > 0 else np.zeros(n)).tolist()
     t = (np.arange(n) * ts).tolist()
-    r, y, u, F = [], [], [], []
+    r, y, u, F, seen = [], [], [], [], []
+    read = applied = None
+    if sensor is not None:
+        sensor.start(plant, n)
+        read, applied = sensor.read, sensor.applied
     track = getattr(controller, "track", None)  # a reference-aware controller: (t, measured position) -> u
     if track is not None:
         controller.prepare(lambda t: exp.reference(t, x_op), x_op)
@@ -105,12 +120,16 @@ def run(plant, controller, exp: Experiment, x_op, u_bias, ts=1e-3, progress=None
     for k in range(n):
         tk = t[k]
         rk = ref(tk, x_op)
-        uk = track(tk, yk + noise[k]) if track is not None else controller(1e3 * (rk - yk - noise[k]))
+        yk_seen = read(k) if read is not None else yk + noise[k]
+        uk = track(tk, yk_seen) if track is not None else controller(1e3 * (rk - yk_seen))
+        if applied is not None:
+            applied(uk)
         fk = force(tk)
         r.append(rk)
         y.append(yk)
         u.append(uk)
         F.append(fk)
+        seen.append(yk_seen)
         if abs(rk - yk) > limit:
             status = "diverged"
             break
@@ -123,7 +142,7 @@ def run(plant, controller, exp: Experiment, x_op, u_bias, ts=1e-3, progress=None
             progress.update(min(1000, n - k))
     m = len(r)
     return Result(exp.name, controller.name, np.array(t[:m]), np.array(r), np.array(y), np.array(u), np.array(F),
-                  u_bias, status)
+                  u_bias, status, y_est=np.array(seen), sensor=sensor.name if sensor is not None else "laser")
 
 
 class LinearPlant:

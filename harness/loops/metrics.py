@@ -49,10 +49,13 @@ class RunRecord(TypedDict, total=False):
     n_shape_solves: int
     shape_model: str
     reference_amplitude_m: float
-    rms_error_m: float  #: eq 45 of the tracking error
+    sensor: str  #: what the controller saw: "laser", or "capacitance/kalman", "capacitance/static"
+    rms_error_m: float  #: eq 45 of the tracking error (the true x1's)
     rms_effort_V: float  #: eq 45 of u - u_bias
     rms_u_V: float
     max_abs_error_m: float
+    estimate_rms_error_m: float  #: eq 45 of the position the controller saw minus the true x1
+    predicted_estimate_rms_m: float  #: the Kalman filter's, by the linear theory (harness.studies.self_sensing)
     settling_s: float  #: step references only (:func:`step_metrics`)
     overshoot: float
     reference_clipped: int  #: controllers with the static inverse: samples whose reference it clipped
@@ -86,7 +89,7 @@ def closed_loop_record(scene, res, exp, x_op, wall, ts, shape_model, fmu_path, u
     return run_record(
         scene=scene, mode="closed loop", controller=res.controller, status=res.status, simulated_s=simulated,
         wall_s=wall, seconds_per_simulated_second=wall / simulated, n_shape_solves=n_shape_solves,
-        shape_model=shape_model, reference_amplitude_m=exp.amplitude, **res.metrics(),
+        shape_model=shape_model, reference_amplitude_m=exp.amplitude, sensor=res.sensor, **res.metrics(),
         **(step_metrics(res, exp, x_op) if exp.kind == "step" else {}),
         reference_clipped=inverse.clipped if inverse is not None else None,
         amplifier_saturated=controller.saturated if inverse is not None else None,

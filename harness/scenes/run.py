@@ -17,6 +17,8 @@ from ..control.demo_controllers import SCHEDULE_NAMES, controllers_for, design
 from ..fmus.runner import CoSimFMU, StepDiscarded
 from ..loops.closed_loop import run as close_loop
 from ..loops.metrics import closed_loop_record, run_record
+from ..sensing import CapacitanceSensor, SensingError
+from ..sensing import build as build_sensing
 from .schema import Scene, SceneError
 
 
@@ -97,6 +99,7 @@ def run_closed_loop(scene: Scene, out=None, fmus=None):
     if u0 != U_BIAS and not scheduled_only:
         raise SceneError(f"input.u0 = {u0!r}: closed-loop scenes use the designs' bias {U_BIAS} V (only the "
                          f"controllers {', '.join(SCHEDULE_NAMES)} take another)")
+    sensing = scene_sensing(scene, fmus)  # before the designs: a capacitance it cannot have is the scene's error
     try:
         ctrls = controllers_for(make, scene["control.speed"], info, scene.fmu_path(fmus), scene.fmu_parameters(),
                                 names, bias=u0)
@@ -107,19 +110,34 @@ def run_closed_loop(scene: Scene, out=None, fmus=None):
         t0 = time.perf_counter()
         with CoSimFMU(scene.fmu_path(fmus), scene.fmu_parameters(), {"u": u0}) as fmu:
             # the reference about the design's operating point, or, biased elsewhere or on another material
-            # (a viscoelastic tube rests where its equilibrium modulus puts it), the plant's own rest position
-            own = scene["plant.material"] or scene["plant.parameters"]  # another plant than the design's
+            # (a viscoelastic tube rests where its equilibrium modulus puts it), or with another circuit, the
+            # plant's own rest position
+            own = (scene["plant.material"] or scene["plant.parameters"]
+                   or scene["plant.electrical_model"] != "rc")  # another plant than the design's
             x_op = fmu.get("x1") if scheduled_only or own else info["x_op_m"]
-            res = close_loop(fmu, ctrls[name], exp, x_op, u0, ts=scene["step"])
+            res = close_loop(fmu, ctrls[name], exp, x_op, u0, ts=scene["step"], sensor=sensing)
             n_solves = fmu.get_int("n_shape_solves")
         wall = time.perf_counter() - t0
         summaries.append(closed_loop_record(scene.name, res, exp, x_op, wall, scene["step"], shape,
                                             scene.fmu_path(fmus), u0, controller=ctrls[name],
                                             n_shape_solves=n_solves))
         if out is not None:
-            write_csv(signal_path(out, scene, name), ["t_s", "r_m", "y_m", "u_V", "F_ext_N"],
-                      zip(res.t, res.r, res.y, res.u, res.F_ext))
+            write_csv(signal_path(out, scene, name), ["t_s", "r_m", "y_m", "u_V", "F_ext_N", "y_seen_m"],
+                      zip(res.t, res.r, res.y, res.u, res.F_ext, res.y_est))
     return summaries
+
+
+def scene_sensing(scene: Scene, fmus=None):
+    """The scene's self-sensing object (:func:`harness.sensing.build`), or None for the laser; a capacitance
+    sensor the FMU or its shape model cannot serve is a SceneError, before any step."""
+    s = scene.values["sensor"]
+    if s["kind"] == "laser":
+        return None
+    try:
+        return build_sensing(scene.fmu_path(fmus), scene.fmu_parameters(), scene["input.u0"], scene["step"],
+                             s["estimator"], CapacitanceSensor(s["capacitance_noise"], s["rate"]), s["seed"])
+    except SensingError as exc:
+        raise SceneError(f"sensor.kind = \"capacitance\"{' in ' + str(scene.path) if scene.path else ''}: {exc}") from None
 
 
 def run_scene(scene: Scene, out=OUT / "scenes", fmus=None):

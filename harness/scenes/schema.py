@@ -9,7 +9,9 @@ output ``n_shape_solves`` counts the shape solves.
 Keys (every one optional but ``name``; defaults in :data:`SCHEMA`)::
 
     name = "..."   duration = 2.0 (s)   step = 1e-3 (s)   fmu = "auto" (native where it can) | "fmi2" | "fmi3" | "native"
-    [plant]    shape_model, electrical_model, damping (N s/m), gravity (m/s2), load (kg), tau (s),
+    [plant]    shape_model, electrical_model = rc | ideal | charge, damping (N s/m), gravity (m/s2),
+               load (kg), tau (s), R_series (Ohm), R_leak (Ohm, or "none": no leakage, the default)
+               -- the charge circuit's resistances,
                x1_0 (m), v_0 (m/s)  -- given initial states instead of the equilibrium,
                material = "vhb4910"   -- a viscoelastic material (tubular_dea.viscoelastic.MATERIALS: its
                equilibrium modulus as mu and its Maxwell branches), else the elastic FMU's mu,
@@ -20,8 +22,9 @@ Keys (every one optional but ``name``; defaults in :data:`SCHEMA`)::
     [control]  controllers = [...], speed = slow | fast, reference = sine | step,
                amplitude (m), frequency (Hz), t_step (s)       -- closed loop about u0 = input.u0
     [disturbance] taps = [t, ...] (s), force (N), duration (s)
-    [sensor]   noise (m RMS), seed
-    [record]   outputs = [x1, v, phi, F_el, stretch, r_min, n_shape_solves]
+    [sensor]   kind = laser | capacitance, noise (m RMS: the laser's), seed,
+               estimator = kalman | static, capacitance_noise (F RMS), rate (Hz)  -- the capacitance's
+    [record]   outputs = [x1, v, phi, F_el, F_visc, stretch, r_min, C_mem, Q_mem, I_amp, n_shape_solves]
 
 ``python -m harness scene FILE`` runs one; ``python -m harness scene-bench``
 times every shipped scene and what each effect costs.
@@ -42,10 +45,11 @@ from ..control.demo_controllers import ALL_CONTROLLERS
 from ..fmus.parameters import read_parameter_file
 from ..fmus.catalog import FMU_PATHS, fmu_key
 from ..loops.closed_loop import Experiment
+from ..sensing import CAPACITANCE_NOISE_F, CAPACITANCE_RATE_HZ, ESTIMATORS, SENSOR_KINDS
 
 #: The shipped scene files (package data of harness.scenes).
 SCENES_DIR = Path(__file__).resolve().parent
-OUTPUTS = ("x1", "v", "phi", "F_el", "F_visc", "stretch", "r_min", "n_shape_solves")
+OUTPUTS = ("x1", "v", "phi", "F_el", "F_visc", "stretch", "r_min", "C_mem", "Q_mem", "I_amp", "n_shape_solves")
 
 
 class SceneError(ValueError):
@@ -89,6 +93,9 @@ SCHEMA = {
         "gravity": (None, _nonneg, "g >= 0 in m/s2"),
         "load": (None, _pos, "a mass > 0 in kg"),
         "tau": (None, _pos, "a time constant > 0 in s"),
+        "R_series": (None, _pos, "a series resistance > 0 in Ohm (electrical_model = charge)"),
+        "R_leak": (None, lambda x: x == "none" or x == math.inf or _pos(x), 'a leakage resistance > 0 in Ohm, or "none" (no leakage; '
+                   "electrical_model = charge)"),
         "x1_0": (None, _pos, "an initial position > 0 in m"),
         "v_0": (None, _finite, "a finite initial velocity in m/s"),
         "material": (None, lambda x: isinstance(x, str) and _is_material(x), "one of " + ", ".join(MATERIALS)),
@@ -119,8 +126,13 @@ SCHEMA = {
         "duration": (0.01, _pos, "a duration > 0 in s"),
     },
     "sensor": {
-        "noise": (0.0, _nonneg, "a noise level >= 0 in m RMS"),
+        "kind": ("laser", lambda x: x in SENSOR_KINDS, "one of " + ", ".join(SENSOR_KINDS)),
+        "noise": (0.0, _nonneg, "a noise level >= 0 in m RMS (the laser's)"),
         "seed": (0, lambda x: isinstance(x, int) and not isinstance(x, bool), "an integer"),
+        "estimator": ("kalman", lambda x: x in ESTIMATORS, "one of " + ", ".join(ESTIMATORS)
+                      + " (the capacitance sensor's position estimate)"),
+        "capacitance_noise": (CAPACITANCE_NOISE_F, _nonneg, "a noise level >= 0 in F RMS (the capacitance's)"),
+        "rate": (CAPACITANCE_RATE_HZ, _pos, "the capacitance estimates' rate > 0 in Hz"),
     },
     "record": {
         "outputs": (["x1"], lambda x: isinstance(x, list) and x and all(o in OUTPUTS for o in x),
@@ -165,9 +177,10 @@ class Scene:
         p = self.values["plant"]
         params = dict(p.get("start_values") or {})  # a parameter file's, under the scene's own keys
         params.update(shape_model=p["shape_model"], electrical_model=p["electrical_model"])
-        for key, fmu_name in (("damping", "c"), ("gravity", "g"), ("load", "m"), ("tau", "tau")):
+        for key, fmu_name in (("damping", "c"), ("gravity", "g"), ("load", "m"), ("tau", "tau"),
+                              ("R_series", "R_series"), ("R_leak", "R_leak")):
             if p[key] is not None:
-                params[fmu_name] = p[key]
+                params[fmu_name] = math.inf if p[key] == "none" else float(p[key])
         if p["material"] is not None:
             params.update(material_parameters(material(p["material"])))
         if p["x1_0"] is not None:
@@ -226,6 +239,14 @@ def parse(data: dict, path=None) -> Scene:
             values["plant"]["shape_model"] = values["plant"]["start_values"]["shape_model"]
     if data.get("control") and not values["control"]["controllers"]:
         raise SceneError(f"control.controllers{where}: expected {SCHEMA['control']['controllers'][2]}")
+    given_plant = data.get("plant", {})
+    for key in ("R_series", "R_leak"):
+        if key in given_plant and values["plant"]["electrical_model"] != "charge":
+            raise SceneError(f"plant.{key}{where} is the charge circuit's: it needs plant.electrical_model = "
+                             f"\"charge\" (here {values['plant']['electrical_model']!r}, which has no {key})")
+    if values["sensor"]["kind"] != "laser" and values["control"]["controllers"] is None:
+        raise SceneError(f"sensor.kind = {values['sensor']['kind']!r}{where}: a sensor closes a loop; an open-loop "
+                         "scene has none (give [control] controllers, or record C_mem in [record] outputs)")
     _check_times(values, where)
     return Scene(values[""]["name"], values, path, data)
 

@@ -12,6 +12,7 @@ from ..control import controllers as C
 from ..control.demo_controllers import FF_NAMES
 from ..fmus.catalog import FMU_PATHS, build_fmus, fmu_for
 from . import experiments as E
+from . import self_sensing
 
 
 def hinf_on_paper_plant():
@@ -43,6 +44,9 @@ def run(quick=False, fmu="native"):
     r3, res3, _ = E.run_all(fmi3, "cylinder", quick=True, controllers=["PI spec FMU"],
                             only=lambda e: e.name == "step")
     records += r3
+    # Self-sensing (issue 28): the paper's PID and H-infinity loops closed on the capacitance (static inverse,
+    # Kalman filter) beside the laser, the 0.003 Hz sines shortened to 60 s as below.
+    ss = self_sensing.run(fmi2, "cylinder")
     # The full shape from the surrogate (the FMUs' default) beside the cylinder, with the
     # controllers designed on its own linearization, and the paper's eq 40 for comparison.
     # (the 300 s sine shortened to 60 s, as --quick does: the surrogate costs twice the cylinder)
@@ -61,14 +65,18 @@ def run(quick=False, fmu="native"):
     rx, resx, info_x = E.run_all(FMU_PATHS["fmi2"], "exact", quick=True, controllers=["PI spec FMU", "Hinf FMU"],
                                  only=lambda e: e.name == "step")
     records += rx
-    E.plot(results + resx, records)
+    # the figures: the self-sensing runs beside the others (their laser runs repeat the cylinder's, shortened)
+    E.plot(results + resx, records + [r for r in ss if r["sensor"] != "laser"])
     checks = E.linear_checks(info)
-    E.write_summary(records)
+    E.write_summary(records + ss)
     (OUT / "design.json").write_text(json.dumps(dict(operating_point=info, exact_operating_point=info_x,
                                                      hinf_paper_plant=hinf, linear_checks=checks), indent=1,
                                                 default=float))
     print()
     print(E.summary_table(records))
+    print()
+    print(f"Self-sensing (cylinder, 0.003 Hz sines 60 s; {self_sensing.CapacitanceSensor().describe()}):")
+    print(self_sensing.table(ss))
     print()
     print(f"H-infinity on eq 38: gamma_opt {hinf['gamma_opt']:.4f}; controller at {hinf['gamma_used']:.4f}; "
           f"gain within {100 * hinf['max_gain_deviation_vs_eq43']:.2f} % of eq 43 over 0.01-100 rad/s")

@@ -71,7 +71,9 @@ SIGNAL_ROWS = 20_000
 
 
 def run_all(fmu_path, shape_model="cylinder", quick=False, out=OUT / "experiments", controllers=None,
-            only=None):
+            only=None, sensors=(None,)):
+    """The paper's experiments on one FMU and shape model, each controller with each of ``sensors`` (None:
+    the laser; else a :class:`harness.sensing.SelfSensing`). Returns (records, results, design info)."""
     out.mkdir(parents=True, exist_ok=True)
     (out / "signals").mkdir(exist_ok=True)
     make, info = design(shape_model, fmu=fmu_path)  # designed on the FMU itself (harness design's method)
@@ -80,24 +82,25 @@ def run_all(fmu_path, shape_model="cylinder", quick=False, out=OUT / "experiment
     exps = paper_experiments(quick)
     if only:
         exps = [(e, s) for e, s in exps if only(e)]
-    total = sum(int(round(e.t_end / 1e-3)) for e, _ in exps) * len(controllers or make("fast"))
+    total = sum(int(round(e.t_end / 1e-3)) for e, _ in exps) * len(controllers or make("fast")) * len(sensors)
     with tqdm(total=total, desc=f"closed loops ({shape_model})", unit="step", unit_scale=True) as bar:
         for exp, speed in exps:
             ctrls = controllers_for(make, speed, info, fmu_path, {"shape_model": shape_model}, controllers)
-            for cname in ctrls:
+            for cname, sensor in ((c, s) for c in ctrls for s in sensors):
                 ctrl = ctrls[cname]
                 with CoSimFMU(fmu_path, {"shape_model": shape_model}, {"u": U_BIAS}) as plant:
                     t0 = time.perf_counter()
-                    res = run(plant, ctrl, exp, x_op, U_BIAS, progress=bar)
+                    res = run(plant, ctrl, exp, x_op, U_BIAS, progress=bar, sensor=sensor)
                     wall = time.perf_counter() - t0
                 res.extra["shape_model"] = shape_model
                 results.append(res)
                 records.append(closed_loop_record(exp.name, res, exp, x_op, wall, 1e-3, shape_model, fmu_path,
                                                   U_BIAS, controller=ctrl))
                 every = max(1, len(res.t) // SIGNAL_ROWS)  # the 300 s loops: every 15th sample (15 ms)
-                write_csv(out / "signals" / f"{safe_name(f'{exp.name}__{cname}__{shape_model}')}.csv",
-                          ["t_s", "r_m", "y_m", "u_V", "F_ext_N"],
-                          zip(*(a[::every] for a in (res.t, res.r, res.y, res.u, res.F_ext))))
+                tag = "" if sensor is None else "__" + sensor.name
+                write_csv(out / "signals" / f"{safe_name(f'{exp.name}__{cname}__{shape_model}{tag}')}.csv",
+                          ["t_s", "r_m", "y_m", "u_V", "F_ext_N", "y_seen_m"],
+                          zip(*(a[::every] for a in (res.t, res.r, res.y, res.u, res.F_ext, res.y_est))))
     return records, results, info
 
 
@@ -187,19 +190,24 @@ def plot(results, records, out=OUT / "experiments"):
 
 def _as_record(result):
     """The fields of a run's result that :func:`_label` reads."""
-    return dict(controller=result.controller, shape_model=result.extra.get("shape_model", "cylinder"))
+    return dict(controller=result.controller, shape_model=result.extra.get("shape_model", "cylinder"),
+                sensor=result.sensor)
 
 
 def _label(record):
-    """The controller's name, with the shape model where it is not the paper's cylinder."""
-    shape = record["shape_model"]
-    return record["controller"] if shape == "cylinder" else f"{record['controller']} [{shape}]"
+    """The controller's name, with the shape model where it is not the paper's cylinder and the sensor where it
+    is not the laser."""
+    shape, sensor = record["shape_model"], record.get("sensor", "laser")
+    tags = [t for t, default in ((shape, "cylinder"), (sensor, "laser")) if t != default]
+    return record["controller"] + "".join(f" [{t}]" for t in tags)
 
 
 def summary_table(records):
     lines = [f"{'experiment':22s} {'controller':18s} {'shape':8s} {'status':9s} {'RMS e (um)':>11s} {'RMS u-u0 (V)':>13s}"]
     for r in records:
-        lines.append(f"{r['scene']:22s} {r['controller']:18s} {r['shape_model']:8s} {r['status']:9s} "
+        sensor = r.get("sensor", "laser")
+        name = r["controller"] if sensor == "laser" else f"{r['controller']} [{sensor.split('/')[-1]}]"
+        lines.append(f"{r['scene']:22s} {name:18s} {r['shape_model']:8s} {r['status']:9s} "
                      f"{r['rms_error_m'] * 1e6:11.2f} {r['rms_effort_V']:13.2f}")
     return "\n".join(lines)
 
