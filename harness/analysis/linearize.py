@@ -193,8 +193,8 @@ def linearize_circuit(fmu3_path, u0=U0, shape_model="cylinder", electrical_model
     G = ct.ss(me.A, me.B, np.eye(1, len(me.names), me.names.index("x1")) * 1e3, [[0.0]])
     return {
         "operating_point": {"u_V": u0, "x1_m": float(me.x0[me.names.index("x1")]), "shape_model": shape_model,
-                            "electrical_model": electrical_model, "core_equilibrium_x1_m": dm.equilibrium(u0),
-                            "parameters": floats},
+                            "electrical_model": electrical_model,
+                            "core_equilibrium_x1_m": dm.equilibrium(dm.steady_voltage(u0)), "parameters": floats},
         "states": me.names, "A_model_exchange": me.A.tolist(), "B_model_exchange": me.B.tolist(),
         "A_core": A_core.tolist(), "B_core": B_core.tolist(),
         "max_relative_difference_A": float(np.max(np.abs(me.A - A_core) / scale)),
