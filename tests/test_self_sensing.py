@@ -18,7 +18,7 @@ from tubular_dea import TABLE3 as P
 
 from harness.fmus.catalog import FMU_PATHS
 from harness.fmus.runner import CoSimFMU
-from harness.scenes import SCENES_DIR, SceneError, load, parse, run_scene
+from harness.scenes import SCENES_DIR, SceneError, load, parse, run_scene, signal_path
 from harness.scenes.run import scene_sensing
 from harness.sensing import CapacitanceSensor, KalmanObserver, SensingError, StaticInverse, check_capacitance
 from harness.sensing import self_sensing
@@ -200,3 +200,11 @@ def test_charge_scene_closes_the_loop(built_fmus, tmp_path):
     assert charge["rms_error_m"] == pytest.approx(rc["rms_error_m"], rel=0.05)
     assert leaky["rms_error_m"] == pytest.approx(rc["rms_error_m"], rel=0.05)
     shutil.rmtree(tmp_path, ignore_errors=True)
+
+
+def test_the_shipped_self_sensing_scene_runs(built_fmus, tmp_path):
+    scene = load(SCENES_DIR / "selfsense_step.toml").with_changes(duration=1.5)
+    recs = run_scene(scene, out=tmp_path)
+    assert [r["sensor"] for r in recs] == ["capacitance/kalman"] * 2 and all(r["status"] == "ok" for r in recs)
+    header = signal_path(tmp_path, scene, "PID eq40").read_text().splitlines()[0]
+    assert header.endswith("y_seen_m")
