@@ -10,9 +10,13 @@ Run ``python -m harness --help`` (or ``tubular-dea --help``) for the commands; t
 * ``loops/`` -- the closed loop (``closed_loop``) and what a run is measured by, with the one run record
   (``metrics``);
 * ``scenes/`` -- the scene schema (``schema``), running a scene (``run``) and the shipped scene files;
-* ``analysis/`` -- ``linearize``, ``freqresp``, ``curves``;
+* ``sensing/`` -- self-sensing: the capacitance sensor (``sensor``), the static inverse of C_mem
+  (``inverse``), the Kalman filter on the FMU's linearization (``observer``), the loop's sensor object
+  (``self_sensing``);
+* ``analysis/`` -- ``linearize``, ``freqresp``, ``curves``, ``state_space`` (the plant over every state);
 * ``studies/`` -- ``demo``, the paper's ``experiments``, ``accuracy``, ``montecarlo``, ``exact_scenes``,
-  ``sweep`` (dask.distributed) and ``viscoelastic`` (which material serves the paper's experiments);
+  ``sweep`` (dask.distributed), ``viscoelastic`` (which material serves the paper's experiments) and
+  ``self_sensing`` (the paper's loops on the capacitance);
 * ``identify/`` -- ``harness identify``: the CSV records (``records``), what is fitted (``spec``), the fit
   through the FMU (``fit``) and its report (``report``);
 * ``perf/`` -- ``bench``, ``bench_shape``, ``scene_bench``;
