@@ -15,6 +15,7 @@ import pytest
 
 from tubular_dea import TABLE3 as P
 
+from harness import cli
 from harness.analysis.linearize import linearize_circuit
 from harness.control import design as design_fmu
 from harness.fmus.catalog import FMU_PATHS
@@ -82,6 +83,6 @@ def test_design_command_with_the_circuit_and_its_resistances(built_fmus):
     (("design", "--param", "R_series"), "expected NAME=VALUE"),
     (("linearize", "--param", "R_series=3e8"), "--param needs --electrical-model"),
 ])
-def test_bad_circuit_arguments_are_clear_errors(built_fmus, args, match):
-    p = _cli(*args)
-    assert p.returncode == 2 and match in p.stdout, p.stdout + p.stderr[-800:]
+def test_bad_circuit_arguments_are_clear_errors(built_fmus, capsys, args, match):
+    assert cli.main(list(args)) == 2  # in this process: refused before any FMU is opened
+    assert match in capsys.readouterr().out
