@@ -8,7 +8,7 @@ continuous states and u, with steps h ~ eps^(1/3) times each state's scale, at t
 (``init_equilibrium``: the branches relaxed there). Any parameter can be set (Reals, the structural
 Strings such as ``electrical_model``, Booleans). Outputs (``C_mem`` for a capacitance observer) are
 differenced along, as rows over the same states. The states of branches that are off are held by the
-FMU (zero rows and columns): they are dropped, so the plant has no modes at 0 that are no physics.
+FMU (zero rows): they are dropped, so the plant has no modes at 0 that are no physics.
 """
 from __future__ import annotations
 
@@ -126,7 +126,9 @@ def linearize_model_exchange_full(fmu_path, u0, shape_model="cylinder", params=N
         fmu.freeInstance()
         shutil.rmtree(d, ignore_errors=True)
     A, B = J[:n], Ju[:n]
-    keep = [j for j in range(n) if np.any(A[:, j] != 0.0) or np.any(A[j, :] != 0.0) or np.any(B[j] != 0.0)]
+    # a state whose rate is identically 0 (a branch that is off, phi with the ideal circuit) stays where it is:
+    # dropped whatever its column says (the exact shape's solves leave ~1e-10 there, differencing noise)
+    keep = [j for j in range(n) if np.any(A[j, :] != 0.0) or np.any(B[j] != 0.0)]
     return StateSpaceLinearization(
         A=A[np.ix_(keep, keep)], B=B[keep], Cy=J[n:][:, keep], Dy=Ju[n:],
         x0=x0[keep], y0=np.asarray(y0), names=[names[j] for j in keep], outputs=tuple(outputs), u0=float(u0))
