@@ -159,8 +159,8 @@ class ExactShapeFactor:
     params : Parameters
         Only L/R enters (at e = 0 the dimensionless shape depends on nothing else).
 
-    Attributes (after the build)
-    ----------------------------
+    Attributes
+    ----------
     error_estimate : float
         The Chebyshev tail of the nodes plus the cubic's difference from their interpolant: 6e-12 to
         8e-12 at L/R from 2 to 40 (1.4e-8 at L/R = 0.1, where 129 nodes do not reach the tail's

@@ -2,14 +2,14 @@
 
 Every command and module of the harness names an FMU by its kind (:data:`FMU_PATHS`'s keys):
 
-========== ============================== ====================================================
-kind       file                           what it is
-========== ============================== ====================================================
-``fmi2``   TubularDEA.fmu                 Python FMI 2.0 co-simulation (pythonfmu): every shape model
-``fmi3``   TubularDEA_fmi3.fmu            Python FMI 3.0 co-simulation and model exchange (pythonfmu3)
-``native`` TubularDEA_native_fmi2.fmu     native C99 FMI 2.0, co-simulation and model exchange
-``native_fmi3`` TubularDEA_native_fmi3.fmu native C99 FMI 3.0, co-simulation and model exchange
-========== ============================== ====================================================
+=============== ============================== ===========================================================
+kind            file                           what it is
+=============== ============================== ===========================================================
+``fmi2``        TubularDEA.fmu                 Python FMI 2.0 co-simulation (pythonfmu): every shape model
+``fmi3``        TubularDEA_fmi3.fmu            Python FMI 3.0 co-simulation and model exchange (pythonfmu3)
+``native``      TubularDEA_native_fmi2.fmu     native C99 FMI 2.0, co-simulation and model exchange
+``native_fmi3`` TubularDEA_native_fmi3.fmu     native C99 FMI 3.0, co-simulation and model exchange
+=============== ============================== ===========================================================
 
 The native FMUs have every shape model but the exact shape solver (:data:`NATIVE_SHAPES`); the command
 line's ``--fmu native|python`` is a *choice* (:func:`fmu_key` maps it, with the shape model, to a kind).
