@@ -3,12 +3,13 @@
 #   make test   run the test suite
 # Each creates .venv from pyproject.toml on first use and installs nothing outside it.
 #   make native-hosts   (optional, as root) Debian's libtbb12 for the ecos host
+#   make docs   the documentation site, out/docs/html/index.html (Sphinx; the examples are executed)
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test fmus curves bench clean native-hosts
+.PHONY: demo test fmus curves bench docs clean native-hosts
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -30,6 +31,13 @@ curves: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) -m harness bench-shape
+
+# Warnings are errors: a broken cross-reference, an example that raises or a docstring that is not valid
+# reST fails the build with its file and line. The FMUs are built first (the examples run them).
+docs: $(STAMP)
+	$(PY) build_fmu.py
+	$(PY) -m sphinx -W --keep-going -b html docs out/docs/html
+	@echo "the documentation: out/docs/html/index.html"
 
 # The ecos host (ecospy) needs Debian's libtbb12, a system library: this target installs it (as root, with
 # apt-get), nothing else does. Without it the ecos checks are skipped with a message.
