@@ -12,7 +12,9 @@ from fmpy import simulate_fmu
 
 from harness.fmus.catalog import FMU_PATHS
 
-u = np.array([(0.0, 0.0), (0.1, 0.0), (0.1, 2000.0), (2.0, 2000.0)], dtype=[("time", float), ("u", float)])
+# the inputs: u (V) and the external force F_ext (N, none here), one row per breakpoint
+u = np.array([(0.0, 0.0, 0.0), (0.1, 0.0, 0.0), (0.1, 2000.0, 0.0), (2.0, 2000.0, 0.0)],
+             dtype=[("time", float), ("u", float), ("F_ext", float)])
 r = simulate_fmu(str(FMU_PATHS["native"]), input=u, stop_time=2.0, output=["x1", "phi"])
 
 fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=(6, 4))
