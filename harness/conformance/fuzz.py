@@ -43,7 +43,7 @@ KINDS = FUZZ_NAMES
 MISUSE = ("get_unknown", "get_wrong_type", "set_output")
 #: The misuse each FMU kind is fuzzed with. pythonfmu's FMI 2.0 wrapper (0.7; its package ships no
 #: sources to fix) answers these with fmi2Fatal and then crashes on a later call or at exit: not fuzzed
-#: there, a known limit (README); the native FMUs and the Python FMI 3.0 FMU answer Error.
+#: there, a known limit (docs/limits.md); the native FMUs and the Python FMI 3.0 FMU answer Error.
 MISUSE_BY_KIND = {"python_fmi2": (), "python_fmi3": MISUSE, "native_fmi2": MISUSE, "native_fmi3": MISUSE}
 OUTPUTS = ("x1", "v", "phi", "F_el", "stretch", "C_mem", "I_amp")
 STEPS = (1e-3, 1e-3, 2.5e-4, 0.02, 5e-324, 1e-12, 0.0, -1e-3, math.nan, math.inf, 10.0, 1e4, 1e308)
