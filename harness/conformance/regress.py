@@ -59,7 +59,8 @@ BLAS_SHAPES = ("exact", "surrogate")
 #: move, an iteration can stop one step earlier or later, so two machines' forces can differ by
 #: up to about 10 NEWTON_TOL force_scale (the F_TOL of tests/test_exact_fast.py: 2.1e-11 N for
 #: Table 3), 1e-10 of the membrane force (0.2 N). x1 and v are held to the same relative bound
-#: of their own magnitude. Measured across kernels (docs/physics.md, "The same verdict on every machine"): at most 5e-16 of x1,
+#: of their own magnitude. Measured across kernels (docs/physics.md, "The same verdict on every
+#: machine"): at most 5e-16 of x1,
 #: 8.7e-12 of v and 2.3e-13 of F_el. A real change is far above it: 1e-10 of x1 is 8e-12 m, so a
 #: shift of 1e-9 m fails, and so does a changed sub-step sequence (the integrator's error,
 #: cs_tolerance 1e-8, is 100 times the bound), a changed Discard (the status) or a changed number
