@@ -9,9 +9,17 @@ to second order. Its Python API is :func:`harness.control.design.design`, which 
 command prints and writes. Here at 2 kV (the paper's bias) and at 6 kV, on the native FMU with eq 34's
 cylinder: the plant's gain f3 grows with the voltage, and the synthesis follows it.
 """
+import warnings
+
 import control as ct
 import matplotlib.pyplot as plt
 import numpy as np
+from scipy.signal import BadCoefficients
+
+# python-control's deprecation note (connect(), inside its H-infinity augmentation) and scipy's note on the
+# conditioning of the controllers' transfer functions: the library's, not this example's
+warnings.filterwarnings("ignore", category=FutureWarning, module=r"control\.")
+warnings.filterwarnings("ignore", category=BadCoefficients)
 
 from harness.control.design import design
 

@@ -45,7 +45,7 @@ w = 2 * np.pi * f
 # and RC pole.
 fig, (am, ap) = plt.subplots(2, 1, sharex=True, figsize=(6.4, 5.2))
 am.loglog(w, rec.columns["gain"] * 1e3, "ko", ms=3, label="eq 38 (the record)")
-ap.semilogx(w, rec.columns["phase"], "ko", ms=3)
+ap.semilogx(w, np.degrees(np.unwrap(np.radians(rec.columns["phase"]))), "ko", ms=3)
 for k, (names, result) in enumerate(fits.items()):
     model = result["records"][0]["model"]
     label = f"fitted {names}" + ("" if "m" in names.split(",") else " (m = 20.04 g)")

@@ -6,7 +6,7 @@ The native FMU has both FMI interfaces. In co-simulation it integrates itself (t
 mechanics by an adaptive Dormand-Prince 5(4) method at ``cs_tolerance``); in model exchange it only gives
 the derivatives of its states and the host integrates them, here fmpy with SUNDIALS' CVode (BDF). The
 same 2 kV step through both interfaces: the two curves are on top of each other, and their difference is
-the two integrators' tolerances (well below a micrometre).
+the two integrators' tolerances: a few nanometres, on a step of 0.16 mm.
 """
 import time
 

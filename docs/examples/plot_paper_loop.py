@@ -10,7 +10,15 @@ and the native FMU steps with the command held. The experiment is the scene file
 shortened here from 5 s to 4 s; the plant is eq 34's cylinder, the shape model of the paper's design, as in
 ``make demo``'s first table.
 """
+import warnings
+
 import matplotlib.pyplot as plt
+from scipy.signal import BadCoefficients
+
+# python-control's deprecation note (connect(), inside its H-infinity augmentation) and scipy's note on the
+# conditioning of the controllers' transfer functions: the library's, not this example's
+warnings.filterwarnings("ignore", category=FutureWarning, module=r"control\.")
+warnings.filterwarnings("ignore", category=BadCoefficients)
 
 from harness.common import U_BIAS
 from harness.control.demo_controllers import design

@@ -11,7 +11,15 @@ linearization. Here the paper's PID (eq 40) on section 5's step with a tap (the 
 ``paper_step_taps.toml``, shortened to 4 s), on the cylinder through the native FMU, three times: on the
 laser (2 um RMS), on the static inverse, on the Kalman filter; every run's error is the true x1's.
 """
+import warnings
+
 import matplotlib.pyplot as plt
+from scipy.signal import BadCoefficients
+
+# python-control's deprecation note (connect(), inside its H-infinity augmentation) and scipy's note on the
+# conditioning of the controllers' transfer functions: the library's, not this example's
+warnings.filterwarnings("ignore", category=FutureWarning, module=r"control\.")
+warnings.filterwarnings("ignore", category=BadCoefficients)
 
 from harness.common import U_BIAS
 from harness.control.demo_controllers import design

@@ -18,14 +18,23 @@ main script again, so a script that starts them needs the ``if __name__ == "__ma
 everything, which an executed example cannot have; and the FMUs hold the GIL, so the two threads share one
 core: this shows the API, not the speed-up (``python -m harness montecarlo --workers 2`` has that).
 """
+import contextlib
+import io
 import tempfile
 import tomllib
+import warnings
 from pathlib import Path
 
 import matplotlib.pyplot as plt
 from distributed import LocalCluster
+from scipy.signal import BadCoefficients
 
 from harness.studies import montecarlo
+
+# python-control's deprecation note (connect(), inside its H-infinity augmentation) and scipy's note on the
+# conditioning of the controllers' transfer functions: the library's, not this example's
+warnings.filterwarnings("ignore", category=FutureWarning, module=r"control\.")
+warnings.filterwarnings("ignore", category=BadCoefficients)
 
 work = Path(tempfile.mkdtemp())
 shipped = tomllib.loads(montecarlo.CONFIG.read_text())  # the spreads, seed and sample count of the study
@@ -34,7 +43,9 @@ config = work / "montecarlo.toml"
 config.write_text(f"samples = 4\nseed = {shipped['seed']}\n\n[spread]\n{spread}\n\n"
                   "[loops]\nstep_s = 3.0\nsine_s = 3.0\n")
 
-with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cluster:
+# (the sweep's progress bar, on stderr, is kept off the page)
+with (LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cluster,
+      contextlib.redirect_stderr(io.StringIO())):
     rows, summary = montecarlo.run(scheduler=cluster.scheduler_address, config=config, out=work / "out")
 montecarlo.print_summary(summary)
 

@@ -6,9 +6,9 @@ Up to three Maxwell branches (Wang et al. 2016) add the creep of a real acrylic 
 :data:`tubular_dea.viscoelastic.VHB_4910` is Wang et al.'s VHB 4910 (G_eq = 15.36 kPa, branches of 26.06,
 26.53 and 10.83 kPa relaxing in 0.61, 6.56 and 61.25 s); :func:`tubular_dea.viscoelastic.material_parameters`
 turns it into the FMU's start values (``mu`` and ``visco_G1..3``, ``visco_tau1..3``). The Table 3 tube hangs
-relaxed at 0 V under its 20.04 g load; at t = 1 s the amplifier steps to 2 kV. The disk jumps with the
-unrelaxed (stiff) membrane, then creeps towards the relaxed equilibrium while the branches' force F_visc
-rises and decays. 60 s simulated through the native FMU.
+relaxed at 0 V under its 20.04 g load; at t = 1 s the amplifier steps to 2 kV. Within the first second the disk
+follows the voltage (eq 31's RC lag) with the membrane nearly as stiff as its unrelaxed modulus, then creeps
+towards the relaxed equilibrium, the branches' force F_visc rising with the step and decaying as they relax. 60 s simulated through the native FMU.
 """
 import matplotlib.pyplot as plt
 import numpy as np
