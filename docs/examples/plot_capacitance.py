@@ -14,12 +14,12 @@ rest points under its 20.04 g load (0, 2 and 4 kV).
 """
 import matplotlib.pyplot as plt
 import numpy as np
+from tubular_dea.errors import ConvergenceError, DomainError
 
 from harness.fmus.catalog import FMU_PATHS
 from harness.fmus.core import core_model
 from harness.fmus.runner import CoSimFMU
 from harness.studies.capacitance import TUBES, VOLTAGE_FRACTION
-from tubular_dea.errors import ConvergenceError, DomainError
 
 
 def c_over_c0(model, p, stretches, phi):
@@ -52,10 +52,10 @@ styles = {"cylinder": "k--", "uniaxial": "C1-.", "surrogate": "C0-", "exact": "C
 fig, axes = plt.subplots(1, 2, figsize=(10, 4.2), sharey=True)
 for ax, (tube, p) in zip(axes, TUBES.items()):
     for phi, lw in ((0.0, 1.6), (VOLTAGE_FRACTION * p.voltage_scale, 0.9)):
-        for model in styles:
+        for model, style in styles.items():
             grid = np.linspace(1.01, 1.6, 7 if model == "exact" else 60)
             pts = c_over_c0(model, p, grid, phi)
-            ax.plot(pts[:, 0], pts[:, 1], styles[model], lw=lw, ms=4, mfc="none" if phi else None,
+            ax.plot(pts[:, 0], pts[:, 1], style, lw=lw, ms=4, mfc="none" if phi else None,
                     label=f"{model}, {phi / 1e3:.1f} kV")
     ax.set_title(f"{tube} tube (L/R = {p.L / p.R:.2f})")
     ax.set_xlabel("stretch x1/L")

@@ -20,7 +20,7 @@ fmu = str(FMU_PATHS["native"])
 # the inputs as fmpy takes them: a structured array, one row per breakpoint (no load beyond the preset's)
 u = np.array([(0.0, 0.0, 0.0), (0.1, 0.0, 0.0), (0.1, 2000.0, 0.0), (1.5, 2000.0, 0.0)],
              dtype=[("time", float), ("u", float), ("F_ext", float)])
-common = dict(input=u, stop_time=1.5, output_interval=1e-3, output=["x1"])
+common = {"input": u, "stop_time": 1.5, "output_interval": 1e-3, "output": ["x1"]}
 
 t0 = time.perf_counter()
 cs = simulate_fmu(fmu, fmi_type="CoSimulation", **common)

@@ -21,11 +21,11 @@ core: this shows the API, not the speed-up (``python -m harness montecarlo --wor
 import contextlib
 import io
 import tempfile
-import tomllib
 import warnings
 from pathlib import Path
 
 import matplotlib.pyplot as plt
+import tomllib
 from distributed import LocalCluster
 from scipy.signal import BadCoefficients
 

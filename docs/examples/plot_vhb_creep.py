@@ -13,9 +13,9 @@ towards the relaxed equilibrium, the branches' force F_visc rising with the step
 import matplotlib.pyplot as plt
 import numpy as np
 from fmpy import simulate_fmu
+from tubular_dea.viscoelastic import VHB_4910, material_parameters
 
 from harness.fmus.catalog import FMU_PATHS
-from tubular_dea.viscoelastic import VHB_4910, material_parameters
 
 start = material_parameters(VHB_4910)
 print({k: round(v, 4) for k, v in start.items()})

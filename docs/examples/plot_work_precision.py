@@ -12,6 +12,9 @@ closed-loop scene). The cases and the error measure are the study's own
 (:func:`harness.studies.accuracy.settings`, :func:`~harness.studies.accuracy.evaluate`,
 :func:`~harness.studies.accuracy.errors`, :func:`~harness.studies.accuracy.pareto`).
 """
+import contextlib
+import io
+
 import matplotlib.pyplot as plt
 
 from harness.fmus.catalog import FMU_PATHS
@@ -20,14 +23,16 @@ from harness.studies import accuracy
 fmus = {"fmi2": FMU_PATHS["fmi2"], "fmi3": FMU_PATHS["fmi3"]}  # the exact shape model is the Python FMUs'
 quick = False  # the scenes' full 1 s (the --quick study's: 0.1 s)
 points = {}
-for scene in ("step", "large"):
-    _, _, _, t_ref, x_ref, _ = accuracy.evaluate((scene, "reference", dict(accuracy.REF), 1e-3, "cs", quick, 1),
-                                                 fmus)
-    points[scene] = []
-    for name, params, h, mode in accuracy.settings(quick=True):
-        _, _, _, t, x, cost = accuracy.evaluate((scene, name, params, h, mode, quick, 1), fmus)
-        e_max, _, _ = accuracy.errors(t, x, t_ref, x_ref)
-        points[scene].append((cost, max(e_max, 1e-16), name))
+# (fmpy prints a note for the model exchange runs, whose input signal has u only: kept off the page)
+with contextlib.redirect_stdout(io.StringIO()):
+    for scene in ("step", "large"):
+        reference = (scene, "reference", dict(accuracy.REF), 1e-3, "cs", quick, 1)
+        _, _, _, t_ref, x_ref, _ = accuracy.evaluate(reference, fmus)
+        points[scene] = []
+        for name, params, h, mode in accuracy.settings(quick=True):
+            _, _, _, t, x, cost = accuracy.evaluate((scene, name, params, h, mode, quick, 1), fmus)
+            e_max, _, _ = accuracy.errors(t, x, t_ref, x_ref)
+            points[scene].append((cost, max(e_max, 1e-16), name))
 
 for scene, pts in points.items():
     print(scene)
