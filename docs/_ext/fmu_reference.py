@@ -12,7 +12,6 @@ from __future__ import annotations
 import math
 
 from docutils import nodes
-from docutils.statemachine import StringList
 from sphinx.util.docutils import SphinxDirective
 
 from tubular_dea_fmu.variables import DEPENDENCIES, VARIABLES
@@ -51,21 +50,38 @@ def rows():
     return out
 
 
-def _cell(text: str) -> str:
-    return text.replace("|", "\\|").replace("*", "\\*") if text else " "
+def _entry(text: str):
+    entry = nodes.entry()
+    if text:
+        entry += nodes.paragraph(text=text)
+    return entry
 
 
 class _Table(SphinxDirective):
+    """A table built as docutils nodes (the pages are MyST: reST text parsed here would be read as markdown)."""
+
     has_content = False
 
     def _render(self, header, body, widths):
-        lines = [".. list-table::", "   :header-rows: 1", f"   :widths: {' '.join(map(str, widths))}", ""]
-        for row in [header, *body]:
-            lines.append(f"   * - {_cell(str(row[0]))}")
-            lines += [f"     - {_cell(str(c))}" for c in row[1:]]
-        node = nodes.section()
-        self.state.nested_parse(StringList(lines, source="fmu_reference"), self.content_offset, node)
-        return node.children
+        table = nodes.table(classes=["fmu-reference"])
+        group = nodes.tgroup(cols=len(header))
+        table += group
+        for w in widths:
+            group += nodes.colspec(colwidth=w)
+        head = nodes.thead()
+        group += head
+        row = nodes.row()
+        for h in header:
+            row += _entry(h)
+        head += row
+        tbody = nodes.tbody()
+        group += tbody
+        for cells in body:
+            row = nodes.row()
+            for c in cells:
+                row += _entry(str(c))
+            tbody += row
+        return [table]
 
 
 class FmuVariables(_Table):
