@@ -20,6 +20,7 @@ converts the FMU's metres.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import control as ct
@@ -102,9 +103,11 @@ def hinf_mixsyn(G, suboptimality=0.005, order=2):
     Returns (K, K_reduced, gamma_opt, gamma_used).
     """
     Ws, Wks = weights_eq41_42()
-    _, _, info = ct.mixsyn(G, w1=Ws, w2=Wks)
+    with warnings.catch_warnings():  # python-control's own augw calls its deprecated connect(): not ours to fix
+        warnings.filterwarnings("ignore", message=r"connect\(\) is deprecated", category=FutureWarning)
+        _, _, info = ct.mixsyn(G, w1=Ws, w2=Wks)
+        P = ct.augw(G, Ws, Wks)
     gamma_opt = float(info[0])
-    P = ct.augw(G, Ws, Wks)
     gamma = gamma_opt * (1.0 + suboptimality)
     # A generous workspace: slycot's automatic size for sb10fd can fall short and overrun the heap.
     Ak, Bk, Ck, Dk = slycot.sb10fd(P.nstates, P.ninputs, P.noutputs, 1, 1, gamma, P.A, P.B, P.C, P.D,

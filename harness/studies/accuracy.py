@@ -26,6 +26,7 @@ log-log plot per scene with the Pareto front marked.
 """
 from __future__ import annotations
 
+import functools
 import math
 import statistics
 import time
@@ -87,7 +88,7 @@ def _run_cs(scene, params, h, fmi2):
             wall = time.perf_counter() - t0
         t = np.arange(len(xs)) * max(h, 1e-3)
         return t, np.array(xs), wall
-    make, info = design("cylinder")  # the same controller for every setting
+    make, info = _design()  # the same controller for every setting
     exp = Experiment("closed 1 Hz", "sine", scene["duration"], 1e-4, 1.0, noise_std=0.0)
     with CoSimFMU(fmi2, params, {"u": U_BIAS}) as f:
         t0 = time.perf_counter()
@@ -96,12 +97,18 @@ def _run_cs(scene, params, h, fmi2):
     return res.t, res.y, wall
 
 
+@functools.lru_cache(maxsize=1)
+def _design():
+    """The closed-loop scene's controller, designed once (2.5 s each time: it is the same for every setting)."""
+    return design("cylinder")
+
+
 def _run_me(scene, params, fmi3):
     if scene["kind"] != "open":
         return None
     d = scene["duration"]
     ts = np.arange(0.0, d + 1e-12, 1e-3)
-    sig = np.array([(t, scene["u"](t)) for t in ts], dtype=[("time", float), ("u", float)])
+    sig = np.array([(t, scene["u"](t), 0.0) for t in ts], dtype=[("time", float), ("u", float), ("F_ext", float)])
     p = {k: v for k, v in params.items() if k != "me_rtol"}
     t0 = time.perf_counter()
     res = simulate_fmu(str(fmi3), fmi_type="ModelExchange", solver="CVode", stop_time=d, output_interval=1e-3,
