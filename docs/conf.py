@@ -5,7 +5,8 @@ theirs with it): MyST for the pages (markdown, the README's own format), numpydo
 (the code's docstrings are numpy-style), sphinx-gallery for the examples (executed at every build, their
 figures embedded, so that an example that no longer runs fails the build), and two directives of our own
 (``_ext/fmu_reference.py``) that generate the FMU variable reference from the one variable table. Offline:
-nothing is fetched at build time (the equations are rendered by MathJax in the reader's browser).
+nothing is fetched at build time, nor when the pages are read (MathJax ships inside the site:
+sphinx-mathjax-offline).
 """
 from __future__ import annotations
 
@@ -31,6 +32,7 @@ extensions = [
     "sphinx.ext.autodoc",
     "sphinx.ext.autosummary",
     "sphinx.ext.mathjax",
+    "sphinx-mathjax-offline",  # MathJax copied into the site: the equations render without network
     "sphinx_gallery.gen_gallery",
     "fmu_reference",
 ]
@@ -68,6 +70,7 @@ html_static_path = []
 html_extra_path = []
 
 nitpicky = False
+smartquotes = False  # a start value "surrogate" must copy into code as typed, not with curly quotes
 suppress_warnings = ["myst.header"]
 os.environ.setdefault("MPLBACKEND", "Agg")
 

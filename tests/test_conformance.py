@@ -83,6 +83,7 @@ REFUSALS = {
     "nan_R_series": {"R_series": float("nan")}, "inf_R_series": {"R_series": float("inf")},
     "zero_R_leak": {"R_leak": 0.0}, "negative_R_leak": {"R_leak": -1e9}, "nan_R_leak": {"R_leak": float("nan")},
     "minus_inf_R_leak": {"R_leak": -float("inf")},
+    "denormal_R_series": {"electrical_model": "charge", "R_series": 5e-324},  # > 0, but 1/R is not finite
 }
 KINDS = {v.name: v.kind for v in VARIABLES}
 TOL = 1e-12
@@ -302,7 +303,7 @@ def test_a_charge_circuit_far_faster_than_the_step_is_refused_in_both_with_what_
         before = c.get("x1", "phi"), (py.x1, py.phi)
         c.f.setReal([c.vr["u"]], [2000.0])
         py.u = 2000.0
-        with pytest.raises(StepRejected, match="charge circuit's time constant R_series C_mem = 4.46e-08 s"):
+        with pytest.raises(StepRejected, match=r"charge circuit's time constant C R_series = 4.46e-08 s \(C: the undeformed tube's\)"):
             py.step(0.0, 1e-3)
         with pytest.raises(FMICallException) as call:
             c.f.doStep(0.0, 1e-3)

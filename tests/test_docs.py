@@ -60,9 +60,14 @@ class _Tables(HTMLParser):
             self._cell.append(data)
 
 
-def test_the_pages_by_task_exist(site):
+def test_the_pages_by_task_exist_each_with_its_figure_and_nothing_fetched(site):
     missing = [p for p in PAGES if not (site / f"{p}.html").is_file()]
     assert not missing, missing
+    guides = [p for p in PAGES if p not in ("index", "auto_examples/index") and not p.startswith("reference/")]
+    assert not [p for p in guides if "<img" not in (site / f"{p}.html").read_text()]
+    # read offline too: MathJax ships inside the site (the physics page's equations), no CDN
+    physics = (site / "physics.html").read_text()
+    assert "_static/mathjax/" in physics and "cdn.jsdelivr" not in physics
 
 
 def test_every_examples_figure_is_in_its_page(site):

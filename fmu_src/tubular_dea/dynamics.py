@@ -126,6 +126,9 @@ class DynamicModel:
                 raise ValueError(f"visco_tau{n} = {getattr(params, f'visco_tau{n}')!r} s, visco_G{n} = "
                                  f"{getattr(params, f'visco_G{n}')!r} Pa: the branch's rate 1/tau or its force "
                                  "scale 2 pi R H G is not finite")
+        if self._charge and not (math.isfinite(self._inv_rs) and math.isfinite(self._inv_leak)):
+            raise ValueError(f"R_series = {params.R_series!r} Ohm, R_leak = {params.R_leak!r} Ohm: a conductance "
+                             "1/R is not finite (a denormal resistance)")
         if self._charge:  # phi is integrated with the mechanics
             self.states = self.states[:2] + (self.states[2]._replace(integrated=True),)
         if self.branches:
@@ -219,13 +222,15 @@ class DynamicModel:
         """'; visco_tau1 = 1e-09 s is far below this step: ...' when a branch relaxes much faster than the
         step h (the explicit integration follows it with sub-steps of about 3 tau), or the charge circuit
         charges much faster, else ''."""
-        if self._charge:  # the circuit's time constant at the undeformed tube's C (the order of magnitude)
+        if self._charge:  # the circuit's time constant, C of the undeformed tube (the order of magnitude)
             tau_c = 2.0 * math.pi * self.p.eps * self.p.R * self.p.L / self.p.H / (self._inv_rs + self._inv_leak)
             if tau_c < STIFF_TAU_FRACTION * h:
-                return (f"; the charge circuit's time constant R_series C_mem = {tau_c:.3g} s is far below this step: "
-                        "the explicit integration follows it with sub-steps of about 3 times that, so take shorter "
-                        "steps, or model exchange, or electrical_model = rc with tau = R_series C_mem (eq 31, "
-                        "integrated exactly)")
+                what = "C R_series" if self._inv_leak == 0.0 else "C R_series R_leak/(R_series + R_leak)"
+                rc = (", or electrical_model = rc with tau = C R_series (eq 31, integrated exactly)"
+                      if self._inv_leak == 0.0 else "")
+                return (f"; the charge circuit's time constant {what} = {tau_c:.3g} s (C: the undeformed tube's) is "
+                        "far below this step: the explicit integration follows it with sub-steps of about 3 times "
+                        f"that, so take shorter steps, or model exchange{rc}")
         if not self.branches:
             return ""
         n, _, inv_tau = max(self.branches, key=lambda b: b[2])

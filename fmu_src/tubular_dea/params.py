@@ -164,10 +164,12 @@ class Parameters:
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise ValueError(f"parameter {f.name} must be a real number, got {value!r}")
             if not math.isfinite(value) and not (value == math.inf and f.name in INFINITE_MEANS_NONE):
-                raise ValueError(f"parameter {f.name} must be finite, got {value!r}")
+                also = " (or inf: none)" if f.name in INFINITE_MEANS_NONE else ""
+                raise ValueError(f"parameter {f.name} must be finite{also}, got {value!r}")
             low, strict = LOWER_BOUNDS[f.name]
             if value < low or (strict and value == low):
-                raise ValueError(f"parameter {f.name} must be {'>' if strict else '>='} {low:g}, got {value!r} "
+                also = " (or inf: none)" if f.name in INFINITE_MEANS_NONE else ""
+                raise ValueError(f"parameter {f.name} must be {'>' if strict else '>='} {low:g}{also}, got {value!r} "
                                  f"{UNITS[f.name]}")
             object.__setattr__(self, f.name, float(value))
         if self.H > H_OVER_R_MAX * self.R:

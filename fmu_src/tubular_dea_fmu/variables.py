@@ -136,7 +136,7 @@ VARIABLES = (
     Var("shape_model", "string", "parameter", "fixed", "surrogate", None,
         "Membrane spring: " + ", ".join(SHAPE_MODELS) + " (cylinder: eq 34, the paper's linearization; uniaxial: "
         "free uniaxial state; surrogate: table of exact solutions for L/R in [2, 20], the default; exact: full "
-        "shape, eqs 21-24, solved at every call)"),
+        "shape, eqs 21-24, solved at every call, in the Python FMUs only)"),
     Var("electrical_model", "string", "parameter", "fixed", "rc", None,
         "rc: tau dphi/dt = u - phi (eq 31); ideal: phi = u; charge: dQ_mem/dt = (u - phi)/R_series - phi/R_leak "
         "with Q_mem = C_mem phi (the membrane's charge through the series resistance)"),

@@ -268,8 +268,8 @@ static DeaResult check_parameters(DeaModel *m) {
 #define DEA_CHECK_LOW(name, unit, low, strict, inf_ok) \
     if (!(isfinite(m->name) || ((inf_ok) && m->name == INFINITY)) || m->name < (low) || \
         ((strict) && m->name == (low))) \
-        return fail(m, DEA_INVALID, "initialization failed: parameter %s must be finite and %s %g, got %.17g %s", \
-                    #name, (strict) ? ">" : ">=", (double)(low), m->name, unit);
+        return fail(m, DEA_INVALID, "initialization failed: parameter %s must be finite and %s %g%s, got %.17g %s", \
+                    #name, (strict) ? ">" : ">=", (double)(low), (inf_ok) ? " (or INF: none)" : "", m->name, unit);
     DEA_PHYSICAL_CHECKS(DEA_CHECK_LOW)
 #undef DEA_CHECK_LOW
     const double aspect = m->L / m->R;  /* tubular_dea.params: ASPECT_RATIO_RANGE, H_OVER_R_MAX */
@@ -315,6 +315,9 @@ DeaResult dea_initialize(DeaModel *m) {
     m->charge = m->electrical_model == DEA_CHARGE;
     m->inv_rs = 1.0 / m->R_series;
     m->inv_leak = 1.0 / m->R_leak;  /* 0 for INF: no leakage */
+    if (m->charge && !(isfinite(m->inv_rs) && isfinite(m->inv_leak)))  /* 5e-324 Ohm */
+        return fail(m, DEA_INVALID, "initialization failed: R_series = %.17g Ohm, R_leak = %.17g Ohm: a conductance "
+                    "1/R is not finite (a denormal resistance)", m->R_series, m->R_leak);
     m->k_c = 2.0 * PI * m->eps * m->R * m->L / m->H;
     m->has_substep = m->has_fsal = 0;
     /* the branches that are on (DynamicModel.branches) and the states the stepper integrates */
@@ -715,13 +718,14 @@ DeaResult dea_step(DeaModel *m, double h) {
 
 void dea_stiffness_hint(const DeaModel *m, double h, char *buf, size_t n) {  /* DynamicModel.stiffness_hint */
     buf[0] = '\0';
-    if (m->charge) {  /* the circuit's time constant at the undeformed tube's C (the order of magnitude) */
+    if (m->charge) {  /* the circuit's time constant, C of the undeformed tube (the order of magnitude) */
         const double tau_c = m->k_c / (m->inv_rs + m->inv_leak);
         if (tau_c < DEA_STIFF_TAU_FRACTION * h) {
-            snprintf(buf, n, "; the charge circuit's time constant R_series C_mem = %.3g s is far below this step: the "
-                     "explicit integration follows it with sub-steps of about 3 times that, so take shorter steps, or "
-                     "model exchange, or electrical_model = rc with tau = R_series C_mem (eq 31, integrated exactly)",
-                     tau_c);
+            const int leak = m->inv_leak != 0.0;
+            snprintf(buf, n, "; the charge circuit's time constant %s = %.3g s (C: the undeformed tube's) is far below "
+                     "this step: the explicit integration follows it with sub-steps of about 3 times that, so take "
+                     "shorter steps, or model exchange%s", leak ? "C R_series R_leak/(R_series + R_leak)" : "C R_series",
+                     tau_c, leak ? "" : ", or electrical_model = rc with tau = C R_series (eq 31, integrated exactly)");
             return;
         }
     }
