@@ -86,3 +86,22 @@ def test_design_command_with_the_circuit_and_its_resistances(built_fmus):
 def test_bad_circuit_arguments_are_clear_errors(built_fmus, capsys, args, match):
     assert cli.main(list(args)) == 2  # in this process: refused before any FMU is opened
     assert match in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("args,match", [
+    (("design", "--electrical-model", "rc", "--param", "R_series=1e8"), "R_series is the charge circuit's"),
+    (("design", "--param", "R_leak=1e11"), "R_leak is the charge circuit's"),
+    (("design", "--electrical-model", "charge", "--voltage", "0"), "no control authority at u = 0 V: f3 = 0"),
+])
+def test_circuit_resistances_without_the_circuit_and_zero_volts_are_refused(built_fmus, capsys, args, match):
+    assert cli.main(list(args)) == 2
+    out = capsys.readouterr().out
+    assert match in out and "pull-in" not in out
+
+
+def test_the_design_file_names_its_resistances(built_fmus, tmp_path):
+    assert design_fmu.run(voltage=2000.0, out=tmp_path, electrical_model="charge",
+                          assignments=["R_series=3e8"]) == 0
+    assert [p.name for p in tmp_path.iterdir()] == ["design_cylinder_2000V_charge_R_series=3e+08.json"]
+    assert design_fmu.run(voltage=2000.0, out=tmp_path, electrical_model="charge") == 0
+    assert "design_cylinder_2000V_charge.json" in {p.name for p in tmp_path.iterdir()}

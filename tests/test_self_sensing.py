@@ -208,3 +208,85 @@ def test_the_shipped_self_sensing_scene_runs(built_fmus, tmp_path):
     assert [r["sensor"] for r in recs] == ["capacitance/kalman"] * 2 and all(r["status"] == "ok" for r in recs)
     header = signal_path(tmp_path, scene, "PID eq40").read_text().splitlines()[0]
     assert header.endswith("y_seen_m")
+
+
+# -- the estimators on a model that is not the plant, and a useless sensor -------------------------------------
+def _step_scene(estimator, **sensor):
+    return load(SCENES_DIR / "paper_step_taps.toml").with_changes(**{
+        "duration": 4.0, "fmu": "native", "control.controllers": ["PID eq40"], "sensor.kind": "capacitance",
+        "sensor.estimator": estimator, **{f"sensor.{k}": v for k, v in sensor.items()}})
+
+
+@pytest.fixture(scope="module")
+def one_estimate_noise(built_fmus):
+    """The position noise of one 0.2 pF estimate, 0.2 pF/(2 C/x1), at the cylinder's 2 kV rest (m)."""
+    with CoSimFMU(FMU_PATHS["native"], {"shape_model": "cylinder"}, {"u": 2000.0}) as f:
+        x1, C = f.get("x1", "C_mem")
+    return CapacitanceSensor().noise_F / (2.0 * C / x1), x1
+
+
+def test_kalman_filter_needs_its_sensor(built_fmus, tmp_path, one_estimate_noise):
+    # a filter that could predict the position from the commands alone would not care about the sensor. With
+    # the noise x1000 (200 pF, 40 % of C) it must do worse than one estimate of the real sensor (it has no
+    # better source of the position than the measurement: its random-walk force lets the model drift), and
+    # several times worse than itself with the real sensor
+    nominal = run_scene(_step_scene("kalman"), out=tmp_path)[0]
+    useless = run_scene(_step_scene("kalman", capacitance_noise=2e-10), out=tmp_path)[0]
+    assert nominal["estimate_rms_error_m"] < 0.6 * one_estimate_noise[0]
+    assert useless["estimate_rms_error_m"] > one_estimate_noise[0]
+    assert useless["estimate_rms_error_m"] > 3.0 * nominal["estimate_rms_error_m"]
+
+
+def test_kalman_filter_on_a_mismatched_mechanical_model(built_fmus, tmp_path, one_estimate_noise):
+    # the load 10 % heavier and the modulus 10 % lower in the filter's model: the model's rest position is
+    # half a millimetre off, yet the capacitance map is exact, so the DC comes from the measurement: the estimate
+    # stays better than one estimate alone
+    mp = {"m": 1.1 * P.m, "mu": 0.9 * P.mu}
+    rec = run_scene(_step_scene("kalman", observer_parameters=mp), out=tmp_path)[0]
+    assert rec["status"] == "ok" and rec["estimate_rms_error_m"] < one_estimate_noise[0]
+    # without the filter's force state it would trust its model at DC, whose rest is far outside the noise
+    scene = _step_scene("kalman", observer_parameters=mp)
+    s = self_sensing.build(FMU_PATHS["native"], scene.fmu_parameters(), 2000.0, 1e-3, "kalman",
+                           model_params=mp, bias_force=0.0)
+    x_model = s.observer.x_op
+    assert abs(x_model - one_estimate_noise[1]) > 10.0 * one_estimate_noise[0]
+
+
+def test_static_inverse_on_a_wrong_permittivity_is_off_by_the_closed_form(built_fmus, tmp_path, cylinder_inverse):
+    # the cylinder's C = C0 (x1/L)^2 with eps 5 % high in the model: the inverse reads x1/sqrt(1.05)
+    inv = StaticInverse.from_fmu(FMU_PATHS["native"], {"shape_model": "cylinder", "eps": 1.05 * P.eps},
+                                 voltages=np.linspace(0.0, 4000.0, 5))
+    for phi, C in ((row[0], row[4]) for row in inv.rows):  # each row's middle capacitance
+        x1 = P.L * math.sqrt(C / C_REST)  # the plant's position for that capacitance
+        assert inv(C, phi) == pytest.approx(x1 / math.sqrt(1.05), abs=1e-8)
+        assert x1 - inv(C, phi) > 1.5e-3  # 2 mm: a hundred estimates' noise, straight into the position
+
+
+def test_static_estimates_past_the_table_are_clipped_and_counted(cylinder_inverse):
+    class Plant:
+        def get(self, *names):
+            return (1e-6, 2000.0)  # a microfarad: far past the table
+
+    s = self_sensing.SelfSensing(CapacitanceSensor(0.0), "static", 1e-3, inverse=cylinder_inverse)
+    s.start(Plant(), 10)
+    lo, hi = cylinder_inverse.x_range
+    assert s.read(0) == hi and s.clipped == 1
+    # the table's x1 range is its equilibria's: about the 0 V and 10 kV rests, +-1.6 mm of the force sweep
+    assert P.L < lo < hi < 2.0 * P.L
+
+
+@pytest.mark.parametrize("sensor,match", [
+    ({"kind": "capacitance", "capacitance_noise": 0.2}, "looks like picofarads"),
+    ({"kind": "laser", "estimator": "static"}, "sensor.estimator.*capacitance sensor's.*ignored"),
+    ({"capacitance_noise": 2e-13}, "sensor.capacitance_noise.*ignored"),
+    ({"rate": 500.0}, "sensor.rate.*ignored"),
+    ({"kind": "capacitance", "noise": 2e-6}, "sensor.noise.*laser sensor's.*ignored"),
+    ({"kind": "capacitance", "rate": 300.0}, "sensor.rate = 300.0.*1000, 500, 333.333"),
+    ({"kind": "capacitance", "rate": 1e6}, "sensor.rate = 1000000.0.*whole number"),
+    ({"kind": "capacitance", "observer_parameters": {"m_load": 0.02}}, "m_load: not a parameter"),
+    ({"kind": "capacitance", "observer_parameters": {"m": -1.0}}, "m = -1.0 is outside"),
+])
+def test_sensor_keys_that_would_be_ignored_or_misread_are_scene_errors(sensor, match):
+    with pytest.raises(SceneError, match=match):
+        parse(_scene(sensor=sensor))
+    assert parse(_scene(sensor={"kind": "capacitance", "rate": 250.0}))["sensor.rate"] == 250.0

@@ -102,16 +102,26 @@ def _state_space_plant(path, voltage, shape_model, params):
     return G, x0, lin, md_path
 
 
+#: The electrostatic force is quadratic in the voltage: at 0 V its slope f3 = dF_el/du/m is 0.
+_NO_AUTHORITY = ("no control authority at u = {voltage:g} V: f3 = {f3:.3g} m/(s^2 V), the electrostatic force "
+                 "being quadratic in the voltage (its slope vanishes at 0 V), so the input does not move the plant "
+                 "to first order and no linear design exists; bias the tube (e.g. --voltage 2000)")
+
+
 def design(fmu=None, voltage=U_BIAS, shape_model="cylinder", params=None):
     """The design record for one FMU and operating point (see the module docstring). ``params``: FMU start
     values (a material's: viscoelastic branches on, or ``electrical_model = "charge"``, make the plant of
     every state, by model exchange)."""
     if not (math.isfinite(voltage) and voltage >= 0.0):
         raise DesignError(f"voltage must be finite and >= 0, got {voltage!r}")
+    if voltage == 0.0:  # f3 is proportional to the voltage (F_el ~ u^2): exactly 0 here, for every circuit
+        raise DesignError(_NO_AUTHORITY.format(voltage=voltage, f3=0.0))
     path = _fmu_path(fmu, shape_model)
     params = dict(params or {})
     if needs_state_space(params):
         G, x0, linearization, path = _state_space_plant(path, voltage, shape_model, params)
+        if linearization["f3"] == 0.0:
+            raise DesignError(_NO_AUTHORITY.format(voltage=voltage, f3=linearization["f3"]))
         if not (linearization["f1_relaxed"] < 0.0 and linearization["f3"] > 0.0):
             raise DesignError(f"the linearization at u = {voltage:g} V is singular or unstable: at or past pull-in "
                               "no linear design holds")
@@ -121,6 +131,8 @@ def design(fmu=None, voltage=U_BIAS, shape_model="cylinder", params=None):
         except FMICallException as exc:
             raise DesignError(f"{path.name} has no static equilibrium at u = {voltage:g} V with the {shape_model} "
                               f"shape model (past pull-in, or outside its domain): {exc}") from None
+        if lin.f3 == 0.0:
+            raise DesignError(_NO_AUTHORITY.format(voltage=voltage, f3=lin.f3))
         if not (lin.f1 < 0.0 and lin.f3 > 0.0 and lin.inv_rc > 0.0):
             raise DesignError(f"the linearization at u = {voltage:g} V is singular or unstable (f1 = {lin.f1:.4g} "
                               f"1/s^2, f3 = {lin.f3:.4g}): at or past pull-in no linear design holds")
@@ -179,6 +191,12 @@ def run(fmu=None, voltage=U_BIAS, shape_model=None, as_json=False, out=OUT / "de
         return 2
     if electrical_model is not None:
         params["electrical_model"] = electrical_model
+    circuit = params.get("electrical_model", "rc")
+    given = [k for k in ("R_series", "R_leak") if k in params]
+    if given and circuit != "charge":
+        print(f"design error: {', '.join(given)} {'is' if len(given) == 1 else 'are'} the charge circuit's: "
+              f"give --electrical-model charge (here {circuit!r}, which has no {given[0]})")
+        return 2
     shape_model = shape_model or params.pop("shape_model", None) or "cylinder"
     params.pop("shape_model", None)
     # the real start values and the electrical model (the other Strings and Booleans are not the design's)
@@ -189,9 +207,9 @@ def run(fmu=None, voltage=U_BIAS, shape_model=None, as_json=False, out=OUT / "de
         print(f"design error: {exc}")
         return 2
     out.mkdir(parents=True, exist_ok=True)
-    circuit = params.get("electrical_model", "rc")
+    resistances = "".join(f"_{k}={params[k]:g}" for k in ("R_series", "R_leak") if k in params)
     path = out / (f"design_{shape_model}_{voltage:.0f}V{'_' + material if material else ''}"
-                  f"{'' if circuit == 'rc' else '_' + circuit}.json")
+                  f"{'' if circuit == 'rc' else '_' + circuit}{resistances}.json")
     path.write_text(json.dumps(rec, indent=1))
     if as_json:
         print(json.dumps(rec))

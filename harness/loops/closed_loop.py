@@ -141,8 +141,11 @@ def run(plant, controller, exp: Experiment, x_op, u_bias, ts=1e-3, progress=None
         if progress is not None and k % 1000 == 0:
             progress.update(min(1000, n - k))
     m = len(r)
-    return Result(exp.name, controller.name, np.array(t[:m]), np.array(r), np.array(y), np.array(u), np.array(F),
-                  u_bias, status, y_est=np.array(seen), sensor=sensor.name if sensor is not None else "laser")
+    res = Result(exp.name, controller.name, np.array(t[:m]), np.array(r), np.array(y), np.array(u), np.array(F),
+                 u_bias, status, y_est=np.array(seen), sensor=sensor.name if sensor is not None else "laser")
+    if getattr(sensor, "inverse", None) is not None:  # the static inverse's estimates held at its table's range
+        res.extra["estimates_clipped"] = sensor.clipped
+    return res
 
 
 class LinearPlant:

@@ -59,6 +59,9 @@ class RunRecord(TypedDict, total=False):
     settling_s: float  #: step references only (:func:`step_metrics`)
     overshoot: float
     reference_clipped: int  #: controllers with the static inverse: samples whose reference it clipped
+    estimates_clipped: int  #: the capacitance's static inverse: estimates held at its table's x1 range
+    observer_model: str  #: the estimators' model where it is not the plant's (harness.studies.self_sensing)
+    capacitance_noise_F: float  #: the capacitance sensor's noise of such a run (F RMS)
     amplifier_saturated: int
     disturbance: bool  #: taps in the run
     noise_std_m: float
@@ -92,6 +95,7 @@ def closed_loop_record(scene, res, exp, x_op, wall, ts, shape_model, fmu_path, u
         shape_model=shape_model, reference_amplitude_m=exp.amplitude, sensor=res.sensor, **res.metrics(),
         **(step_metrics(res, exp, x_op) if exp.kind == "step" else {}),
         reference_clipped=inverse.clipped if inverse is not None else None,
+        estimates_clipped=res.extra.get("estimates_clipped"),
         amplifier_saturated=controller.saturated if inverse is not None else None,
         disturbance=bool(exp.taps), noise_std_m=exp.noise_std, operating_voltage_V=u_bias,
         fmu=Path(fmu_path).name)

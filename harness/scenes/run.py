@@ -135,7 +135,8 @@ def scene_sensing(scene: Scene, fmus=None):
         return None
     try:
         return build_sensing(scene.fmu_path(fmus), scene.fmu_parameters(), scene["input.u0"], scene["step"],
-                             s["estimator"], CapacitanceSensor(s["capacitance_noise"], s["rate"]), s["seed"])
+                             s["estimator"], CapacitanceSensor(s["capacitance_noise"], s["rate"]), s["seed"],
+                             model_params=s["observer_parameters"] or None)
     except SensingError as exc:
         raise SceneError(f"sensor.kind = \"capacitance\"{' in ' + str(scene.path) if scene.path else ''}: {exc}") from None
 

@@ -23,7 +23,9 @@ Keys (every one optional but ``name``; defaults in :data:`SCHEMA`)::
                amplitude (m), frequency (Hz), t_step (s)       -- closed loop about u0 = input.u0
     [disturbance] taps = [t, ...] (s), force (N), duration (s)
     [sensor]   kind = laser | capacitance, noise (m RMS: the laser's), seed,
-               estimator = kalman | static, capacitance_noise (F RMS), rate (Hz)  -- the capacitance's
+               estimator = kalman | static, capacitance_noise (F RMS, <= 1e-9), rate (Hz, dividing 1/step),
+               observer_parameters = { m = ..., mu = ... }  -- the capacitance's; the last: the estimators'
+               model's start values over the plant's (a nominal model that is not the plant)
     [record]   outputs = [x1, v, phi, F_el, F_visc, stretch, r_min, C_mem, Q_mem, I_amp, n_shape_solves]
 
 ``python -m harness scene FILE`` runs one; ``python -m harness scene-bench``
@@ -42,10 +44,10 @@ from tubular_dea.viscoelastic import MATERIALS, material, material_parameters
 
 from ..common import U_BIAS
 from ..control.demo_controllers import ALL_CONTROLLERS
-from ..fmus.parameters import read_parameter_file
+from ..fmus.parameters import check_parameters, read_parameter_file
 from ..fmus.catalog import FMU_PATHS, fmu_key
 from ..loops.closed_loop import Experiment
-from ..sensing import CAPACITANCE_NOISE_F, CAPACITANCE_RATE_HZ, ESTIMATORS, SENSOR_KINDS
+from ..sensing import CAPACITANCE_NOISE_F, CAPACITANCE_NOISE_MAX_F, CAPACITANCE_RATE_HZ, ESTIMATORS, SENSOR_KINDS
 
 #: The shipped scene files (package data of harness.scenes).
 SCENES_DIR = Path(__file__).resolve().parent
@@ -131,8 +133,13 @@ SCHEMA = {
         "seed": (0, lambda x: isinstance(x, int) and not isinstance(x, bool), "an integer"),
         "estimator": ("kalman", lambda x: x in ESTIMATORS, "one of " + ", ".join(ESTIMATORS)
                       + " (the capacitance sensor's position estimate)"),
-        "capacitance_noise": (CAPACITANCE_NOISE_F, _nonneg, "a noise level >= 0 in F RMS (the capacitance's)"),
+        "capacitance_noise": (CAPACITANCE_NOISE_F, lambda x: _nonneg(x) and x <= CAPACITANCE_NOISE_MAX_F,
+                              f"a noise level >= 0 in F RMS (the capacitance's; at most {CAPACITANCE_NOISE_MAX_F:g} F, "
+                              "twice the tube's capacitance: a larger value looks like picofarads, 0.2 pF = 2e-13)"),
         "rate": (CAPACITANCE_RATE_HZ, _pos, "the capacitance estimates' rate > 0 in Hz"),
+        "observer_parameters": ({}, lambda x: isinstance(x, dict),
+                                "a table of FMU start values, e.g. { m = 0.022, mu = 68850.0 }: the model the "
+                                "estimators are built on, over the plant's (default: the plant's own)"),
     },
     "record": {
         "outputs": (["x1"], lambda x: isinstance(x, list) and x and all(o in OUTPUTS for o in x),
@@ -189,8 +196,13 @@ class Scene:
         return params
 
     def with_changes(self, **changes):
-        """A copy with ``section.key = value`` changes (validated again)."""
+        """A copy with ``section.key = value`` changes (validated again); a change of ``sensor.kind`` drops the
+        other kind's keys (the laser's noise for a capacitance sensor)."""
         raw = copy.deepcopy(self.raw or {})
+        kind = changes.get("sensor.kind")
+        if kind is not None and kind != self["sensor.kind"]:  # the other kind's keys go with it (not ignored)
+            for key in _CAPACITANCE_KEYS if kind == "laser" else _LASER_KEYS:
+                raw.get("sensor", {}).pop(key, None)
         for dotted, value in changes.items():
             section, _, k = dotted.rpartition(".")
             (raw.setdefault(section, {}) if section else raw)[k] = value
@@ -225,7 +237,7 @@ def parse(data: dict, path=None) -> Scene:
             if key not in out:
                 if default is None and section == "" and key == "name":
                     raise SceneError(f"missing key 'name'{where}: {allowed}")
-                out[key] = list(default) if isinstance(default, list) else default
+                out[key] = type(default)(default) if isinstance(default, (list, dict)) else default
         values[section] = out
     if values["plant"]["parameters"] is not None:  # read now: a bad file is a scene error before any step
         file = Path(values["plant"]["parameters"])
@@ -247,8 +259,41 @@ def parse(data: dict, path=None) -> Scene:
     if values["sensor"]["kind"] != "laser" and values["control"]["controllers"] is None:
         raise SceneError(f"sensor.kind = {values['sensor']['kind']!r}{where}: a sensor closes a loop; an open-loop "
                          "scene has none (give [control] controllers, or record C_mem in [record] outputs)")
+    _check_sensor(data.get("sensor", {}), values, where)
     _check_times(values, where)
     return Scene(values[""]["name"], values, path, data)
+
+
+#: The [sensor] keys of each kind: given with the other kind they would be ignored.
+_LASER_KEYS, _CAPACITANCE_KEYS = ("noise",), ("estimator", "capacitance_noise", "rate", "observer_parameters")
+
+
+def _check_sensor(given, values, where):
+    """The [sensor] keys that the kind would ignore, a rate the loop's cannot serve, and the observer's model's
+    start values (checked as a parameter file's): scene errors, before any step."""
+    s = values["sensor"]
+    kind, ignored = s["kind"], _CAPACITANCE_KEYS if s["kind"] == "laser" else _LASER_KEYS
+    for key in ignored:
+        if key in given:
+            other = "capacitance" if kind == "laser" else "laser"
+            raise SceneError(f"sensor.{key}{where} is the {other} sensor's: with sensor.kind = {kind!r} it would "
+                             f"be ignored (give sensor.kind = {other!r}, or drop the key)")
+    if kind != "capacitance":
+        return
+    step = values[""]["step"]
+    ratio = 1.0 / (s["rate"] * step)
+    if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+        rates = ", ".join(f"{1.0 / (k * step):g}" for k in range(1, 6))
+        raise SceneError(f"sensor.rate = {s['rate']!r}{where}: the loop samples at {1.0 / step:g} Hz (step = "
+                         f"{step!r} s) and the sensor gives an estimate every whole number of samples: {rates}, "
+                         "... Hz")
+    try:
+        s["observer_parameters"] = check_parameters(s["observer_parameters"], f"sensor.observer_parameters{where}")
+    except ValueError as exc:
+        raise SceneError(str(exc)) from None
+    if "shape_model" in s["observer_parameters"] or "electrical_model" in s["observer_parameters"]:
+        raise SceneError(f"sensor.observer_parameters{where}: the shape and electrical models are the plant's "
+                         "([plant]); the observer's model differs from it in numbers only")
 
 
 def _check_times(values, where):

@@ -6,6 +6,6 @@
 * :mod:`~harness.sensing.self_sensing` -- the loop's sensor object (:func:`build`) and the checks.
 """
 from .inverse import StaticInverse  # noqa: F401
-from .observer import KalmanObserver  # noqa: F401
+from .observer import BIAS_FORCE_Q, KalmanObserver  # noqa: F401
 from .self_sensing import ESTIMATORS, SENSOR_KINDS, SelfSensing, SensingError, build, check_capacitance  # noqa: F401
-from .sensor import CAPACITANCE_NOISE_F, CAPACITANCE_RATE_HZ, LASER_NOISE_M, CapacitanceSensor  # noqa: F401
+from .sensor import CAPACITANCE_NOISE_F, CAPACITANCE_NOISE_MAX_F, CAPACITANCE_RATE_HZ, LASER_NOISE_M, CapacitanceSensor  # noqa: F401

@@ -18,7 +18,9 @@ the rows, cubic Lagrange interpolation in phi (the four nearest rows) at a fixed
 middle capacitance: x1(C, phi) = sum_i w_i(phi) x1_i(C_i + C - sum_j w_j(phi) C_j), C_i the middle of
 row i. At a fixed C itself the neighbours' rows would be read past their ends near 10 kV, where the
 equilibrium's C rises by 30 pF per kV and a row spans +-20 pF (that cost 7 um). A query costs a few microseconds
-(the loop calls it at the sensor's rate).
+(the loop calls it at the sensor's rate). Past the tabulated equilibria the rows extend linearly and without
+bound (a capacitance of a unit mistake read as metres); ``x_range`` is the table's x1, at which the loop
+holds its estimate and counts it (:class:`harness.sensing.SelfSensing`, the run's ``estimates_clipped``).
 """
 from __future__ import annotations
 
@@ -55,13 +57,14 @@ class StaticInverse:
     phi: np.ndarray
     rows: list
     points: int
+    x_range: tuple = (-math.inf, math.inf)  #: the tabulated equilibria's x1 (m): past it the loop clips
 
     @classmethod
     def from_fmu(cls, fmu_path, params=None, voltages=VOLTAGES, forces=FORCES):
         """Initialize the co-simulation FMU at each (u, F_ext) and tabulate; ``params``: its start values
         (the shape model among them). Points without an equilibrium (past pull-in) are left out."""
         unzip = extract(str(fmu_path))
-        rows, n_points = [], 0
+        rows, n_points, x_lo, x_hi = [], 0, math.inf, -math.inf
         try:
             for u in voltages:
                 pts = []
@@ -85,11 +88,12 @@ class StaticInverse:
                 phi, x1, C = pts[:, 0].mean(), pts[:, 1], pts[:, 2]
                 spline = CubicSpline(C, x1)
                 n_points += len(pts)
+                x_lo, x_hi = min(x_lo, float(x1.min())), max(x_hi, float(x1.max()))
                 ends = [(float(spline(c)), float(spline(c, 1))) for c in (C[0], C[-1])]
                 rows.append((float(phi), C.tolist(), spline.c.T.tolist(), ends, 0.5 * float(C[0] + C[-1])))
         finally:
             shutil.rmtree(unzip, ignore_errors=True)
-        return cls(np.array([r[0] for r in rows]), rows, n_points)
+        return cls(np.array([r[0] for r in rows]), rows, n_points, (x_lo, x_hi))
 
     @staticmethod
     def _row(row, C):

@@ -11,7 +11,11 @@ Noise model (the design's choices, each a physical quantity):
 * measurement: the sensor's ``noise_F`` RMS per estimate (:mod:`harness.sensing.sensor`);
 * process: a white force on the disk standing for the taps, of intensity q = J^2 nu (N^2 s), J = 0.02 N
   x 10 ms the paper's tap's impulse and nu = 1/s the most frequent taps of its experiments (the 1 Hz
-  sine's, 6, 7 and 8 s): the power of such a train of impulses.
+  sine's, 6, 7 and 8 s): the power of such a train of impulses;
+* the model's own error (``q_bias``, :data:`BIAS_FORCE_Q`): an extra state F_bias, a random-walk force on
+  the disk, so that a filter designed on a nominal model that is not the plant (its load, modulus,
+  damping known to some per cent) takes its DC position from the measurement, not from its model. It
+  also means the filter cannot run on its model alone: without a useful sensor its error grows.
 
 The filter is the steady-state one of "predict N samples, then correct": the a priori covariance P of the
 system sampled every N samples (A_N = A_d^N, Q_N = sum_k A_d^k Q_d A_d^k'), from python-control's
@@ -35,6 +39,11 @@ from ..fmus.catalog import model_exchange_twin
 #: The paper's tap (0.02 N for 10 ms: N s) and the most frequent taps of its experiments (1/s).
 TAP_IMPULSE = 0.02 * 0.01
 TAP_RATE = 1.0
+#: The intensity (N^2/s) of the random-walk force the filter adds to its model: a force error of sigma =
+#: 0.01 N (half of 10 % of the 20 g load's weight, or a 10 % modulus error over 1 mm of stroke at 94 N/m)
+#: changing over T = 10 s (the operating point's drift), sigma^2/T. Without it the filter's DC estimate is
+#: its model's (a 10 % mass and modulus error put it 140 um off); with it the measurement fixes the DC.
+BIAS_FORCE_Q = 0.01 ** 2 / 10.0
 #: Scales of the states for the Riccati equation (m, m/s, V; the branches' dimensionless strains).
 _SCALES = {"x1": 1e-4, "v": 1e-2, "phi": 10.0}
 
@@ -47,9 +56,9 @@ def _zoh(A, B, ts):
 
 
 def _process_covariance(A, G, q, ts):
-    """Q_d = int_0^ts e^(A s) G q G' e^(A' s) ds (Van Loan), for a white force of intensity q (N^2 s)."""
+    """Q_d = int_0^ts e^(A s) G q G' e^(A' s) ds (Van Loan), for white noises of intensities q (a matrix)."""
     n = A.shape[0]
-    F = expm(np.block([[-A, G @ G.T * q], [np.zeros((n, n)), A.T]]) * ts)
+    F = expm(np.block([[-A, G @ q @ G.T], [np.zeros((n, n)), A.T]]) * ts)
     return F[n:, n:].T @ F[:n, n:]
 
 
@@ -60,10 +69,10 @@ class KalmanObserver:
     sees, and :meth:`predict` with the command it applies over the next sample.
     """
 
-    def __init__(self, lin, noise_F, every, ts, q_force=TAP_IMPULSE ** 2 * TAP_RATE):
+    def __init__(self, lin, noise_F, every, ts, q_force=TAP_IMPULSE ** 2 * TAP_RATE, q_bias=BIAS_FORCE_Q):
         if "C_mem" not in lin.outputs:
             raise ValueError("the linearization has no C_mem row")
-        self.names, self.ts, self.every = list(lin.names), ts, every
+        self.names, self.ts, self.every, self.q_bias = list(lin.names), ts, every, q_bias
         self.ix = self.names.index("x1")
         self.x_op, self.u0 = float(lin.x0[self.ix]), lin.u0
         row = lin.outputs.index("C_mem")
@@ -80,10 +89,19 @@ class KalmanObserver:
             self.f3, self.phi0 = float(lin.A[iv, ip]), float(lin.x0[ip])
         else:
             self.f3, self.phi0 = float(lin.B[iv, 0]), lin.u0
-        self.Ad, Bd = _zoh(lin.A, lin.B, ts)
+        A, B, G, q = lin.A, lin.B, lin.B[:, 1:2], np.array([[q_force]])
+        if q_bias > 0.0:  # a constant force the model misses, a random walk: the plant's own force balance
+            n = len(self.names)
+            A = np.block([[A, B[:, 1:2]], [np.zeros((1, n + 1))]])
+            B = np.vstack([B, np.zeros((1, B.shape[1]))])
+            G = np.block([[G, np.zeros((n, 1))], [np.zeros((1, 1)), np.ones((1, 1))]])
+            q = np.diag([q_force, q_bias])
+            self.names.append("F_bias")
+            self.Cy = np.append(self.Cy, 0.0)
+        self.Ad, Bd = _zoh(A, B, ts)
         self.Bu, self.BF = Bd[:, 0].copy(), Bd[:, 1].copy()
         self.R = noise_F ** 2
-        Qd = _process_covariance(lin.A, lin.B[:, 1:2], q_force, ts)
+        Qd = _process_covariance(A, G, q, ts)
         AN, QN = np.eye(len(self.names)), np.zeros_like(Qd)
         for _ in range(every):
             QN = self.Ad @ QN @ self.Ad.T + Qd
@@ -101,14 +119,14 @@ class KalmanObserver:
         self.reset()
 
     @classmethod
-    def from_fmu(cls, fmu_path, u0, params, noise_F, every, ts):
+    def from_fmu(cls, fmu_path, u0, params, noise_F, every, ts, q_bias=BIAS_FORCE_Q):
         """Linearize the FMU (its model-exchange twin, :func:`harness.fmus.catalog.model_exchange_twin`) at the
         equilibrium for u0 with ``params`` (its shape model among them) and design the filter."""
         params = dict(params)
         shape = params.pop("shape_model", "surrogate")
         lin = linearize_model_exchange_full(model_exchange_twin(fmu_path), u0, shape, params, outputs=("C_mem",),
                                             inputs=("u", "F_ext"))
-        return cls(lin, noise_F, every, ts)
+        return cls(lin, noise_F, every, ts, q_bias=q_bias)
 
     # -- the loop's calls (plain floats: the hot path) ----------------------------------------------------
     def reset(self):

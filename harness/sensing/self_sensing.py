@@ -14,7 +14,7 @@ from fmpy import read_model_description
 
 from ..fmus.runner import CoSimFMU
 from .inverse import StaticInverse
-from .observer import KalmanObserver
+from .observer import BIAS_FORCE_Q, KalmanObserver
 from .sensor import CapacitanceSensor
 
 #: The scenes' ``sensor.kind`` and ``sensor.estimator``.
@@ -50,13 +50,14 @@ class SelfSensing:
         self.sensor, self.estimator, self.ts, self.seed = sensor, estimator, ts, seed
         self.inverse, self.observer = inverse, observer
         self.every = sensor.every(ts)
+        self.clipped = 0  # static estimates held at the table's range (its splines extrapolate without bound)
 
     @property
     def name(self):
         return f"capacitance/{self.estimator}"
 
     def start(self, plant, n):
-        self._plant, self._x = plant, math.nan
+        self._plant, self._x, self.clipped = plant, math.nan, 0
         self._noise = self.sensor.noise(n // self.every + 1, self.seed)
         if self.observer is not None:
             self.observer.reset()
@@ -68,7 +69,10 @@ class SelfSensing:
             if self.observer is not None:
                 self.observer.correct(C)
             else:
-                self._x = self.inverse(C, phi)
+                x, (lo, hi) = self.inverse(C, phi), self.inverse.x_range
+                if not lo <= x <= hi:  # past the tabulated equilibria: held at their range, and counted
+                    x, self.clipped = min(max(x, lo), hi), self.clipped + 1
+                self._x = x
         return self.observer.position() if self.observer is not None else self._x
 
     def applied(self, u):
@@ -76,18 +80,31 @@ class SelfSensing:
             self.observer.predict(u)
 
 
-def build(fmu_path, params, u0, ts, estimator="kalman", sensor=None, seed=0, inverse=None):
+def build(fmu_path, params, u0, ts, estimator="kalman", sensor=None, seed=0, inverse=None, model_params=None,
+          bias_force=BIAS_FORCE_Q):
     """The :class:`SelfSensing` for a loop on ``fmu_path`` with ``params`` about u0 (checked first with
-    :func:`check_capacitance`). ``inverse``: a StaticInverse already built for this FMU and parameters
-    (building one initializes the FMU 533 times)."""
+    :func:`check_capacitance`). ``inverse``: a StaticInverse already built for the estimators' model
+    (building one initializes the FMU 533 times). ``model_params``: start values over ``params`` for the
+    estimators' model only (the nominal model an observer is designed on, which the plant need not be: a
+    load mass, a modulus, a permittivity known to some per cent); None: the estimators are exact copies of the
+    plant, which lets the Kalman filter predict the position from the commands alone. ``bias_force``: the
+    intensity (N^2/s) of the Kalman filter's random-walk force state, the force its model misses
+    (:data:`harness.sensing.observer.BIAS_FORCE_Q`; 0: no such state, the filter trusts its model at DC)."""
     sensor = sensor or CapacitanceSensor()
+    if not sensor.divides(ts):
+        raise SensingError(f"a capacitance rate of {sensor.rate_Hz:g} Hz does not divide the loop's "
+                           f"{1.0 / ts:g} Hz: the sensor gives an estimate every whole number of samples")
     # the estimators are built on equilibria: given initial states are the loop's, not theirs
     params = {k: v for k, v in params.items() if k not in ("init_equilibrium", "x1_0", "v_0", "phi_0")}
     check_capacitance(fmu_path, params, u0)
+    model = {**params, **(model_params or {})}
+    if model_params:
+        check_capacitance(fmu_path, model, u0)
     if estimator == "static":
-        return SelfSensing(sensor, estimator, ts, inverse=inverse or StaticInverse.from_fmu(fmu_path, params),
+        return SelfSensing(sensor, estimator, ts, inverse=inverse or StaticInverse.from_fmu(fmu_path, model),
                            seed=seed)
     if estimator == "kalman":
-        observer = KalmanObserver.from_fmu(fmu_path, u0, params, sensor.noise_F, sensor.every(ts), ts)
+        observer = KalmanObserver.from_fmu(fmu_path, u0, model, sensor.noise_F, sensor.every(ts), ts,
+                                           q_bias=bias_force)
         return SelfSensing(sensor, estimator, ts, observer=observer, seed=seed)
     raise SensingError(f"estimator {estimator!r}: expected one of {', '.join(ESTIMATORS)}")

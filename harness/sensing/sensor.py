@@ -30,6 +30,9 @@ LASER_NOISE_M = 2e-6
 #: The capacitance estimate's noise (F RMS) and rate (Hz): see the module docstring for why.
 CAPACITANCE_NOISE_F = 0.2e-12
 CAPACITANCE_RATE_HZ = 500.0
+#: The largest capacitance noise a scene takes (F RMS): twice the tube's whole capacitance. A larger value
+#: is a unit mistake (0.2 for 0.2 pF), not a sensor.
+CAPACITANCE_NOISE_MAX_F = 1e-9
 
 
 @dataclass(frozen=True)
@@ -42,6 +45,11 @@ class CapacitanceSensor:
     def every(self, ts):
         """Loop samples of period ``ts`` per estimate (at least 1: the sensor is not faster than the loop)."""
         return max(1, int(round(1.0 / (self.rate_Hz * ts))))
+
+    def divides(self, ts):
+        """Whether the loop's samples of period ``ts`` hold a whole number (>= 1) of them per estimate."""
+        ratio = 1.0 / (self.rate_Hz * ts)
+        return ratio >= 1.0 - 1e-9 and abs(ratio - round(ratio)) <= 1e-9 * ratio
 
     def noise(self, n, seed):
         """The noise of ``n`` estimates (F), a list of plain floats (the loop's hot path)."""

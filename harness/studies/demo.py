@@ -47,6 +47,9 @@ def run(quick=False, fmu="native"):
     # Self-sensing (issue 28): the paper's PID and H-infinity loops closed on the capacitance (static inverse,
     # Kalman filter) beside the laser, the 0.003 Hz sines shortened to 60 s as below.
     ss = self_sensing.run(fmi2, "cylinder")
+    # ... and on estimators built on a model that is not the plant, and with a useless sensor (the filter must
+    # not run on its model alone)
+    ss_mm = self_sensing.run_mismatch(fmi2, "cylinder")
     # The full shape from the surrogate (the FMUs' default) beside the cylinder, with the
     # controllers designed on its own linearization, and the paper's eq 40 for comparison.
     # (the 300 s sine shortened to 60 s, as --quick does: the surrogate costs twice the cylinder)
@@ -68,7 +71,7 @@ def run(quick=False, fmu="native"):
     # the figures: the self-sensing runs beside the others (their laser runs repeat the cylinder's, shortened)
     E.plot(results + resx, records + [r for r in ss if r["sensor"] != "laser"])
     checks = E.linear_checks(info)
-    E.write_summary(records + ss)
+    E.write_summary(records + ss + ss_mm)
     (OUT / "design.json").write_text(json.dumps(dict(operating_point=info, exact_operating_point=info_x,
                                                      hinf_paper_plant=hinf, linear_checks=checks), indent=1,
                                                 default=float))
@@ -77,6 +80,8 @@ def run(quick=False, fmu="native"):
     print()
     print(f"Self-sensing (cylinder, 0.003 Hz sines 60 s; {self_sensing.CapacitanceSensor().describe()}):")
     print(self_sensing.table(ss))
+    print("The estimators on a model that is not the plant (PID eq40; * a run that did not end ok):")
+    print(self_sensing.mismatch_table(ss_mm, ss))
     print()
     print(f"H-infinity on eq 38: gamma_opt {hinf['gamma_opt']:.4f}; controller at {hinf['gamma_used']:.4f}; "
           f"gain within {100 * hinf['max_gain_deviation_vs_eq43']:.2f} % of eq 43 over 0.01-100 rad/s")

@@ -97,7 +97,7 @@ def run_all(fmu_path, shape_model="cylinder", quick=False, out=OUT / "experiment
                 records.append(closed_loop_record(exp.name, res, exp, x_op, wall, 1e-3, shape_model, fmu_path,
                                                   U_BIAS, controller=ctrl))
                 every = max(1, len(res.t) // SIGNAL_ROWS)  # the 300 s loops: every 15th sample (15 ms)
-                tag = "" if sensor is None else "__" + sensor.name
+                tag = "" if sensor is None else "__" + getattr(sensor, "tag", sensor.name)
                 write_csv(out / "signals" / f"{safe_name(f'{exp.name}__{cname}__{shape_model}{tag}')}.csv",
                           ["t_s", "r_m", "y_m", "u_V", "F_ext_N", "y_seen_m"],
                           zip(*(a[::every] for a in (res.t, res.r, res.y, res.u, res.F_ext, res.y_est))))

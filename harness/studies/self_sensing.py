@@ -14,7 +14,9 @@ import math
 
 import numpy as np
 
-from ..common import OUT, U_BIAS
+from tubular_dea import TABLE3
+
+from ..common import OUT, U_BIAS, safe_name
 from ..scenes import paper_experiments
 from ..sensing import CapacitanceSensor, StaticInverse
 from ..sensing import build as build_sensing
@@ -36,6 +38,66 @@ def predicted_kalman_rms(observer, exp, ts=TS, t_end=None):
     F = np.array([exp.force(tk) for tk in t]) + observer.quadratic_force(dphi)
     e = observer.force_error(F)
     return math.sqrt(observer.noise_rms() ** 2 + float(np.mean(e ** 2)))
+
+
+#: The estimators' models that are not the plant (:func:`run_mismatch`), as factors on Table 3's values: the
+#: load weighed to 10 % and the modulus known to 10 % (VHB's shear modulus varies with the batch, the
+#: prestretch and the temperature by that much), the capacitance map exact (calibrated on the device: C at
+#: known positions); and the permittivity 5 % off as well (a datasheet's eps: VHB 4910's is quoted 4.5-4.8).
+MISMATCHES = {"m +10 %, mu -10 %": {"m": 1.10, "mu": 0.90},
+              "m +10 %, mu -10 %, eps +5 %": {"m": 1.10, "mu": 0.90, "eps": 1.05}}
+MISMATCH_EXPERIMENTS = ("step+taps", "sine 1 Hz+taps")
+#: The useless sensor of the mismatch table: the noise times 1000 (200 pF RMS, 40 % of the capacitance).
+USELESS = 1e3
+#: The mismatched static inverses' voltages (V): 0-5 kV, the default table's spacing.
+MISMATCH_VOLTAGES = tuple(np.linspace(0.0, 5000.0, 21))
+
+
+def model_parameters(factors):
+    """Start values of Table 3 scaled by ``factors`` (name -> factor)."""
+    return {k: f * getattr(TABLE3, k) for k, f in factors.items()}
+
+
+def run_mismatch(fmu_path, shape_model="cylinder", out=OUT / "experiments" / "mismatch", sensor=None):
+    """The estimators on models that are not the plant (:data:`MISMATCHES`), and the Kalman filter with a useless
+    sensor (the noise x :data:`USELESS`) on the exact and the first mismatched model: the paper's PID on
+    :data:`MISMATCH_EXPERIMENTS`. RunRecords with ``observer_model`` and ``capacitance_noise_F``. The static inverses'
+    tables over 0-5 kV only (:data:`MISMATCH_VOLTAGES`: the loops stay within 1 kV of the 2 kV bias; an
+    estimate past a table is clipped and counted), to keep the demo short."""
+    params = {"shape_model": shape_model}
+    sensor = sensor or CapacitanceSensor()
+    useless = CapacitanceSensor(sensor.noise_F * USELESS, sensor.rate_Hz)
+    cases = [("exact", None, "kalman", useless)]
+    for i, (label, factors) in enumerate(MISMATCHES.items()):
+        mp = model_parameters(factors)
+        cases += [(label, mp, "static", sensor), (label, mp, "kalman", sensor)] + \
+            ([(label, mp, "kalman", useless)] if i == 0 else [])
+    sensors = []
+    for label, mp, estimator, sens in cases:
+        inverse = (StaticInverse.from_fmu(fmu_path, {**params, **mp}, voltages=MISMATCH_VOLTAGES)
+                   if estimator == "static" else None)
+        s = build_sensing(fmu_path, params, U_BIAS, TS, estimator, sens, model_params=mp, inverse=inverse)
+        s.tag = safe_name(f"{s.name}__{label}__{sens.noise_F:g}F")
+        sensors.append(s)
+    records, _, _ = E.run_all(fmu_path, shape_model, quick=True, out=out, controllers=["PID eq40"],
+                              only=lambda e: e.name in MISMATCH_EXPERIMENTS, sensors=tuple(sensors))
+    for r, (label, _, _, sens) in zip(records, cases * len(MISMATCH_EXPERIMENTS)):
+        r.update(observer_model=label, capacitance_noise_F=sens.noise_F)
+    return records
+
+
+def mismatch_table(records, nominal=()):
+    """The mismatch runs (:func:`run_mismatch`) beside the exact model's (``nominal``: :func:`run`'s records),
+    the paper's PID: RMS tracking and estimate error (um)."""
+    lines = [f"{'experiment':16s} {'estimators model':28s} {'sensor':>9s} {'estimator':>9s} {'tracking':>9s} "
+             f"{'estimate':>9s}"]
+    rows = [dict(r, observer_model="exact", capacitance_noise_F=CapacitanceSensor().noise_F) for r in nominal
+            if r["controller"] == "PID eq40" and r["scene"] in MISMATCH_EXPERIMENTS and r["sensor"] != "laser"]
+    for r in sorted(rows + list(records), key=lambda r: (r["scene"], r["observer_model"] != "exact")):
+        lines.append(f"{r['scene']:16s} {r['observer_model']:28s} {r['capacitance_noise_F'] * 1e12:6.4g} pF "
+                     f"{r['sensor'].split('/')[-1]:>9s} {r['rms_error_m'] * 1e6:9.2f} "
+                     f"{r['estimate_rms_error_m'] * 1e6:9.2f}{'' if r['status'] == 'ok' else ' *'}")
+    return "\n".join(lines)
 
 
 def run(fmu_path, shape_model="cylinder", out=OUT / "experiments", sensor=None):
