@@ -100,6 +100,57 @@ def test_fmi2_fmi3_cs_and_me_agree_with_the_physics_core(fmus, reference):
     assert np.max(np.abs(x_me - x_ref)) < 2e-8  # ME: CVode at rtol 1e-10
 
 
+@pytest.mark.parametrize("electrical_model", ["rc", "charge"])
+def test_me_derivatives_with_the_exact_shape_do_not_depend_on_the_calls_before(electrical_model):
+    # CVode's finite-difference Jacobian: the derivatives at a state, then with x1 moved by its increment, then
+    # at states sharing the first (x1, phi) (the v column: an increment of 2.5e-21 m/s after a voltage step;
+    # the branches' columns). Those must come back to the bit: any difference, over such an increment, is a
+    # Jacobian entry (it was dv/dv = +7e5 1/s from the shape solver's warm start moving by a few ulps, and
+    # model exchange with the exact shape drifted 1.3 mm)
+    from tubular_dea_fmu.instance import TubularDEAModel
+    from tubular_dea_fmu.variables import STATES
+
+    m = TubularDEAModel()
+    m.shape_model, m.electrical_model = "exact", electrical_model
+    m.enter_initialization()
+    assert m.try_initialize() is None
+    m.u = 2000.0
+    rest = [getattr(m, n) for n in STATES]
+    for x1_rel, v, phi in ((1.0, -2.9e-14, 4.7e-6), (1.002, 1e-4, 600.0)):
+        base = [rest[0] * x1_rel, v, phi, *rest[3:]]
+        assert m.set_states(base) is None
+        first = m.derivatives()
+        moved = list(base)
+        moved[0] *= 1.0 + 1.5e-8  # the x1 column
+        assert m.set_states(moved) is None
+        assert m.derivatives()[1] != first[1]  # x1 enters the force
+        for i in range(3, len(STATES)):  # the branches' columns (off: they enter nothing)
+            column = list(base)
+            column[i] *= 1.0 + 1.5e-8
+            assert m.set_states(column) is None
+            assert m.derivatives() == first, STATES[i]
+        assert m.set_states(base) is None
+        assert m.derivatives() == first
+
+
+@pytest.mark.parametrize("electrical_model", ["rc", "charge"])
+def test_me_with_the_exact_shape_follows_co_simulation(fmus, electrical_model):
+    # a 2 kV step at 0.05 s: fmpy's CVode over the exact shape against the co-simulation's own stepper (the
+    # trial's case: 1.5 mm off at rtol 1e-6, 12 um at 1e-10, and CVode's error test failing at 1e-10 to 2.5 s)
+    from fmpy import simulate_fmu
+
+    u = np.array([(0, 0, 0), (0.05, 0, 0), (0.05, 2000, 0), (1.0, 2000, 0)],
+                 dtype=[("time", float), ("u", float), ("F_ext", float)])
+    start = {"shape_model": "exact", "electrical_model": electrical_model}
+    cs = simulate_fmu(str(fmus["fmi3"]), fmi_type="CoSimulation", input=u, stop_time=1.0, output_interval=1e-2,
+                      start_values=start, output=["x1"])
+    assert np.ptp(cs["x1"]) > 1e-4  # the step moves the disk (0.15 mm)
+    for rtol, tol in ((1e-6, 2e-6), (1e-10, 1e-8)):
+        me = simulate_fmu(str(fmus["fmi3"]), fmi_type="ModelExchange", input=u, stop_time=1.0, output_interval=1e-2,
+                          relative_tolerance=rtol, start_values=start, output=["x1"])
+        assert np.max(np.abs(np.interp(cs["time"], me["time"], me["x1"]) - cs["x1"])) < tol, rtol
+
+
 def test_initializes_at_equilibrium_and_stays_put(fmus):
     for path in fmus.values():
         _, xs = _run_cs(path, {"shape_model": "cylinder"}, {"u": 3000.0, "F_ext": 0.01}, 0.2, 1e-3)

@@ -336,10 +336,10 @@ class TubularDEAModel:
             return [0.0] * len(STATES)
         try:
             if self._blas is None:
-                der = plant.derivatives(self.u, self.F_ext)
+                der = self._anchored_derivatives(plant)
             else:
                 with self._blas:
-                    der = plant.derivatives(self.u, self.F_ext)
+                    der = self._anchored_derivatives(plant)
             if self._held:  # the branches that are off keep their states
                 der = dict(zip(self._index, der))
                 return [der.get(n, 0.0) for n in STATES]
@@ -351,6 +351,41 @@ class TubularDEAModel:
         except Exception as exc:  # noqa: BLE001 -- a getter cannot return a status; never fmiFatal
             self.report(f"t = {self.time:.6g} s: derivatives: {_internal(exc)}")
             return [math.nan] * len(STATES)
+
+    def _anchored_derivatives(self, plant):
+        """plant.derivatives, from a warm start that the call does not move unless it has to.
+
+        Why: an importer's finite-difference Jacobian (fmpy's CVode: one column per state, increments as
+        small as 1e-21 m/s for v right after a voltage step, when h is 1e-9 s) differences derivatives at
+        states that share (x1, phi). The shape solver converges from its warm start to within its tolerance,
+        not to the bit: solved from the previous call's shape (the x1 column's, say) F_el moved by a few
+        ulps, and over such an increment that read as dv/dv = +7e5 1/s instead of -c/m = -623 1/s. Modified
+        Newton with that matrix damps the v correction 4000-fold and "converges" in one iteration to a v
+        that ignores dv/dt: v went negative while der_v stayed positive, x1 was 1.3 mm off at 1 s (rtol
+        1e-6), and at rtol 1e-10 the error test failed repeatedly. So the derivatives are a function of the
+        state and the warm start (which the FMU state holds: a restored run replays them), the same at the
+        same (x1, phi) to the bit and smooth across a Jacobian's increments: the warm start stays put while
+        the solve reuses its factorization (the chord), and only when the state has gone far enough that
+        the solver made a new one does the new shape become the warm start, the derivatives then taken
+        from it (as every later call there will take them).
+        """
+        spring = plant.model.spring
+        if not spring.has_warm_start:
+            return plant.derivatives(self.u, self.F_ext)
+        x1, phi = self.x1, self._phi_eff()
+        warm = spring.warm_start()
+        try:
+            F_el = spring.force(x1, phi)
+            new = spring.warm_start()
+            reused = warm is not None and new.chord is not None and new.chord is warm.chord  # the chord, no refresh
+            if new is not warm and not reused:  # a new factorization (or a first solve): the warm start moves here
+                warm = new
+                spring.set_warm_start(warm)
+                F_el = spring.force(x1, phi)
+            spring.set_warm_start(warm)  # the rest (the charge circuit's capacitance) from the same start
+            return plant.derivatives(self.u, self.F_ext, F_el)
+        finally:
+            spring.set_warm_start(warm)
 
     # -- co-simulation --------------------------------------------------------------
     def step(self, t, h):
