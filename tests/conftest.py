@@ -82,3 +82,51 @@ def _rss_kib():
 def rss_kib():
     """The test process's resident memory (KiB), read from /proc: for the instantiate/free cycle tests."""
     return _rss_kib
+
+
+@pytest.fixture(scope="module")
+def table_path():
+    """The surrogate's table file (a build product: the test needs the fmu mark)."""
+    from tubular_dea_build.fmus import surrogate_table
+
+    return surrogate_table()
+
+
+@pytest.fixture(scope="module")
+def table(table_path):
+    from tubular_dea.surrogate_table import SurrogateTable
+
+    return SurrogateTable.load(table_path)
+
+
+@pytest.fixture(scope="module")
+def native_surrogate(table_path, tmp_path_factory):
+    """dea_surrogate.c compiled with the generated dea_table.h and dea_variables.h into a library of its own
+    (ctypes), its functions typed: the C surrogate against the Python one."""
+    import ctypes
+    import shutil
+
+    from tubular_dea_build import native
+    from tubular_dea_fmu import NATIVE
+
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        pytest.skip("no C compiler")
+    d = tmp_path_factory.mktemp("native_surrogate")
+    for f in ("dea_surrogate.c", "dea_surrogate.h"):
+        shutil.copy(NATIVE / f, d / f)
+    (d / "dea_table.h").write_text(native.table_header(table_path))
+    (d / "dea_variables.h").write_text(native.variables_header())
+    lib = d / "libdea_surrogate.so"
+    subprocess.run([cc, *native.CFLAGS, "-shared", f"-I{d}", str(d / "dea_surrogate.c"), "-o", str(lib), "-lm"],
+                   check=True)
+    so = ctypes.CDLL(str(lib))
+    so.dea_surrogate_new.restype = ctypes.c_void_p
+    so.dea_surrogate_new.argtypes = [ctypes.c_double]
+    so.dea_surrogate_free.argtypes = [ctypes.c_void_p]
+    out = ctypes.POINTER(ctypes.c_double)
+    so.dea_surrogate_k.restype = so.dea_surrogate_c.restype = so.dea_surrogate_rho.restype = ctypes.c_int
+    so.dea_surrogate_k.argtypes = [ctypes.c_void_p, ctypes.c_double, out]
+    so.dea_surrogate_c.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, out]
+    so.dea_surrogate_rho.argtypes = [ctypes.c_void_p, ctypes.c_double, out]
+    return so

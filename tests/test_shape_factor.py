@@ -12,8 +12,6 @@ from __future__ import annotations
 
 import ctypes
 import math
-import shutil
-import subprocess
 
 import numpy as np
 import pytest
@@ -153,18 +151,6 @@ def test_an_old_layout_table_is_refused(tmp_path):
 
 # -- the surrogate: Python and C (the table is a build product) --------------------------------------
 
-@pytest.fixture(scope="module")
-def table_path():
-    from tubular_dea_build.fmus import surrogate_table
-
-    return surrogate_table()
-
-
-@pytest.fixture(scope="module")
-def table(table_path):
-    return SurrogateTable.load(table_path)
-
-
 def _surrogate(table, aspect_ratio):
     from tubular_dea.surrogate import SurrogateSpring
 
@@ -217,32 +203,6 @@ def test_surrogate_above_2_and_outside_the_table_is_the_exact_springs(table):
     assert not outside.covered
     assert outside.shape_factor(1.5) == ExactSpring(outside.p).shape_factor(1.5)
     assert outside.shape_factor(0.9) == 0.75
-
-
-@pytest.fixture(scope="module")
-def native_surrogate(table_path, tmp_path_factory):
-    """dea_surrogate.c compiled with the generated dea_table.h and dea_variables.h into a library of its own."""
-    from tubular_dea_build import native
-    from tubular_dea_fmu import NATIVE
-
-    cc = shutil.which("cc") or shutil.which("gcc")
-    if cc is None:
-        pytest.skip("no C compiler")
-    d = tmp_path_factory.mktemp("native_surrogate")
-    for f in ("dea_surrogate.c", "dea_surrogate.h"):
-        shutil.copy(NATIVE / f, d / f)
-    (d / "dea_table.h").write_text(native.table_header(table_path))
-    (d / "dea_variables.h").write_text(native.variables_header())
-    lib = d / "libdea_surrogate.so"
-    subprocess.run([cc, *native.CFLAGS, "-shared", f"-I{d}", str(d / "dea_surrogate.c"), "-o", str(lib), "-lm"],
-                   check=True)
-    so = ctypes.CDLL(str(lib))
-    so.dea_surrogate_new.restype = ctypes.c_void_p
-    so.dea_surrogate_new.argtypes = [ctypes.c_double]
-    so.dea_surrogate_free.argtypes = [ctypes.c_void_p]
-    so.dea_surrogate_k.restype = ctypes.c_int
-    so.dea_surrogate_k.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.POINTER(ctypes.c_double)]
-    return so
 
 
 @pytest.mark.fmu

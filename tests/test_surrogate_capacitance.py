@@ -5,8 +5,6 @@ from __future__ import annotations
 
 import ctypes
 import math
-import shutil
-import subprocess
 
 import numpy as np
 import pytest
@@ -14,24 +12,12 @@ import pytest
 from tubular_dea import TABLE1, TABLE3
 from tubular_dea import capacitance as cap
 from tubular_dea.surrogate import SurrogateSpring, accuracy
-from tubular_dea.surrogate_table import A_RANGE, SurrogateTable
+from tubular_dea.surrogate_table import A_RANGE
 
 pytestmark = pytest.mark.fmu  # the surrogate's table is a build product
 
 C_BOUND = 1e-4  # the issue's: c within 1e-4 of the exact integral (relative; c >= about 1)
 GRADIENT_BOUND = 3e-3  # dc/dlambda, dc/dPhi* of max(|exact|, 1); measured 1.0e-3 / 3.8e-4 over 2200 points
-
-
-@pytest.fixture(scope="module")
-def table_path():
-    from tubular_dea_build.fmus import surrogate_table
-
-    return surrogate_table()
-
-
-@pytest.fixture(scope="module")
-def table(table_path):
-    return SurrogateTable.load(table_path)
 
 
 def test_against_the_exact_solver_for_table1_table3_and_two_random_geometries(table):
@@ -87,35 +73,8 @@ def test_beyond_the_table_the_exact_shape_serves(table):
     assert got == pytest.approx(ref, rel=1e-9) and sur.n_solves > 0
 
 
-@pytest.fixture(scope="module")
-def native_c(table_path, tmp_path_factory):
-    """dea_surrogate.c compiled with the generated dea_table.h and dea_variables.h (as test_shape_factor's)."""
-    from tubular_dea_build import native
-    from tubular_dea_fmu import NATIVE
-
-    cc = shutil.which("cc") or shutil.which("gcc")
-    if cc is None:
-        pytest.skip("no C compiler")
-    d = tmp_path_factory.mktemp("native_surrogate_c")
-    for f in ("dea_surrogate.c", "dea_surrogate.h"):
-        shutil.copy(NATIVE / f, d / f)
-    (d / "dea_table.h").write_text(native.table_header(table_path))
-    (d / "dea_variables.h").write_text(native.variables_header())
-    lib = d / "libdea_surrogate.so"
-    subprocess.run([cc, *native.CFLAGS, "-shared", f"-I{d}", str(d / "dea_surrogate.c"), "-o", str(lib), "-lm"],
-                   check=True)
-    so = ctypes.CDLL(str(lib))
-    so.dea_surrogate_new.restype = ctypes.c_void_p
-    so.dea_surrogate_new.argtypes = [ctypes.c_double]
-    so.dea_surrogate_free.argtypes = [ctypes.c_void_p]
-    so.dea_surrogate_c.restype = ctypes.c_int
-    so.dea_surrogate_c.argtypes = [ctypes.c_void_p, ctypes.c_double, ctypes.c_double,
-                                   ctypes.POINTER(ctypes.c_double)]
-    return so
-
-
 @pytest.mark.parametrize("ratio", [2.0, TABLE1.L / TABLE1.R, TABLE3.L / TABLE3.R, 14.3, 20.0])
-def test_native_c_is_the_python_surrogates_to_rounding(table, native_c, ratio):
+def test_native_surrogate_is_the_python_surrogates_to_rounding(table, native_surrogate, ratio):
     # the same piecewise polynomials and the same operations; the resampling's sums run in another order
     # (BLAS in Python, loops in C) and Python fits each piece's coefficients from samples (_PlainBicubic),
     # C builds them from the splines: c agrees to 1.5e-13 of max(|c|, 1); its slopes next to the ends, where
@@ -126,7 +85,7 @@ def test_native_c_is_the_python_surrogates_to_rounding(table, native_c, ratio):
     p = TABLE3.with_(L=ratio * TABLE3.R)
     sur = SurrogateSpring(p, table)
     k, k_e = sur._k_c, p.eps / (p.mu * p.H * p.H)
-    s = native_c.dea_surrogate_new(ratio)
+    s = native_surrogate.dea_surrogate_new(ratio)
     assert s
     out = (ctypes.c_double * 3)()
     rng = np.random.default_rng(5)
@@ -141,7 +100,7 @@ def test_native_c_is_the_python_surrogates_to_rounding(table, native_c, ratio):
             f = [rng.uniform(), rng.uniform(-0.05, 0.0), 1e-9 * rng.uniform(), 1.0 - 1e-9 * rng.uniform(), 1.0,
                  1e-12][i % 6]
             lam = lo + f * (hi - lo) if i % 6 != 4 else hi * (0.5 + 0.5 * UPPER_SLACK)  # within the slack
-            assert native_c.dea_surrogate_c(s, lam, e, out) == 0, (lam, e)
+            assert native_surrogate.dea_surrogate_c(s, lam, e, out) == 0, (lam, e)
             C, dx, dp = sur.capacitance(lam * p.L, phi)
             want = (C / k, dx * p.L / k, dp / (k * 2.0 * k_e * phi) if phi else None)
             for j in range(3 if phi else 2):
@@ -151,6 +110,6 @@ def test_native_c_is_the_python_surrogates_to_rounding(table, native_c, ratio):
         e = k_e * phi * phi
         for lam, e_ in ((sur.bounds(phi)[1] * (1 + 1e-9), e), (1.2, table.e_max * (1 + 1e-12))):  # no answer in C
             out[0] = -1.0
-            assert native_c.dea_surrogate_c(s, lam, e_, out) == 1 and out[0] == -1.0
+            assert native_surrogate.dea_surrogate_c(s, lam, e_, out) == 1 and out[0] == -1.0
     finally:
-        native_c.dea_surrogate_free(s)
+        native_surrogate.dea_surrogate_free(s)
