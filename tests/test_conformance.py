@@ -274,41 +274,36 @@ def test_every_refusal_is_a_refusal_in_both(case, native, resources):
         Native(native, params, u)
 
 
-def test_a_step_past_the_voltage_limit_is_refused_in_both_and_the_state_kept(native, resources):
-    params = {"shape_model": "cylinder", "electrical_model": "ideal"}
+#: name -> (parameters, u of the step, the Python refusal's message, terminal, states compared): steps the physics
+#: cannot take. Past the voltage limit A <= 0 (eq 24 has no positive root; the ideal source puts u across the
+#: membrane at once): no smaller step avoids it. A charge circuit of R_series = 100 Ohm: R C = 4.5e-8 s under
+#: 1 ms steps, far past the explicit integration's stability: shorter steps would do, and the message says so.
+STEP_REFUSALS = {
+    "past_the_voltage_limit": ({"shape_model": "cylinder", "electrical_model": "ideal"},
+                               1.01 * Parameters().voltage_scale, "no positive root", True, ("x1", "v")),
+    "charge_circuit_far_faster_than_the_step": (
+        {"shape_model": "cylinder", "electrical_model": "charge", "R_series": 100.0}, 2000.0,
+        r"charge circuit's time constant C R_series = 4.46e-08 s \(C: the undeformed tube's\)", False,
+        ("x1", "phi")),
+}
+
+
+@pytest.mark.parametrize("case", sorted(STEP_REFUSALS))
+def test_a_step_the_physics_cannot_take_is_refused_in_both_and_the_state_kept(case, native, resources):
+    params, u, match, terminal, names = STEP_REFUSALS[case]
     py, _ = python(params, 0.0, resources)
     c = Native(native, params, 0.0)
     try:
-        before = c.get("x1", "v"), (py.x1, py.v)
-        u = 1.01 * Parameters().voltage_scale  # A <= 0: eq 24 has no positive root
+        before = c.get(*names), tuple(getattr(py, n) for n in names)
         c.f.setReal([c.vr["u"]], [u])
         py.u = u
-        with pytest.raises(StepRejected, match="no positive root") as exc:
+        with pytest.raises(StepRejected, match=match) as exc:
             py.step(0.0, 1e-3)
-        assert exc.value.terminal
+        assert exc.value.terminal == terminal
         with pytest.raises(FMICallException) as call:
             c.f.doStep(0.0, 1e-3)
         assert call.value.status == 2  # fmi2Discard
-        assert (c.get("x1", "v"), (py.x1, py.v)) == before
-    finally:
-        c.close()
-
-
-def test_a_charge_circuit_far_faster_than_the_step_is_refused_in_both_with_what_to_do(native, resources):
-    # R_series = 100 Ohm: R C = 4.5e-8 s under 1 ms steps, far past the explicit integration's stability
-    params = {"shape_model": "cylinder", "electrical_model": "charge", "R_series": 100.0}
-    py, _ = python(params, 0.0, resources)
-    c = Native(native, params, 0.0)
-    try:
-        before = c.get("x1", "phi"), (py.x1, py.phi)
-        c.f.setReal([c.vr["u"]], [2000.0])
-        py.u = 2000.0
-        with pytest.raises(StepRejected, match=r"charge circuit's time constant C R_series = 4.46e-08 s \(C: the undeformed tube's\)"):
-            py.step(0.0, 1e-3)
-        with pytest.raises(FMICallException) as call:
-            c.f.doStep(0.0, 1e-3)
-        assert call.value.status == 2  # fmi2Discard
-        assert (c.get("x1", "phi"), (py.x1, py.phi)) == before
+        assert (c.get(*names), tuple(getattr(py, n) for n in names)) == before
     finally:
         c.close()
 

@@ -24,7 +24,7 @@ from harness.studies.capacitance import TUBES, VOLTAGE_FRACTION
 
 def c_over_c0(model, p, stretches, phi):
     """(stretch, C/C0) where the membrane is taut at phi, as harness.studies.capacitance.curves."""
-    spring, c0 = core_model(model, p).spring, 2 * np.pi * p.eps * p.R * p.L / p.H
+    spring, c0 = core_model(model, p).spring, p.capacitance_scale  # 2 pi eps R L / H
     out = []
     for lam in stretches:
         try:
@@ -37,7 +37,7 @@ def c_over_c0(model, p, stretches, phi):
 
 # the native FMU's output at its equilibria (the surrogate shape, the default)
 p = TUBES["Table 3"]
-c0 = 2 * np.pi * p.eps * p.R * p.L / p.H
+c0 = p.capacitance_scale  # 2 pi eps R L / H
 fmu_points = []
 for u in (0.0, 2000.0, 4000.0):
     with CoSimFMU(FMU_PATHS["native"], {"shape_model": "surrogate"}, {"u": u}) as f:

@@ -34,25 +34,19 @@ from .shape import ShapeSolver
 
 def cylinder(params: Parameters, x1: float) -> float:
     """C of the uniform cylinder, F: 2 pi eps R L lambda^2 / H, lambda = x1/L."""
-    lam = x1 / params.L
-    return 2.0 * math.pi * params.eps * params.R * params.L * lam * lam / params.H
+    return cylinder_and_gradient(params, x1)[0]
 
 
 def uniaxial(params: Parameters, x1: float, phi: float) -> float:
     """C of the free uniaxial state, F: 2 pi eps R L lambda^2 rho2 / H, rho2 = [lambda^2 (1 - e lambda^2)]^-1/2
     (:class:`tubular_dea.springs.UniaxialSpring`); ValueError where that state does not exist."""
-    lam = x1 / params.L
-    a = 1.0 - params.e(phi) * lam * lam
-    if a <= 0.0:
-        raise ValueError(f"x1/L = {lam:.6g} at phi = {phi:.6g} V: no free uniaxial state (1 - e lambda^2 <= 0)")
-    rho2 = 1.0 / math.sqrt(lam * lam * a)
-    return 2.0 * math.pi * params.eps * params.R * params.L * lam * lam * rho2 / params.H
+    return uniaxial_and_gradient(params, x1, phi)[0]
 
 
 def cylinder_and_gradient(params: Parameters, x1: float, phi: float = 0.0):
     """(C, dC/dx1, dC/dphi) of the uniform cylinder, F, F/m, F/V: C = K lambda^2, K = 2 pi eps R L/H."""
     lam = x1 / params.L
-    k = 2.0 * math.pi * params.eps * params.R * params.L / params.H
+    k = params.capacitance_scale
     return k * lam * lam, 2.0 * k * lam / params.L, 0.0
 
 
@@ -66,7 +60,7 @@ def uniaxial_and_gradient(params: Parameters, x1: float, phi: float):
     a = 1.0 - e * lam * lam
     if a <= 0.0:
         raise ValueError(f"x1/L = {lam:.6g} at phi = {phi:.6g} V: no free uniaxial state (1 - e lambda^2 <= 0)")
-    k = 2.0 * math.pi * p.eps * p.R * p.L / p.H
+    k = p.capacitance_scale
     s = 1.0 / (a * math.sqrt(a))  # the native FMUs' operations
     k_e = p.eps / (p.mu * p.H * p.H)
     return k * lam / math.sqrt(a), k * s / p.L, k * 0.5 * lam * lam * lam * s * 2.0 * k_e * phi

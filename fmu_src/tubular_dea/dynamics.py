@@ -223,7 +223,7 @@ class DynamicModel:
         step h (the explicit integration follows it with sub-steps of about 3 tau), or the charge circuit
         charges much faster, else ''."""
         if self._charge:  # the circuit's time constant, C of the undeformed tube (the order of magnitude)
-            tau_c = 2.0 * math.pi * self.p.eps * self.p.R * self.p.L / self.p.H / (self._inv_rs + self._inv_leak)
+            tau_c = self.p.capacitance_scale / (self._inv_rs + self._inv_leak)
             if tau_c < STIFF_TAU_FRACTION * h:
                 what = "C R_series" if self._inv_leak == 0.0 else "C R_series R_leak/(R_series + R_leak)"
                 rc = (", or electrical_model = rc with tau = C R_series (eq 31, integrated exactly)"

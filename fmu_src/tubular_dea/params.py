@@ -49,8 +49,8 @@ STRETCH_MAX = 6.0
 
 #: SI unit of each physical parameter.
 UNITS = {"R": "m", "H": "m", "L": "m", "mu": "Pa", "eps": "F/m", "m": "kg", "c": "N.s/m", "tau": "s",
-         "g": "m/s2", "R_series": "Ohm", "R_leak": "Ohm", "visco_G1": "Pa", "visco_tau1": "s", "visco_G2": "Pa", "visco_tau2": "s",
-         "visco_G3": "Pa", "visco_tau3": "s"}
+         "g": "m/s2", "R_series": "Ohm", "R_leak": "Ohm", "visco_G1": "Pa", "visco_tau1": "s",
+         "visco_G2": "Pa", "visco_tau2": "s", "visco_G3": "Pa", "visco_tau3": "s"}
 
 #: The viscoelastic (Maxwell) branches' parameters, (G_n, tau_n) for n = 1, 2, 3
 #: (:mod:`tubular_dea.viscoelastic`); G_n = 0, the default, switches branch n off.
@@ -163,12 +163,11 @@ class Parameters:
             value = getattr(self, f.name)
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise ValueError(f"parameter {f.name} must be a real number, got {value!r}")
-            if not math.isfinite(value) and not (value == math.inf and f.name in INFINITE_MEANS_NONE):
-                also = " (or inf: none)" if f.name in INFINITE_MEANS_NONE else ""
+            also = " (or inf: none)" if f.name in INFINITE_MEANS_NONE else ""
+            if not math.isfinite(value) and not (value == math.inf and also):
                 raise ValueError(f"parameter {f.name} must be finite{also}, got {value!r}")
             low, strict = LOWER_BOUNDS[f.name]
             if value < low or (strict and value == low):
-                also = " (or inf: none)" if f.name in INFINITE_MEANS_NONE else ""
                 raise ValueError(f"parameter {f.name} must be {'>' if strict else '>='} {low:g}{also}, got {value!r} "
                                  f"{UNITS[f.name]}")
             object.__setattr__(self, f.name, float(value))
@@ -182,6 +181,12 @@ class Parameters:
     def force_scale(self) -> float:
         """2 pi R H mu, N: the axial force per unit nominal stress s1/mu (eq 15)."""
         return 2.0 * math.pi * self.R * self.H * self.mu
+
+    @property
+    def capacitance_scale(self) -> float:
+        """2 pi eps R L / H, F: the undeformed tube's capacitance (C_mem = this times c, c = lambda^2 for the
+        uniform cylinder; :mod:`tubular_dea.capacitance`)."""
+        return 2.0 * math.pi * self.eps * self.R * self.L / self.H
 
     @property
     def voltage_scale(self) -> float:

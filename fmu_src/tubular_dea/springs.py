@@ -82,7 +82,7 @@ class _ClosedForm:
         self._fs = params.force_scale
         self._k_e = params.eps / (params.mu * params.H * params.H)
         self._inv_L = 1.0 / params.L
-        self._k_c = 2.0 * math.pi * params.eps * params.R * params.L / params.H  # C of the undeformed tube
+        self._k_c = params.capacitance_scale  # C of the undeformed tube
 
     def warm_start(self):
         return None

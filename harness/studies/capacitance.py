@@ -35,10 +35,6 @@ VOLTAGE_FRACTION = 0.5  # of H sqrt(mu/eps), where eq 24 loses its root: far fro
 SENSING_VOLTAGES = (0.0, 2000.0, 4000.0)
 
 
-def _c0(p):
-    return 2.0 * np.pi * p.eps * p.R * p.L / p.H
-
-
 def curves(stretches=STRETCHES):
     """Rows (tube, phi in V, shape model, stretch, C in F, C/C0) over the stretches, at 0 V and at
     :data:`VOLTAGE_FRACTION` of the voltage scale; a point where the membrane is slack or the shape model has
@@ -55,7 +51,7 @@ def curves(stretches=STRETCHES):
                         C = spring.capacitance(float(lam) * p.L, phi)[0]
                     except (DomainError, ConvergenceError):  # past the limit point, no free uniaxial state
                         continue
-                    rows.append((tube, phi, model, float(lam), C, C / _c0(p)))
+                    rows.append((tube, phi, model, float(lam), C, C / p.capacitance_scale))
     return rows
 
 
@@ -85,7 +81,7 @@ def plot(rows, path):
                 if pts:
                     lam, c = zip(*pts)
                     ax.plot(lam, c, styles[model], lw=width, label=f"{model}, {phi / 1e3:.1f} kV")
-        ax.set_title(f"{tube} tube (L/R = {p.L / p.R:.2f}, C0 = {_c0(p) * 1e12:.0f} pF)")
+        ax.set_title(f"{tube} tube (L/R = {p.L / p.R:.2f}, C0 = {p.capacitance_scale * 1e12:.0f} pF)")
         ax.set_xlabel("stretch x1/L")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, ncol=2, title="taut shapes only", title_fontsize=7)
