@@ -7,6 +7,9 @@ core's model :mod:`harness.fmus.core`.
 from __future__ import annotations
 
 import csv
+import os
+import tempfile
+from contextlib import contextmanager
 from pathlib import Path
 
 from .constants import GF, U_BIAS, U_MAX, U_MIN  # noqa: F401 -- re-exported
@@ -21,13 +24,69 @@ def safe_name(name: str) -> str:
     return "".join(ch if ch.isalnum() or ch in "._-" else "_" for ch in name)
 
 
-def write_csv(path: Path, header, rows) -> Path:
+class OutputError(OSError):
+    """An output folder or file that cannot be written (named, with the reason): exit status 2."""
+
+
+def check_writable(folder, option="the output folder") -> None:
+    """Refuse, before any work, a folder the command could not write to: its nearest existing ancestor must be
+    a folder in which a file can be created (tried, then removed: permission bits say nothing for root, a
+    read-only mount or a file in the way does). Nothing is created when the check passes.
+
+    Raises
+    ------
+    OutputError
+        Naming ``option``, the folder and the reason.
+    """
+    folder = Path(folder)
+    probe = folder
+    while not probe.exists() and probe != probe.parent:
+        probe = probe.parent
+    if not probe.is_dir():
+        raise OutputError(f"{option} {folder}: cannot be written: {probe} is a file, not a folder")
+    try:
+        fd, name = tempfile.mkstemp(prefix=".write-check-", dir=probe)
+    except OSError as exc:
+        raise OutputError(f"{option} {folder}: cannot be written: {exc.strerror or exc} ({probe})") from None
+    os.close(fd)
+    os.unlink(name)
+
+
+_UMASK = os.umask(0o022)
+os.umask(_UMASK)
+
+
+@contextmanager
+def atomic_path(path: Path):
+    """A temporary file beside ``path`` to write to; renamed onto ``path`` (os.replace) only if the block
+    completes, so a reader never sees half a file and a failure leaves the old file, if any, as it was."""
+    path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w", newline="") as fh:
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
+    os.close(fd)
+    os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp's 0600 would make the result private
+    try:
+        yield Path(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def write_text(path: Path, text: str) -> Path:
+    """Write a text file atomically (:func:`atomic_path`)."""
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
+    return Path(path)
+
+
+def write_csv(path: Path, header, rows) -> Path:
+    """Write a CSV atomically (:func:`atomic_path`)."""
+    with atomic_path(path) as tmp, open(tmp, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(header)
         w.writerows(rows)
-    return path
+    return Path(path)
 
 
 def pyplot():

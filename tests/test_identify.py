@@ -322,3 +322,167 @@ def test_the_joint_fit_of_table1_and_eq38_on_the_command_line(tmp_path, monkeypa
     assert res["rms_residual_log"][files[1]] == pytest.approx(0.260, abs=0.005)
     assert res["estimates"]["mu"] == pytest.approx(25.2e3, rel=0.01)
     assert len(res["plots"]) == 2
+
+
+# -- issue 37: data in other units, sparse records, CSV dialects, outputs ---------------------------------------
+def _sparse(tmp_path, mu, name="sparse.csv", rng=None):
+    """11 samples 0.3 s apart (the user trial's record): 0 V, then 1 kV from the second sample, a laser's dx
+    (2 um noise), the Table 3 tube at the modulus ``mu``."""
+    t = np.arange(11) * 0.3
+    u = np.where(t < 0.3, 0.0, 1000.0)
+    return _write(tmp_path / name, t, u, {"mu": mu}, out="dx", rng=rng or np.random.default_rng(37))
+
+
+def test_a_sparse_record_determines_mu_away_from_its_start(built_fmus, tmp_path):
+    # It stopped at its start, 76 500 +- 16 500 Pa, the user trial's: scipy's first difference step was 1.5e-8
+    # in log p (its relative step of theta = 0), and its gtol is absolute (a gradient of 1e-9 m^2 is "zero").
+    path = _sparse(tmp_path, 47000.0)
+    status, out = _identify([path], fit="mu", as_json=True, plots=False)
+    assert status == 0
+    res = json.loads(out)
+    est, se = res["estimates"]["mu"], res["stderr"]["mu"]
+    assert abs(est - 47000.0) <= 3.0 * se and se < 0.05 * est, (est, se)
+    assert not any("did not move" in w for w in res["warnings"]), res["warnings"]
+
+
+def test_a_fit_that_stays_at_its_start_is_warned(tmp_path):
+    """The statistics at the start of a static fit whose optimum is elsewhere say that the fit did not move;
+    at the optimum they do not (static records: the core's equilibrium, no FMU)."""
+    from harness.identify.fit import Fit
+    from harness.identify.records import read_records
+    from harness.identify.spec import problem
+
+    geom = dict(R=TABLE3.R, H=TABLE3.H, L=TABLE3.L, m=TABLE3.m)
+    rows = [0.0, 2000.0, 4000.0]
+    (tmp_path / "s.csv").write_text("u,x1,sigma\n" + "".join(f"{u!r},{_reference(geom, u)!r},1e-7\n" for u in rows))
+    prob = problem("mu", fix=[f"eps={STATIC_TRUTH['eps']}"], shape_model="cylinder")
+    fit = Fit(prob, read_records([tmp_path / "s.csv"], 1))
+    fit._n = 3
+    stuck = fit.statistics(np.zeros(1))
+    assert any("did not move from its start" in w for w in stuck["warnings"]), stuck["warnings"]
+    done = fit.run()
+    assert done["estimates"]["mu"] == pytest.approx(STATIC_TRUTH["mu"], rel=1e-6)
+    assert not any("did not move" in w for w in done["warnings"]), done["warnings"]
+
+
+def test_a_misfit_far_above_the_records_noise_is_warned_and_reported(built_fmus, tmp_path, capsys):
+    """mu held 30 % off the truth: the residual is hundreds of times the 2 um noise the record's own samples
+    show: a warning in the output and in fit.toml. The good fit (step_sweep_fit) has none."""
+    rng = np.random.default_rng(8)
+    t = _times(3.0, rng)
+    path = _write(tmp_path / "off.csv", t, _step_sweep(t, t_sweep=1.0), TRUTH, rng=rng)
+    assert run([path], fit="c,tau", fix=["mu=41000"], out_toml=tmp_path / "fit.toml", plots=False) == 0
+    out = capsys.readouterr().out
+    assert "WARNING off.csv: the RMS residual" in out and "times the noise its samples show" in out, out
+    (noise_line,) = [w for w in tomllib.loads((tmp_path / "fit.toml").read_text())["identify"]["warnings"]
+                     if "times the noise" in w]
+    noise = float(noise_line.split("samples show (")[1].split(" m")[0])
+    assert noise == pytest.approx(NOISE, rel=0.2)  # the record's noise, from its samples alone
+
+
+def _record_text(t, u, x, out="x1"):
+    return f"time,u,{out}\n" + "".join(f"{float(a)!r},{float(b)!r},{float(c)!r}\n" for a, b, c in zip(t, u, x))
+
+
+UNIT_RECORDS = {  # a step record on the Table 3 tube (L = 80 mm) written in another unit: refused with the hint
+    "ms.csv": (_record_text(np.arange(2001) * 1.0, np.where(np.arange(2001) < 100, 0.0, 2000.0), np.full(2001, 0.0826)),
+               "column 'time': sampled every 1 s over 2000 s: the records take seconds; this looks like milliseconds"),
+    "kv.csv": (_record_text(np.arange(200) * 1e-3, np.where(np.arange(200) < 100, 0.0, 2.0), np.full(200, 0.0826)),
+               "column 'u': the largest |u| is 2 V: the records take volts; 2 looks like kilovolts (u = 2000 V)"),
+    "mm.csv": (_record_text(np.arange(200) * 1e-3, np.where(np.arange(200) < 100, 0.0, 2000.0), np.full(200, 82.6)),
+               "row 2, column 'x1': 82.6 m is more than 6 times the tube's length L = 0.08 m: the records take metres; "
+               "82.6 looks like millimetres (x1 = 0.0826 m)"),
+    "dxmm.csv": (_record_text(np.arange(200) * 1e-3, np.where(np.arange(200) < 100, 0.0, 2000.0),
+                              np.where(np.arange(200) < 100, 0.0, 0.1), out="dx"),
+                 "row 102, column 'dx': 0.1 m is more than the tube's length L = 0.08 m"),
+    "static_kv.csv": ("u,strain,sigma\n0,0.038,0.001\n6,0.05,0.001\n4,0.045,0.001\n2,0.04,0.001\n", "column 'u': the largest |u| is 6 V"),
+    "static_pct.csv": ("u,strain,sigma\n0,38.5,0.1\n0,39,0.1\n0,37,0.1\n0,36,0.1\n",
+                       "row 2, column 'strain': 38.5 is a stretch beyond 6: strain is x1/L - 1, a fraction; 38.5 looks "
+                       "like percent (strain = 0.385)"),
+}
+
+
+@pytest.mark.parametrize("name", list(UNIT_RECORDS))
+def test_data_in_other_units_are_refused_with_the_hint(name, tmp_path, capsys):
+    text, message = UNIT_RECORDS[name]
+    (tmp_path / name).write_text(text)
+    assert run([tmp_path / name], out=tmp_path / "plots", out_toml=tmp_path / "p.toml") == 2
+    err = capsys.readouterr().err
+    assert name in err and message in err, err
+    assert not (tmp_path / "plots").exists() and not (tmp_path / "p.toml").exists()
+
+
+STATIC_ROWS = [0.0, 2000.0, 4000.0]
+
+
+def _static_text(sep=",", decimal="."):
+    geom = dict(R=TABLE3.R, H=TABLE3.H, L=TABLE3.L, m=TABLE3.m)
+    rows = [[repr(u), repr(_reference(geom, u)), "1e-7"] for u in STATIC_ROWS]
+    return "\n".join(sep.join(c.replace(".", decimal) for c in row) for row in [["u", "x1", "sigma"], *rows]) + "\n"
+
+
+@pytest.mark.parametrize("dialect", ["bom", "semicolon", "semicolon decimal comma", "bom semicolon"])
+def test_excel_csv_dialects_read_as_the_plain_file(dialect, tmp_path):
+    """Excel's "CSV UTF-8" (a BOM before the header) and a decimal-comma locale's semicolon-separated file give
+    the same fit as the plain comma-separated file (static records: no FMU)."""
+    text = _static_text(";" if "semicolon" in dialect else ",", "," if "comma" in dialect else ".")
+    data = ("\ufeff" if "bom" in dialect else "") + text
+    (tmp_path / "d.csv").write_bytes(data.encode("utf-8"))
+    kwargs = dict(fit="mu", fix=[f"eps={STATIC_TRUTH['eps']}"], shape_model="cylinder", as_json=True, plots=False)
+    status, out = _identify([tmp_path / "d.csv"], **kwargs)
+    assert status == 0, out
+    assert json.loads(out)["estimates"]["mu"] == pytest.approx(STATIC_TRUTH["mu"], rel=1e-6)
+
+
+def test_a_semicolon_file_with_a_missing_column_names_the_columns_not_one_joined_name(tmp_path, capsys):
+    (tmp_path / "d.csv").write_text("time;u\n0;0\n0,001;0\n")
+    assert run([tmp_path / "d.csv"], out=tmp_path / "plots") == 2
+    assert "missing column(s) x1 or dx (header: time, u)" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("where", ["out_toml", "plots"])
+def test_an_unwritable_output_is_refused_before_the_fit(where, tmp_path, capsys):
+    """A regular file where a folder is needed fails for root too (permission bits do not): refused before any
+    simulation (a static record here), exit status 2, no traceback, nothing written."""
+    (tmp_path / "afile").write_text("")
+    (tmp_path / "s.csv").write_text(_static_text())
+    kwargs = dict(fit="mu", fix=[f"eps={STATIC_TRUTH['eps']}"], shape_model="cylinder", out=tmp_path / "plots")
+    kwargs.update(out_toml=tmp_path / "afile" / "sub" / "fit.toml") if where == "out_toml" else kwargs.update(
+        out=tmp_path / "afile" / "plots")
+    calls = []
+    from harness.identify import fit as fit_module
+
+    real = fit_module.Fit.run
+    try:
+        fit_module.Fit.run = lambda self, *a, **k: calls.append(1) or real(self, *a, **k)
+        assert run([tmp_path / "s.csv"], **kwargs) == 2
+    finally:
+        fit_module.Fit.run = real
+    err = capsys.readouterr().err
+    assert "cannot be written" in err and "afile is a file, not a folder" in err, err
+    assert calls == []  # refused before the work
+    assert not (tmp_path / "plots").exists()
+
+
+def test_no_temporary_fmu_is_left_behind(built_fmus, tmp_path, monkeypatch):
+    """fmpy's extract makes a folder in the temporary folder (1.6 MB each): none is left after a fit."""
+    import tempfile
+
+    tmpdir = tmp_path / "tmp"
+    tmpdir.mkdir()
+    path = _sparse(tmp_path, 60000.0)
+    monkeypatch.setattr(tempfile, "tempdir", str(tmpdir))
+    status, _ = _identify([path], fit="mu", as_json=True, plots=False)
+    assert status == 0
+    assert list(tmpdir.iterdir()) == []
+
+
+def test_the_command_line_takes_no_plots_and_its_help_names_static_records(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "s.csv").write_text(_static_text())
+    assert cli.main(["identify", "s.csv", "--fit", "mu", "--fix", f"eps={STATIC_TRUTH['eps']}", "--shape-model",
+                     "cylinder", "--no-plots", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["plots"] == [] and not (tmp_path / "out").exists()
+    with pytest.raises(SystemExit):
+        cli.main(["identify", "--help"])
+    assert "static (no time or frequency column" in " ".join(capsys.readouterr().out.split())

@@ -22,6 +22,7 @@ stderr(p) = p stderr(theta).
 from __future__ import annotations
 
 import math
+import shutil
 import time
 
 import numpy as np
@@ -37,10 +38,23 @@ from ..fmus.runner import CoSimFMU, InitializationRefused, StepDiscarded
 from .records import IdentifyError
 
 #: Step of the Jacobian's differences in theta = log(p): 1e-4 (0.01 %) is far above the FMU's integration
-#: noise (its tolerance 1e-8 on x1) and far below any curvature the fit sees.
+#: noise (its tolerance 1e-8 on x1) and far below any curvature the fit sees. An absolute step in theta, i.e. a
+#: step relative to each parameter's own scale: scipy's relative diff_step is relative to theta, which starts
+#: at 0, where scipy falls back to 1.5e-8, below that noise (a gradient of the wrong sign, a fit that stops
+#: at its start).
 DIFF_STEP = 1e-4
 #: Thresholds of the warnings: a standard error above the estimate, a correlation above 0.99.
 MAX_CORRELATION = 0.99
+#: A fit that "did not move": every estimate within a thousandth of its standard error of its start.
+NOT_MOVED = 1e-3
+#: A residual far above the record's noise: a time record's RMS residual above NOISE_FACTOR times the noise its
+#: own samples show (:func:`record_noise`), a static record's RMS z-score above STATIC_Z. A fit to noise has its
+#: RMS near the noise; ten times is a misfit a hundred times the noise's variance (a model or unit error), not
+#: an estimator's spread, and the estimator only errs high (a signal's own curvature adds to it).
+NOISE_FACTOR, STATIC_Z = 10.0, 3.0
+#: Below this (10 nm) a record's noise is taken as this: the FMU's integration noise (tolerance 1e-8 on x1) and
+#: a noise-free synthetic record's, not a measurement's.
+NOISE_FLOOR = 1e-8
 
 
 def _covariance(J, s2):
@@ -59,6 +73,19 @@ def _covariance(J, s2):
     return cov
 
 
+def record_noise(record):
+    """A time record's measurement noise (m) from its own samples: the spread of its second differences, robust
+    (the median absolute deviation, so a step's few samples do not count), over sqrt(6) (the second
+    difference of white noise has 6 times its variance); at least :data:`NOISE_FLOOR`. The signal's own
+    curvature can only add to it (a sparse record's estimate is high)."""
+    y = record.columns[record.output]
+    if len(y) < 5:
+        return math.inf
+    d2 = np.diff(y, 2)
+    mad = float(np.median(np.abs(d2 - np.median(d2))))
+    return max(1.4826 * mad / math.sqrt(6.0), NOISE_FLOOR)
+
+
 class SimulationRefused(RuntimeError):
     """The FMU refused a record's simulation (its initialization or a step); ``reason`` is the FMU's message."""
 
@@ -75,6 +102,12 @@ class Simulator:
         self.problem = problem
         self.path = self.unzipdir = None  # the FMU, extracted at the first time record (the others need none)
         self.evaluations = 0
+
+    def close(self):
+        """Remove the extracted FMU (fmpy's extract leaves a folder in the temporary folder per call)."""
+        if self.unzipdir is not None:
+            shutil.rmtree(self.unzipdir, ignore_errors=True)
+            self.unzipdir = None
 
     def time_record(self, record, values):
         """The model's x1 (or dx) at the record's samples (zero-order hold of u and F_ext)."""
@@ -175,6 +208,8 @@ class Fit:
         self.sim = simulator or Simulator(problem)
         self.p0 = np.array([problem.start[n] for n in problem.fit])
         self.weight = {r.kind: 1.0 for r in records}
+        self._last = None  # (theta, residuals) of the last evaluation
+        self._scale = 1.0  # the optimizer's residuals are these times it (:meth:`_solve`)
 
     def values(self, theta):
         return self.problem.values(self.p0 * np.exp(theta))
@@ -190,9 +225,31 @@ class Fit:
     def _safe(self, theta):
         # a trial point the FMU refuses (past pull-in, a wall too thick) costs much and is stepped back from
         try:
-            return self.residuals(theta)
+            r = self.residuals(theta) * self._scale
         except SimulationRefused:
-            return np.full(self._n, 1e3)
+            r = np.full(self._n, 1e3)  # the start's RMS is 1 in these units
+        self._last = (np.array(theta, float), r)  # least_squares asks for the Jacobian where it just evaluated
+        return r
+
+    def _solve(self, theta, r, opts):
+        """least_squares from theta (its residuals r) on the residuals over their RMS there: its gtol is
+        absolute, and a gradient of metres squared (1e-5 m residuals, 1e-5 m per unit of theta) is below it
+        at once: the fit stopped at its start."""
+        rms = float(np.sqrt(np.mean(r ** 2)))
+        self._scale = 1.0 / rms if rms > 0.0 else 1.0
+        self._last = None
+        return least_squares(self._safe, theta, **opts)
+
+    def _forward_jacobian(self, theta):
+        """least_squares' Jacobian: forward differences of step DIFF_STEP in theta (see :data:`DIFF_STEP`)."""
+        theta = np.asarray(theta, float)
+        f0 = self._last[1] if self._last is not None and np.array_equal(self._last[0], theta) else self._safe(theta)
+        cols = []
+        for i in range(len(theta)):
+            e = np.zeros(len(theta))
+            e[i] = DIFF_STEP
+            cols.append((self._safe(theta + e) - f0) / DIFF_STEP)
+        return np.column_stack(cols)
 
     def jacobian(self, theta):
         """Central differences of the weighted residuals in theta (2 p simulations of every record)."""
@@ -205,14 +262,23 @@ class Fit:
 
     def run(self, max_nfev=None):
         """Fit; returns the result dict (see :func:`statistics`). IdentifyError if the fit did not converge,
-        SimulationRefused (with the FMU's message) if the start itself is refused."""
+        SimulationRefused (with the FMU's message) if the start itself is refused. The extracted FMU is
+        removed at the end, whatever the outcome."""
+        try:
+            return self._run(max_nfev)
+        finally:
+            self.sim.close()
+
+    def _run(self, max_nfev):
         t0 = time.perf_counter()
+        self._last = None
         theta0 = np.zeros(len(self.p0))
         r0 = self.residuals(theta0)  # the start must simulate: a refusal here is the user's to see
         self._n = len(r0)
         max_nfev = max_nfev or 50 * (len(theta0) + 1)
-        opts = dict(method="trf", diff_step=DIFF_STEP, x_scale=1.0, max_nfev=max_nfev, xtol=1e-10, ftol=1e-10)
-        res = least_squares(self._safe, theta0, **opts)
+        opts = dict(method="trf", jac=self._forward_jacobian, x_scale=1.0, max_nfev=max_nfev, xtol=1e-10,
+                    ftol=1e-10)
+        res = self._solve(theta0, r0, opts)
         kinds = {r.kind for r in self.records}
         if len(kinds) > 1 and res.status > 0:
             # several kinds: weight each by the noise its residuals show, and refit from there (a static
@@ -221,7 +287,7 @@ class Fit:
                 rk = np.concatenate([residual(r, self.sim.model(r, self.values(res.x)))
                                      for r in self.records if r.kind == kind])
                 self.weight[kind] = 1.0 / max(float(np.sqrt(np.mean(rk ** 2))), 1e-300)
-            res = least_squares(self._safe, res.x, **opts)
+            res = self._solve(res.x, self.residuals(res.x), opts)
         if res.status <= 0 or not np.all(np.isfinite(res.x)):
             raise IdentifyError(f"the fit did not converge after {res.nfev} evaluations: {res.message}; nothing "
                                 "written (try other --start values, or fit fewer parameters)")
@@ -260,6 +326,12 @@ class Fit:
                 if np.isfinite(corr[i, j]) and abs(corr[i, j]) > MAX_CORRELATION:
                     warnings.append(f"{names[i]} and {names[j]}: the data cannot tell them apart (correlation "
                                     f"{corr[i, j]:.4f})")
+        if k and all(abs(theta[i]) <= NOT_MOVED * se_theta[i] or (theta[i] == 0.0 and not np.isfinite(se_theta[i]))
+                     for i in range(k)):
+            warnings.append("the fit did not move from its start (" + ", ".join(
+                f"{n} = {p[i]:.6g} against {self.p0[i]:.6g}" for i, n in enumerate(names)) + ", each within "
+                f"{NOT_MOVED:g} of its standard error): the optimizer found no way down from there and the estimates "
+                "are the start values, not the data's; try other --start values")
         values = self.values(theta)
         per_record = []
         for rec in self.records:
@@ -269,6 +341,17 @@ class Fit:
                          rms=float(np.sqrt(np.mean(res ** 2))), output=rec.output)
             if rec.kind == "static":
                 entry.update(data=measured(rec), sigma=rec.columns["sigma"], u=rec.columns["u"])
+                z = float(np.sqrt(np.mean((res / rec.columns["sigma"]) ** 2)))
+                if z > STATIC_Z:
+                    warnings.append(f"{rec.name}: the fitted model misses the data by {z:.3g} sigma RMS (more than "
+                                    f"{STATIC_Z:g}): a model or unit error, or a sigma too small")
+            elif rec.kind == "time":
+                entry["noise"] = noise = record_noise(rec)
+                if entry["rms"] > NOISE_FACTOR * noise:
+                    warnings.append(f"{rec.name}: the RMS residual {entry['rms']:.3g} m is {entry['rms'] / noise:.3g} "
+                                    f"times the noise its samples show ({noise:.3g} m; more than {NOISE_FACTOR:g}): the "
+                                    "model does not fit the record (a unit, a parameter held wrong, a start too far "
+                                    "off); see the plot")
             per_record.append(entry)
         return dict(names=names, estimates=dict(zip(names, p.tolist())), stderr=dict(zip(names, stderr.tolist())),
                     correlation=corr.tolist(), noise_variance=s2, samples=N, values=values, records=per_record,

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tubular_dea.params import UNITS
+from tubular_dea.params import STRETCH_MAX, UNITS
 from tubular_dea_fmu.variables import VARIABLES
 
 TIME_COLUMNS = ("time", "u")
@@ -33,6 +33,12 @@ FREQ_COLUMNS = ("frequency", "gain", "phase")
 STATIC_COLUMNS = ("u", "sigma")
 #: Per-record (frequency) or per-row (static) geometry and load, over the command's --geometry and --mass.
 OVERRIDES = ("R", "H", "L", "m")
+#: The data columns' unit checks (:func:`check_units`), as the options' hints: a record sampled no faster than
+#: every MS_INTERVAL s over at least MS_SPAN s is a record in milliseconds (1 kHz read as 1 Hz: the tube's
+#: dynamics, tau and the mechanical period of 0.1-1 s, would span hundreds of samples; a record really this
+#: slow is quasi-static, a static record); a voltage never above KV_MAX V is one in kilovolts (a few tens of
+#: volts strain the tube by a few ppm).
+MS_INTERVAL, MS_SPAN, KV_MAX = 0.5, 1000.0, 50.0
 
 
 #: The FMU's real parameters by name (physical ones, initial states, numerics).
@@ -118,6 +124,17 @@ def _numbers(path, header, rows):
     return data
 
 
+def _delimiter(text):
+    """The header line's delimiter: a comma, or a semicolon (Excel's in decimal-comma locales) or a tab when the
+    header has no comma but one of them."""
+    header = next((line for line in text.splitlines() if line.strip()), "")
+    if "," not in header:
+        for d in (";", "\t"):
+            if d in header:
+                return d
+    return ","
+
+
 def read_record(path) -> Record:
     """Read and check one CSV record (see the module's docstring for the columns).
 
@@ -129,8 +146,13 @@ def read_record(path) -> Record:
     """
     path = Path(path)
     try:
-        with open(path, newline="") as fh:
-            lines = [row for row in csv.reader(fh) if row and any(c.strip() for c in row)]
+        # utf-8-sig: Excel's "CSV UTF-8" starts with a BOM, which would otherwise be the first column's name
+        with open(path, newline="", encoding="utf-8-sig") as fh:
+            text = fh.read()
+        delimiter = _delimiter(text)
+        lines = [row for row in csv.reader(text.splitlines(), delimiter=delimiter) if row and any(c.strip() for c in row)]
+        if delimiter == ";":  # a semicolon-separated file is a decimal-comma locale's: 0,5 is 0.5
+            lines = lines[:1] + [[c.replace(",", ".") for c in row] for row in lines[1:]]
     except OSError as exc:
         raise IdentifyError(f"{path}: cannot read the record: {exc.strerror}") from None
     except (csv.Error, UnicodeDecodeError) as exc:
@@ -236,6 +258,50 @@ def read_records(paths, n_parameters) -> list:
         raise IdentifyError(f"{records[0].path}: {total} residual(s) in all the records for {n_parameters} fitted "
                             "parameter(s): a fit needs more residuals than parameters")
     return records
+
+
+def check_units(records, values):
+    """Refuse data columns that look like another unit, with the hint, as the options are refused: a time in
+    milliseconds (:data:`MS_INTERVAL`, :data:`MS_SPAN`), a voltage in kilovolts (:data:`KV_MAX`), a position
+    in millimetres (x1 above STRETCH_MAX times the tube's length L, the record's own or ``values``'; dx above
+    L, a stretch change beyond any short of pull-in), a strain in percent (above STRETCH_MAX - 1).
+
+    Raises
+    ------
+    IdentifyError
+        Naming the file, the column, the value and the likely unit.
+    """
+    for r in records:
+        c = r.columns
+        if r.kind == "time" and len(r) > 1:
+            dt, span = float(np.median(np.diff(c["time"]))), float(c["time"][-1] - c["time"][0])
+            if dt >= MS_INTERVAL and span >= MS_SPAN:
+                raise IdentifyError(f"{r.path}: column 'time': sampled every {dt:g} s over {span:g} s: the records "
+                                    f"take seconds; this looks like milliseconds (every {dt * 1e-3:g} s over "
+                                    f"{span * 1e-3:g} s); a record really this slow is quasi-static: give it as a "
+                                    "static record")
+        if r.kind in ("time", "static"):
+            top = float(np.max(np.abs(c["u"])))
+            if 0.0 < top <= KV_MAX:
+                raise IdentifyError(f"{r.path}: column 'u': the largest |u| is {top:g} V: the records take volts; "
+                                    f"{top:g} looks like kilovolts (u = {top * 1e3:g} V)")
+        L = c["L"] if "L" in c else np.full(len(r), float(values["L"]))
+        if r.output in ("x1", "dx"):
+            bound = STRETCH_MAX * L if r.output == "x1" else L
+            bad = np.flatnonzero(np.abs(c[r.output]) > bound)
+            if bad.size:
+                i, v = int(bad[0]), float(c[r.output][bad[0]])
+                what = f"{STRETCH_MAX:g} times the tube's length" if r.output == "x1" else "the tube's length"
+                raise IdentifyError(f"{r.path}: row {i + 2}, column {r.output!r}: {v:g} m is more than {what} L = "
+                                    f"{float(L[i]):g} m: the records take metres; {v:g} looks like millimetres "
+                                    f"({r.output} = {v * 1e-3:g} m)")
+        if r.output == "strain":
+            bad = np.flatnonzero(c["strain"] > STRETCH_MAX - 1.0)
+            if bad.size:
+                v = float(c["strain"][bad[0]])
+                raise IdentifyError(f"{r.path}: row {bad[0] + 2}, column 'strain': {v:g} is a stretch beyond "
+                                    f"{STRETCH_MAX:g}: strain is x1/L - 1, a fraction; {v:g} looks like percent "
+                                    f"(strain = {v * 1e-2:g})")
 
 
 def check_fitted(records, fit):

@@ -23,9 +23,9 @@ import numpy as np
 from tubular_dea.params import UNITS
 from tubular_dea_fmu.variables import PHYSICAL
 
-from ..common import OUT, pyplot, safe_name
+from ..common import OUT, OutputError, atomic_path, check_writable, pyplot, safe_name, write_text
 from .fit import Fit, SimulationRefused
-from .records import IdentifyError, check_fitted, read_records
+from .records import IdentifyError, check_fitted, check_units, read_records
 from .spec import problem
 
 #: Scene keys (harness.scenes.schema's [plant]) of the FMU's parameters.
@@ -56,6 +56,7 @@ def toml_text(result, problem_, argv=None) -> str:
               if math.isfinite(result["stderr"][n])]
     lines += [f"rms_residual_{i} = {_toml_value(r['rms'])}  # {r['kind']}: {r['file']}"
               for i, r in enumerate(result["records"])]
+    lines += ["warnings = [" + ", ".join(json.dumps(w) for w in result["warnings"]) + "]"]
     return "\n".join(lines) + "\n"
 
 
@@ -83,7 +84,8 @@ def _finite(v):
     return v if isinstance(v, float) and math.isfinite(v) else None
 
 
-def print_table(result, file=sys.stdout):
+def print_table(result, file=None):
+    file = file or sys.stdout  # at the call: a redirected stdout (contextlib, pytest) is the one printed to
     names = result["names"]
     print(f"{'parameter':12s} {'estimate':>13s} {'stderr':>11s} {'rel':>8s}  unit   (start)", file=file)
     for n in names:
@@ -147,7 +149,8 @@ def plot(result, records, out) -> list:
         ax.set_title(f"{rec.name}: RMS residual {r['rms']:.3g}")
         fig.tight_layout()
         path = out / f"{safe_name(rec.path.stem)}.png"
-        fig.savefig(path, dpi=90)
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=90, format="png")
         plt.close(fig)
         paths.append(str(path))
     return paths
@@ -169,20 +172,29 @@ def run(files, fit="mu,c,tau", fix=(), start=(), geometry=None, mass=None, shape
                                 "--bias V, the voltage its small-signal response is about")
         if out_toml is not None and Path(out_toml).suffix != ".toml":
             raise IdentifyError(f"--out {out_toml}: expected a .toml file")
+        check_units(records, prob.values())
+        # before the work: a fit that cannot be written is refused now, not after it ran
+        if out_toml is not None:
+            check_writable(Path(out_toml).parent, f"--out {out_toml}:")
+        if plots:
+            check_writable(out, "the plots' folder")
         if before_fit is not None and any(r.kind == "time" for r in records):
             before_fit()  # only time records run through the FMU
         result = Fit(prob, records).run()
         if prob.bias is not None and not any(r.kind == "freq" for r in records):
             result["warnings"].append(f"--bias {prob.bias:g} V: no frequency record takes it (ignored)")
-    except (IdentifyError, SimulationRefused) as exc:
+    except (IdentifyError, SimulationRefused, OutputError) as exc:
         print(f"identify error: {exc}", file=sys.stderr)
         return 2
-    if plots:
-        result["plots"] = plot(result, records, Path(out))
-    if out_toml is not None:
-        Path(out_toml).parent.mkdir(parents=True, exist_ok=True)
-        Path(out_toml).write_text(toml_text(result, prob, argv))
-        result["out"] = str(out_toml)
+    try:  # each file atomically: an interrupted run leaves no half-written file
+        if out_toml is not None:
+            write_text(Path(out_toml), toml_text(result, prob, argv))
+            result["out"] = str(out_toml)
+        if plots:
+            result["plots"] = plot(result, records, Path(out))
+    except OSError as exc:  # the folder changed since the check (removed, filled up)
+        print(f"identify error: cannot write the results: {exc}", file=sys.stderr)
+        return 2
     if as_json:
         print(json.dumps(summary(result), allow_nan=False))
     else:
