@@ -20,7 +20,7 @@ from typing import Callable
 from tubular_dea import ELECTRICAL_MODELS, SHAPE_MODELS
 
 from .analysis import curves, freqresp, linearize
-from .common import U_BIAS
+from .common import OUT, U_BIAS, OutputError, check_writable
 from .conformance import fuzz, hosts, regress
 from .control import design
 from .fmus.catalog import CHOICES, DIST, FUZZ_NAMES, build_fmus, ensure_fmus
@@ -110,11 +110,12 @@ def _freqresp(a):
 
 # -- scenes ----------------------------------------------------------------------------------------
 def _scene_args(p):
-    p.add_argument("file")
+    p.add_argument("file", help="a scene file (TOML), or a shipped scene's name (e.g. paper_step, open_step_2kV)")
     p.add_argument("--fmu", choices=CHOICES, help="override the scene's FMU (default: native where it has the "
                    "shape model)")
     p.add_argument("--duration", type=float, help="override the scene's duration (s)")
     p.add_argument("--json", action="store_true", help="print the runs' summaries as one JSON list (NaN as null)")
+    p.add_argument("--no-signals", action="store_true", help="write no signal CSVs (default: out/scenes/)")
 
 
 def _plain(value):
@@ -140,9 +141,16 @@ def _scene(a):
     except SceneError as exc:
         print(f"scene error: {exc}", file=sys.stderr)
         return 2
+    out = None if a.no_signals else OUT / "scenes"
+    try:  # before the work: not a traceback after the whole run
+        if out is not None:
+            check_writable(out, "the signals' folder")
+    except OutputError as exc:
+        print(f"scene error: {exc} (--no-signals writes none)", file=sys.stderr)
+        return 2
     ensure_fmus(quiet=a.json)
     try:
-        summaries = run_scene(scene)
+        summaries = run_scene(scene, out=out)
     except SceneError as exc:
         print(f"scene error: {exc}", file=sys.stderr)
         return 2
@@ -271,8 +279,10 @@ def _design(a):
 
 # -- identification --------------------------------------------------------------------------------
 def _identify_args(p):
-    p.add_argument("files", nargs="+", metavar="DATA.csv", help="records: time (time, u, x1 or dx, F_ext optional) "
-                   "or frequency (frequency, gain, phase)")
+    p.add_argument("files", nargs="+", metavar="DATA.csv", help="records, SI units: time (time, u, x1 or dx, F_ext "
+                   "optional), frequency (frequency, gain, phase; with --bias) or static (no time or frequency "
+                   "column: u, x1 or strain, sigma, the row's uncertainty; F_ext, R, H, L, m optional); "
+                   "comma- or semicolon-separated")
     p.add_argument("--geometry", help="table1, table3 (the preset's R, H, L and mu as start) or R,H,L in m "
                    "(default: Table 3)")
     p.add_argument("--mass", type=float, help="moving mass m (kg)")
@@ -285,11 +295,13 @@ def _identify_args(p):
     p.add_argument("--bias", type=float, help="bias voltage of the frequency records (V)")
     p.add_argument("--out", help="write the fitted parameters to FILE.toml")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--no-plots", action="store_true", help="draw no plots (default: out/identify/)")
 
 
 def _identify(a):
     return identify_run(a.files, a.fit, a.fix, a.start, a.geometry, a.mass, a.shape_model, a.material, a.bias,
-                        a.out, as_json=a.json, argv=sys.argv[1:], before_fit=lambda: ensure_fmus(quiet=a.json))
+                        a.out, as_json=a.json, plots=not a.no_plots, argv=sys.argv[1:],
+                        before_fit=lambda: ensure_fmus(quiet=a.json))
 
 
 # -- conformance -----------------------------------------------------------------------------------
@@ -348,7 +360,8 @@ COMMANDS = {
     "montecarlo": Command("robustness of the demo's controllers over the parameters' spread", _montecarlo_args,
                           _montecarlo),
     "hosts": Command("each FMU in every host (fmpy, libcosim, ecos), a fresh process per run", _hosts_args, _hosts),
-    "identify": Command("fit the model's parameters to measured records (time or frequency responses)",
+    "identify": Command("fit the model's parameters to measured records (time or frequency responses, static "
+                        "strains)",
                         _identify_args, _identify),
     "design": Command("linearize an FMU at a voltage and design the H-infinity controller", _design_args, _design),
     "fuzz": Command("stateful fuzzer of the FMI call sequence, each example in its own process", _fuzz_args, _fuzz),

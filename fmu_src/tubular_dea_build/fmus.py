@@ -18,8 +18,10 @@ pythonfmu3 library are cached: under ``build/`` in the source tree, else in ``$T
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import shutil
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -131,11 +133,12 @@ def surrogate_table() -> Path:
 def _ship_patched_export_library(fmu: Path) -> None:
     """Replace the FMI 3.0 FMU's Linux binary by pythonfmu3's export library rebuilt with the project's fixes
     (tubular_dea_build/pythonfmu3_patch.py lists them: a clean exit, Error instead of Fatal for a bad call, a refused
-    instantiation instead of a crash)."""
+    instantiation instead of a crash), and drop the binaries it was not rebuilt for (issue 36, item 5: the
+    library links the build machine's libpython, so it is rebuilt for x86_64-linux only)."""
     import zipfile
 
     lib = pythonfmu3_patch.build(CACHE)
-    tmp = fmu.with_suffix(".tmp")
+    tmp = fmu.with_suffix(f".{os.getpid()}.tmp")  # this process's own: a second build has another
     with zipfile.ZipFile(fmu) as src, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as out:
         names = [n for n in src.namelist() if n.startswith("binaries/x86_64-linux/") and n.endswith(".so")]
         if len(names) != 1:
@@ -143,13 +146,48 @@ def _ship_patched_export_library(fmu: Path) -> None:
         for item in src.infolist():
             if item.filename == names[0]:
                 out.write(lib, names[0])
+            elif item.filename.startswith("binaries/"):
+                # pythonfmu3's own, unpatched libraries for other platforms (x86_64-windows): a host there
+                # would get a wrapper without the fixes, so the FMU lists only the platform it serves
+                continue
             else:
                 out.writestr(item, src.read(item.filename))
     tmp.replace(fmu)
 
 
+@contextlib.contextmanager
+def build_lock(folder: Path, what: str):
+    """Hold an exclusive lock on ``folder`` (a ``.build.lock`` file in it, flock) for a build: a second build
+    of the same folder (two ``build_fmu.py`` at once, the test suite's and a user's) waits for the first,
+    instead of both writing the same files. The lock goes with the process, however it ends."""
+    import fcntl
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    with open(folder / ".build.lock", "a") as fh:
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            print(f"waiting for another build of {what} ({folder}) to finish", file=sys.stderr, flush=True)
+            fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
 def build(dest: Path = DEFAULT_DEST, validate: bool = True) -> list[Path]:
+    """Build (and validate) the four FMUs into ``dest``, holding the build locks of the cache and of ``dest``
+    (:func:`build_lock`: the surrogate's table and the rebuilt library are shared by every build)."""
     dest = Path(dest)
+    with contextlib.ExitStack() as locks:
+        locks.enter_context(build_lock(CACHE, "the cache"))
+        if dest.resolve() != CACHE.resolve():  # one lock per folder: a second flock of it would wait on itself
+            locks.enter_context(build_lock(dest, "the FMUs"))
+        return _build(dest, validate)
+
+
+def _build(dest: Path, validate: bool) -> list[Path]:
     dest.mkdir(parents=True, exist_ok=True)
     built = []
     for name, (package, script, options) in TARGETS.items():
@@ -166,7 +204,10 @@ def build(dest: Path = DEFAULT_DEST, validate: bool = True) -> list[Path]:
             fmu = _builder(package).build_FMU(script, dest=tmp, project_files=[CORE, shipped, table, requirements],
                                               **options)
             target = dest / name
-            shutil.move(str(fmu), target)
+            # copied beside the target under this process's name, then renamed: a reader never sees half a file
+            part = target.with_suffix(f".{os.getpid()}.part")
+            shutil.copyfile(fmu, part)
+            os.replace(part, target)
         if package == "pythonfmu3":
             _ship_patched_export_library(target)
         built.append(target)

@@ -142,8 +142,11 @@ def scene_sensing(scene: Scene, fmus=None):
 
 
 def run_scene(scene: Scene, out=OUT / "scenes", fmus=None):
-    """Run a scene (open or closed loop), its signals written under ``out``: a list of RunRecords."""
-    out.mkdir(parents=True, exist_ok=True)
+    """Run a scene (open or closed loop), its signals written under ``out`` (None: not written), each CSV
+    atomically: a list of RunRecords."""
+    if out is not None:
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
     if scene.closed_loop:
         return run_closed_loop(scene, out, fmus)
     return [run_open_loop(scene, out, fmus=fmus)[0]]

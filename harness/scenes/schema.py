@@ -306,8 +306,30 @@ def _check_times(values, where):
                          "simulated")
 
 
+def shipped_path(name):
+    """A shipped scene's file by its name (``paper_step`` or ``paper_step.toml``), or None: the scenes are package
+    data (:data:`SCENES_DIR`), found so from any working directory, installed or in the source tree."""
+    name = str(name)
+    if not name or Path(name).name != name:  # a path with a folder is the user's file, not a shipped name
+        return None
+    candidate = SCENES_DIR / (name if name.endswith(".toml") else name + ".toml")
+    return candidate if candidate.is_file() else None
+
+
 def load(path) -> Scene:
+    """A scene from its file, or a shipped scene by name (:func:`shipped_path`) where no such file exists.
+
+    Raises
+    ------
+    SceneError
+        Unreadable, not TOML, or a bad key or value (named).
+    """
     path = Path(path)
+    if not path.exists() and shipped_path(path) is not None:
+        path = shipped_path(path)
+    elif not path.exists() and Path(str(path)).name == str(path):
+        names = ", ".join(p.stem for p in sorted(SCENES_DIR.glob("*.toml")))
+        raise SceneError(f"{path}: no such scene file, and no shipped scene of that name (shipped: {names})")
     try:
         data = tomllib.loads(path.read_text())
     except tomllib.TOMLDecodeError as exc:
