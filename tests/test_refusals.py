@@ -60,15 +60,18 @@ print(repr(float(r["x1"][-1])), repr(float(r["F_el"][-1])))
 
 
 def test_pythonfmus_fmi2_fmu_shows_a_fmpy_user_the_refusal(built_fmus):
-    # pythonfmu's FMI 2.0 wrapper cannot answer fmi2Error at initialization and forwards no message unless
-    # debug logging is on: what a user of fmpy's defaults sees is the reason on stderr and NaN outputs
+    # pythonfmu's FMI 2.0 wrapper cannot answer fmi2Error at initialization: what a user of fmpy's defaults
+    # sees is the reason on stderr, the logged Error (fmpy's logger prints it: the adapter forwards Warnings
+    # and above with debug logging off, issue 37) and NaN outputs
     p = subprocess.run([sys.executable, "-c", _SIMULATE, str(FMU_PATHS["fmi2"])], capture_output=True, text=True,
                        timeout=120)
     assert p.returncode == 0, p.stderr[-2000:]
-    x1, F = (float(v) for v in p.stdout.split())
+    *logged, last = p.stdout.strip().splitlines()
+    x1, F = (float(v) for v in last.split())
     assert math.isnan(x1) and math.isnan(F)  # not x1 = 0.08, F_el = 0 that look like a result
     for text in HINTS:
         assert text in p.stderr, p.stderr
+        assert any(line.startswith("[ERROR]") and text in line for line in logged), p.stdout
 
 
 @pytest.mark.parametrize("kind", ("fmi2", "fmi3", "native", "native_fmi3"))

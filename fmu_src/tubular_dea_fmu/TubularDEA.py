@@ -34,6 +34,35 @@ def _set_bounds(element, name):
         element.set("max", repr(high))
 
 
+#: pythonfmu releases whose export library's logger layout :func:`_debug_flag` was checked against.
+_LOGGER_LAYOUT_CHECKED = ("0.7.0",)
+
+
+def _debug_flag(kwargs, instance_name):
+    """The address of the debug-logging flag of pythonfmu's C++ logger, or None where it cannot be found safely.
+
+    pythonfmu 0.7.0's export library forwards a logged message to the host only when the host turned debug
+    logging on (``PyLogger::log`` tests its ``debugLogging_``), so a Discard's or an Error's reason is lost
+    with fmpy's defaults. It passes the logger's address to the slave (``kwargs["logger"]``): a vtable
+    pointer, the bool flag at +8, the instance's name (a std::string: data pointer at +16, size at +24).
+    The layout is trusted only for a checked release and when the name read there is this instance's.
+    """
+    import ctypes
+
+    from pythonfmu import __version__
+
+    address = kwargs.get("logger")
+    if __version__ not in _LOGGER_LAYOUT_CHECKED or not isinstance(address, int) or address < 4096:
+        return None
+    name = instance_name.encode()
+    data = ctypes.c_void_p.from_address(address + 16).value
+    if ctypes.c_size_t.from_address(address + 24).value != len(name) or not data:
+        return None
+    if ctypes.string_at(data, len(name)) != name or ctypes.c_ubyte.from_address(address + 8).value > 1:
+        return None
+    return ctypes.c_ubyte.from_address(address + 8)
+
+
 _KINDS = {"real": Real, "string": String, "boolean": Boolean, "integer": Integer}
 _OUT_GETTERS = {"phi": "phi_out"}
 
@@ -46,6 +75,10 @@ class TubularDEA(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        # Warnings and above reach the host always, as the native FMU's: the C++ flag held on, and what is
+        # below a Warning dropped here unless the host asked for debug logging (log)
+        self._flag = _debug_flag(kwargs, self.instance_name)
+        self._host_debug = bool(self._flag.value) if self._flag is not None else True
         self.model = TubularDEAModel()
         self.model.resources = self.resources
         self.model.report = lambda message: self.log(message, Fmi2Status.error)
@@ -56,6 +89,17 @@ class TubularDEA(Fmi2Slave):
             if var.me_only:
                 continue
             self._register(var)
+
+    def log(self, msg, status=Fmi2Status.ok, category=None, debug=None):
+        """pythonfmu's log, with a Warning, Discard, Error or Fatal forwarded to the host whether or not it
+        turned debug logging on (:func:`_debug_flag`); an OK message only if it did."""
+        if self._flag is not None:
+            if not self._flag.value:  # the host's fmi2SetDebugLogging(false) since: its choice for what is below
+                self._host_debug = False
+                self._flag.value = 1
+            if status < Fmi2Status.warning and not self._host_debug:
+                return
+        super().log(msg, status, category)
 
     def _register(self, var):
         model = self.model
