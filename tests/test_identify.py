@@ -395,7 +395,8 @@ UNIT_RECORDS = {  # a step record on the Table 3 tube (L = 80 mm) written in ano
     "dxmm.csv": (_record_text(np.arange(200) * 1e-3, np.where(np.arange(200) < 100, 0.0, 2000.0),
                               np.where(np.arange(200) < 100, 0.0, 0.1), out="dx"),
                  "row 102, column 'dx': 0.1 m is more than the tube's length L = 0.08 m"),
-    "static_kv.csv": ("u,strain,sigma\n0,0.038,0.001\n6,0.05,0.001\n4,0.045,0.001\n2,0.04,0.001\n", "column 'u': the largest |u| is 6 V"),
+    "static_kv.csv": ("u,strain,sigma\n0,0.038,0.001\n6,0.05,0.001\n4,0.045,0.001\n2,0.04,0.001\n",
+                      "column 'u': the largest |u| is 6 V"),
     "static_pct.csv": ("u,strain,sigma\n0,38.5,0.1\n0,39,0.1\n0,37,0.1\n0,36,0.1\n",
                        "row 2, column 'strain': 38.5 is a stretch beyond 6: strain is x1/L - 1, a fraction; 38.5 looks "
                        "like percent (strain = 0.385)"),

@@ -349,7 +349,8 @@ class Fit:
                 entry["noise"] = noise = record_noise(rec)
                 if entry["rms"] > NOISE_FACTOR * noise:
                     warnings.append(f"{rec.name}: the RMS residual {entry['rms']:.3g} m is {entry['rms'] / noise:.3g} "
-                                    f"times the noise its samples show ({noise:.3g} m; more than {NOISE_FACTOR:g}): the "
+                                    f"times the noise its samples show ({noise:.3g} m; more than "
+                                    f"{NOISE_FACTOR:g}): the "
                                     "model does not fit the record (a unit, a parameter held wrong, a start too far "
                                     "off); see the plot")
             per_record.append(entry)

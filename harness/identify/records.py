@@ -150,7 +150,8 @@ def read_record(path) -> Record:
         with open(path, newline="", encoding="utf-8-sig") as fh:
             text = fh.read()
         delimiter = _delimiter(text)
-        lines = [row for row in csv.reader(text.splitlines(), delimiter=delimiter) if row and any(c.strip() for c in row)]
+        lines = [row for row in csv.reader(text.splitlines(), delimiter=delimiter)
+                 if row and any(c.strip() for c in row)]
         if delimiter == ";":  # a semicolon-separated file is a decimal-comma locale's: 0,5 is 0.5
             lines = lines[:1] + [[c.replace(",", ".") for c in row] for row in lines[1:]]
     except OSError as exc:
