@@ -80,3 +80,20 @@ def test_two_builds_of_one_folder_take_turns(tmp_path):
         assert proc.poll() is None  # still waiting: the lock is held here
     out, _ = proc.communicate(timeout=120)
     assert proc.returncode == 0 and out == "got it\n"
+
+
+def test_the_harness_never_passes_a_logger_to_simulate_fmu():
+    """fmpy 0.3.32's logger proxy keeps one global pointer to the last logger given: simulate_fmu(logger=...)
+    leaves it pointing at a freed callback, and the next FMU that logs segfaults the process (docs/hosts.md).
+    The harness's own callbacks are kept alive (harness.fmus.runner._KEEP_ALIVE); no call passes one."""
+    import ast
+    from pathlib import Path
+
+    calls = []
+    for path in Path(cli.__file__).parent.rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Call) and getattr(node.func, "id", getattr(node.func, "attr", None)) in (
+                    "simulate_fmu", "instantiate_fmu"):
+                calls.append(path.name)
+                assert not any(k.arg in ("logger", "fmi_call_logger") for k in node.keywords), path
+    assert calls  # the check saw the harness's calls (accuracy, bench, host_run)

@@ -17,7 +17,12 @@ from fmpy.fmi2 import FMU2Slave
 from fmpy.fmi3 import FMU3Slave
 
 DISCARD, ERROR = 2, 3
-_KEEP_ALIVE = []  # FMI 2 callback structs handed to fmpy's native logger proxy
+# FMI 2 callback structs handed to fmpy's native logger proxy. The proxy (fmpy 0.3.32) keeps ONE global
+# pointer, to the logger of the last addLoggerProxy call, for every FMU that logs through it (fmpy's default
+# callbacks too): a callback freed while that pointer stays is a segfault at the next message of any FMU,
+# which is what simulate_fmu(logger=...) leaves behind. So the harness never passes logger= to simulate_fmu
+# (tests/test_outputs.py checks its sources), and the callbacks it hands to the proxy live as long as the process.
+_KEEP_ALIVE = []
 
 
 class StepDiscarded(RuntimeError):
