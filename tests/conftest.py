@@ -118,7 +118,7 @@ def native_surrogate(table_path, tmp_path_factory):
     (d / "dea_table.h").write_text(native.table_header(table_path))
     (d / "dea_variables.h").write_text(native.variables_header())
     lib = d / "libdea_surrogate.so"
-    subprocess.run([cc, *native.CFLAGS, "-shared", f"-I{d}", str(d / "dea_surrogate.c"), "-o", str(lib), "-lm"],
+    subprocess.run([cc, *native.CFLAGS, "-fvisibility=default", "-shared", f"-I{d}", str(d / "dea_surrogate.c"), "-o", str(lib), "-lm"],
                    check=True)
     so = ctypes.CDLL(str(lib))
     so.dea_surrogate_new.restype = ctypes.c_void_p

@@ -62,6 +62,12 @@ BRANCHES = (("visco_G1", "visco_tau1"), ("visco_G2", "visco_tau2"), ("visco_G3",
 #: is generated from it.
 LOWER_BOUNDS = {n: (0.0, n not in ("c", "g", *(G for G, _ in BRANCHES))) for n in UNITS}
 
+#: Upper bound of the moduli, Pa (the bound itself allowed): 1 GPa, far above any elastomer's shear modulus
+#: (VHB 4910 about 50 kPa, the stiffest silicones about 1 MPa); above it a value is a unit mistake sooner
+#: than a material, and a co-simulation step at 1e12 Pa answered OK with a wrong trajectory (issue 37).
+MODULUS_MAX = 1e9
+UPPER_BOUNDS = {n: MODULUS_MAX for n in ("mu", *(G for G, _ in BRANCHES))}
+
 #: Parameters whose +inf is a value, not an error: R_leak = inf (the default) is no leakage at all.
 INFINITE_MEANS_NONE = ("R_leak",)
 
@@ -170,6 +176,10 @@ class Parameters:
             if value < low or (strict and value == low):
                 raise ValueError(f"parameter {f.name} must be {'>' if strict else '>='} {low:g}{also}, got {value!r} "
                                  f"{UNITS[f.name]}")
+            if value > UPPER_BOUNDS.get(f.name, math.inf):
+                raise ValueError(f"parameter {f.name} = {value:g} {UNITS[f.name]} is above {UPPER_BOUNDS[f.name]:g} "
+                                 f"{UNITS[f.name]}, far above any elastomer (VHB 4910: about 50 kPa): the model "
+                                 f"takes SI units, Pa")
             object.__setattr__(self, f.name, float(value))
         if self.H > H_OVER_R_MAX * self.R:
             raise ValueError(f"H/R = {self.H / self.R:.4g} (H = {self.H:g} m, R = {self.R:g} m) is above "

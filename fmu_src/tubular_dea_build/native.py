@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import hashlib
 import math
+import os
 import shutil
-import subprocess
 import tempfile
 import uuid
 import zipfile
@@ -28,7 +28,10 @@ from tubular_dea import surrogate_table as ST
 from tubular_dea import viscoelastic as V
 from tubular_dea import closed_form, dynamics, material, springs, stepping
 from tubular_dea_fmu import NATIVE
+from tubular_dea_fmu import calls
 from tubular_dea_fmu import variables as fc
+
+from . import cross
 
 MODEL_IDENTIFIER = "TubularDEA_native"
 SOURCES = ("dea_model.c", "dea_surrogate.c", "dea_instance.c")  # model equations, table, shared glue
@@ -36,8 +39,7 @@ GLUE = {2: "fmi2.c", 3: "fmi3.c"}
 HEADERS = ("dea_model.h", "dea_surrogate.h", "dea_instance.h")
 FMI_HEADERS = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
                3: ("fmi3Functions.h", "fmi3FunctionTypes.h", "fmi3PlatformTypes.h")}
-PLATFORM = {2: "linux64", 3: "x86_64-linux"}  # the binaries/ folder each standard names
-CFLAGS = ("-std=c99", "-O2", "-ffp-contract=off", "-fPIC", "-Wall", "-Wextra")
+CFLAGS = cross.CFLAGS  # the same flags on every platform (tubular_dea_build/cross.py)
 DISPLAY_UNITS = {"m": ("mm", 1000.0), "V": ("kV", 0.001)}
 LOG_CATEGORIES = {"logStatusError": "errors: invalid parameters, calls in the wrong state, misuse",
                   "logStatusDiscard": "steps the physics cannot take (the state is kept), derivatives outside the "
@@ -57,6 +59,7 @@ def variables_header(guid="") -> str:
              "#ifndef DEA_VARIABLES_H", "#define DEA_VARIABLES_H", "", f'#define DEA_GUID "{guid}"',
              f"#define DEA_X1_MAX_IN_L {float(fc.X1_MAX_IN_L)!r}  /* model exchange: largest x1 set, in L */",
              f"#define DEA_BRANCH_STATE_MAX {float(fc.BRANCH_STATE_MAX)!r}  /* model exchange: largest a1, a3 */",
+             f"#define DEA_COMMUNICATION_POINT_TOL {fc.COMMUNICATION_POINT_TOL!r}  /* doStep's t against the time */",
 
              f"#define VR_time {TIME_VR}u  /* FMI 3's independent variable */", ""]
     lines += _validity_lines()
@@ -162,6 +165,8 @@ def _validity_lines():
            "#define DEA_PHYSICAL_CHECKS(X) " + " ".join(
                f'X({v.name}, "{v.unit}", {v.min!r}, {int(v.min_strict)}, {int(v.name in P.INFINITE_MEANS_NONE)})'
                for v in phys),
+           "/* X(name, unit, max): the moduli's upper bound (tubular_dea.params.UPPER_BOUNDS, the table's max) */",
+           "#define DEA_UPPER_CHECKS(X) " + " ".join(f'X({n}, "{P.UNITS[n]}", {b!r})' for n, b in P.UPPER_BOUNDS.items()),
            "/* X(name, min, max): the numerical parameters' ranges (the table's min and max) */",
            "#define DEA_NUMERICS_CHECKS(X) " + " ".join(f"X({v.name}, {v.min!r}, {v.max!r})" for v in nums),
            f"#define DEA_ASPECT_MIN {lo!r}", f"#define DEA_ASPECT_MAX {hi!r}",
@@ -358,21 +363,26 @@ def fmi_headers() -> Path:
     return Path(fmpy.__file__).parent / "c-code"
 
 
-def build(version: int, dest: Path, table_path: Path, cc: str | None = None, floor: bool = False) -> Path:
+def build(version: int, dest: Path, table_path: Path, floor: bool = False, platforms=None) -> Path:
     """Compile and package dist/TubularDEA_native_fmi{version}.fmu (FMI 2.0 or 3.0); returns its path.
 
-    floor=True builds the benchmark's empty FMU instead (``*_floor.fmu``): the same sources, variables and
-    calls, with a doStep that only advances time (``-DDEA_FLOOR``)."""
-    cc = cc or shutil.which("cc") or shutil.which("gcc")
-    if cc is None:
-        raise RuntimeError("no C compiler (cc or gcc) found for the native FMU")
+    One binary per platform of :data:`tubular_dea_build.cross.TARGETS` (FMI 2.0: linux64, win64 and a
+    universal darwin64; FMI 3.0: all five), cross-compiled by zig from the same sources and flags.
+    floor=True builds the benchmark's empty FMU instead (``*_floor.fmu``, this machine's platform only):
+    the same sources, variables and calls, with a doStep that only advances time (``-DDEA_FLOOR``)."""
     table_h = table_header(table_path)
     sources = SOURCES + (GLUE[version],)
     digest = hashlib.sha256(table_h.encode())
     for f in sources + HEADERS:
         digest.update((NATIVE / f).read_bytes())
     digest.update(variables_header().encode())
+    digest.update(calls.c_header().encode())
+    digest.update(" ".join(cross.CFLAGS).encode())
     guid = "{" + str(uuid.UUID(digest.hexdigest()[:32])) + "}"
+    if platforms is None:
+        platforms = (cross.HOST,) if floor else tuple(p for p in cross.TARGETS
+                                                      if version == 3 or cross.TARGETS[p][2] or
+                                                      p in cross.DARWIN_SLICES)
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         gen = tmp / "sources"
@@ -381,20 +391,32 @@ def build(version: int, dest: Path, table_path: Path, cc: str | None = None, flo
             shutil.copy(NATIVE / f, gen / f)
         (gen / "dea_variables.h").write_text(variables_header(guid))
         (gen / "dea_table.h").write_text(table_h)
+        (gen / "dea_calls.h").write_text(calls.c_header())
         for h in FMI_HEADERS[version]:
             shutil.copy(fmi_headers() / h, gen / h)
-        binary = tmp / "binaries" / PLATFORM[version] / f"{MODEL_IDENTIFIER}.so"
-        binary.parent.mkdir(parents=True)
-        subprocess.run([cc, *CFLAGS, *(["-DDEA_FLOOR"] if floor else []), "-shared", f"-I{gen}",
-                        *[str(gen / f) for f in sources], "-o", str(binary), "-lm"], check=True)
+        built = cross.compile_all(platforms, [gen / f for f in sources], gen, tmp / "compiled", MODEL_IDENTIFIER,
+                                  defines=["-DDEA_FLOOR"] if floor else [])
+        for platform, binary in built.items():
+            folder = platform if version == 3 else cross.TARGETS[platform][2]
+            if folder and not (version == 2 and platform in cross.DARWIN_SLICES):
+                target = tmp / "binaries" / folder / binary.name
+                target.parent.mkdir(parents=True, exist_ok=True)
+                shutil.copy(binary, target)
+        if version == 2 and all(p in built for p in cross.DARWIN_SLICES):  # FMI 2.0's one macOS folder
+            darwin = tmp / "binaries" / "darwin64" / f"{MODEL_IDENTIFIER}.dylib"
+            darwin.parent.mkdir(parents=True)
+            cross.universal([built[p] for p in cross.DARWIN_SLICES], darwin)
+        shutil.rmtree(tmp / "compiled")
         if version == 2:
             (tmp / "modelDescription.xml").write_bytes(model_description_fmi2(guid))
         else:
             (tmp / "modelDescription.xml").write_bytes(model_description_fmi3(guid))
             (gen / "buildDescription.xml").write_bytes(build_description())
         fmu = Path(dest) / f"TubularDEA_native_fmi{version}{'_floor' if floor else ''}.fmu"
-        with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as z:
+        part = fmu.with_name(f"{fmu.name}.{os.getpid()}.part")  # another build at once writes its own
+        with zipfile.ZipFile(part, "w", zipfile.ZIP_DEFLATED) as z:
             for path in sorted(tmp.rglob("*")):
                 if path.is_file():
                     z.write(path, path.relative_to(tmp).as_posix())
+        part.replace(fmu)
     return fmu

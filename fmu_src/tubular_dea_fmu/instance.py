@@ -396,6 +396,9 @@ class TubularDEAModel:
             raise StepRejected("doStep after terminate: refused", error=True)
         if self.plant is None:
             raise StepRejected("doStep called before initialization (exitInitializationMode)", error=True)
+        if not math.isfinite(t):  # the time would be NaN from here on
+            raise StepRejected(f"doStep from t = {t!r} s: the communication point is not finite, refused (state "
+                               "kept)", error=True)
         if self._retry is not None and (t, h, self.u, self.F_ext, *self.plant.states) == self._retry:
             # a host that retries the very step it was told to shorten (fmpy does, for ever) is asked to stop
             raise StepRejected(f"step from t = {t:.9g} s by {h:.3g} s: the same step, from the same state with "

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from tubular_dea import SHAPE_MODELS, __version__
 from tubular_dea.dynamics import STATES as BASE_STATES
 from tubular_dea.dynamics import branch_states
-from tubular_dea.params import BRANCHES, LOWER_BOUNDS, NUMERICS_RANGES, TABLE3
+from tubular_dea.params import BRANCHES, LOWER_BOUNDS, NUMERICS_RANGES, TABLE3, UPPER_BOUNDS
 from tubular_dea.params import UNITS as PARAMETER_UNITS
 
 UNITS = {
@@ -79,7 +79,7 @@ def _physical(name, description):
     # FMI's min is inclusive: a bound the value itself may not reach is said in the description too
     text = f"{description} (> {low:g}: {low:g} itself is refused)" if strict else f"{description} (>= {low:g})"
     return Var(name, "real", "parameter", "fixed", getattr(TABLE3, name), PARAMETER_UNITS[name], text,
-               min=low, min_strict=strict)
+               min=low, min_strict=strict, max=UPPER_BOUNDS.get(name))
 
 
 def _numerics(name, start, description):
@@ -176,6 +176,10 @@ X1_MAX_IN_L = 100.0
 #: The largest branch state (a1, a3) a model-exchange importer may set: relaxed at the largest stretch
 #: (6: params.STRETCH_MAX) a3 is 36; beyond 1e3 a state is no deformation of the tube.
 BRANCH_STATE_MAX = 1e3
+#: Co-simulation: the host's communication point must be the FMU's time (the end of its last step, or of the
+#: state set) within this, in s, or this fraction of the time past 1 s: a host that adds its steps up and one
+#: that multiplies them differ by far less; NaN, -1 or 1e300 at t = 0 is refused (issue 37, item 3).
+COMMUNICATION_POINT_TOL = 1e-9
 
 
 def xml_real(x) -> str:

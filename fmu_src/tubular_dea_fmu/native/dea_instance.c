@@ -7,6 +7,7 @@
 
 #include <math.h>
 #include <stdarg.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -55,14 +56,15 @@ static DiStatus model_status(DeaInstance *c, DeaResult r, const char *what) {
 }
 
 /* -- life cycle ---------------------------------------------------------------------------- */
-DeaInstance *di_new(const char *name, const char *token, int logging, int has_time_variable, DiLogger *logger,
-                    void *env) {
+DeaInstance *di_new(const char *name, const char *token, int interface, int logging, int has_time_variable,
+                    DiLogger *logger, void *env) {
     DeaInstance tmp;
     memset(&tmp, 0, sizeof tmp);
     tmp.logger = logger;
     tmp.env = env;
     tmp.logging = logging != 0;
     tmp.has_time_variable = has_time_variable;
+    tmp.interface = interface;
     snprintf(tmp.name, sizeof tmp.name, "%s", name ? name : "");
     if (!token || strcmp(token, DEA_GUID) != 0) {
         di_error(&tmp, "wrong GUID / instantiation token %s: this FMU is %s", token ? token : "(null)", DEA_GUID);
@@ -74,6 +76,32 @@ DeaInstance *di_new(const char *name, const char *token, int logging, int has_ti
     dea_defaults(&c->m);
     c->phase = DI_INSTANTIATED;
     return c;
+}
+
+/* -- the call-sequence rules (dea_calls.h, from tubular_dea_fmu/calls.py) ----------------------- */
+#define DI_CALL_ROW(name, interfaces, phases) {#name, interfaces, phases},
+static const struct { const char *name; unsigned char interfaces, phases; } CALLS[DI_N_CALLS] = {
+    DEA_CALLS(DI_CALL_ROW)};
+#undef DI_CALL_ROW
+static const char *const PHASE_NAMES[] = DEA_PHASE_NAMES;
+
+DiStatus di_call(DeaInstance *c, int call) {
+    const char *fn = CALLS[call].name;
+    if (!(CALLS[call].interfaces & c->interface))
+        return di_error(c, "%s: a %s call, and this instance was instantiated for %s: refused, nothing changed",
+                        fn, CALLS[call].interfaces & DI_ME ? "model-exchange" : "co-simulation",
+                        c->interface == DI_ME ? "model exchange" : "co-simulation");
+    if (CALLS[call].phases & (1u << c->phase)) return DI_OK;
+    if (c->phase == DI_FAILED)
+        return di_error(c, "%s after a refused initialization: only FreeInstance and Reset are allowed (the "
+                        "refusal's message says which parameter)", fn);
+    char allowed[160] = "";
+    for (int k = 0; k <= DI_FAILED; k++)
+        if (CALLS[call].phases & (1u << k))
+            snprintf(allowed + strlen(allowed), sizeof allowed - strlen(allowed), "%s%s", allowed[0] ? ", " : "",
+                     PHASE_NAMES[k]);
+    return di_error(c, "%s in the %s phase: allowed only in %s; refused, nothing changed", fn,
+                    PHASE_NAMES[c->phase], allowed);
 }
 
 void di_free(DeaInstance *c) {
@@ -180,10 +208,29 @@ static double *field_ref(DeaInstance *c, unsigned vr) {
     return NULL;
 }
 
+/* A non-finite input has no derivatives: said by name (NaN and Discard), not a silent NaN in der_phi. */
+static int bad_input(DeaInstance *c, const char *fn) {
+    if (isfinite(c->m.u) && isfinite(c->m.F_ext)) return 0;
+    di_log(c, DI_DISCARD, "%s at t = %g s: the input %s = %g is not finite: no derivatives (NaN)", fn, c->time,
+           isfinite(c->m.u) ? "F_ext" : "u", isfinite(c->m.u) ? c->m.F_ext : c->m.u);
+    return 1;
+}
+
+/* After a refused initialization nothing the FMU could answer is a value: NaN (0, false, "") and Error, so
+ * that a host that ignores statuses shows NaN, not the start values. */
+static DiStatus refused_before(DeaInstance *c, const char *fn) {
+    return di_error(c, "%s after a refused initialization: no values (NaN); the refusal's message says which "
+                    "parameter", fn);
+}
+
 DiStatus di_get_reals(DeaInstance *c, const unsigned vr[], size_t n, double value[], const char *fn) {
     if (n && (!vr || !value)) return di_error(c, "%s: NULL array", fn);
+    if (c->phase == DI_FAILED) {
+        for (size_t i = 0; i < n; i++) value[i] = NAN;
+        return refused_before(c, fn);
+    }
     double der[DEA_N_STATES] = {0.0};
-    int have_der = 0, no_der = 0;
+    int have_der = 0, no_der = 0, bad_in = 0;
     for (size_t i = 0; i < n; i++) {
         double *p = field_ref(c, vr[i]);
         int js = state_index(vr[i], DEA_STATE_VRS), jd = state_index(vr[i], DEA_DER_VRS);
@@ -201,12 +248,18 @@ DiStatus di_get_reals(DeaInstance *c, const unsigned vr[], size_t n, double valu
         else if (vr[i] == VR_time && c->has_time_variable) value[i] = c->time;
         else if (jd >= 0) {
             if (!have_der) {
-                no_der = c->phase == DI_RUNNING && dea_derivatives(&c->m, der) != DEA_OK;  /* NaN there */
+                if (c->phase == DI_RUNNING && !(isfinite(c->m.u) && isfinite(c->m.F_ext))) {
+                    for (int j = 0; j < DEA_N_STATES; j++) der[j] = NAN;
+                    bad_in = 1;
+                } else {
+                    no_der = c->phase == DI_RUNNING && dea_derivatives(&c->m, der) != DEA_OK;  /* NaN there */
+                }
                 have_der = 1;
             }
             value[i] = der[jd];
         } else return di_error(c, "%s: %u is not the value reference of a Real / Float64", fn, vr[i]);
     }
+    if (bad_in) { bad_input(c, fn); return DI_DISCARD; }
     if (no_der) {
         di_log(c, DI_DISCARD, "%s at t = %g s: x1 = %.9g m, phi = %.9g V is outside the model's domain (%s): no "
                "derivatives there (NaN)", fn, c->time, c->m.x[DEA_S_x1], c->m.x[DEA_S_phi], c->m.message);
@@ -256,7 +309,10 @@ DiStatus di_get_string(DeaInstance *c, unsigned vr, const char **value, const ch
     int code = vr == VR_shape_model ? c->m.shape_model : vr == VR_electrical_model ? c->m.electrical_model : 0;
     size_t n = vr == VR_shape_model ? N_SHAPES : N_ELECTRICAL;
     if (!code) return di_error(c, "%s: %u is not the value reference of a String", fn, vr);
-    *value = code >= 1 && (size_t)code <= n ? (vr == VR_shape_model ? SHAPE_NAMES : ELECTRICAL_NAMES)[code - 1] : "";
+    if (c->phase == DI_FAILED) { *value = ""; return refused_before(c, fn); }
+    /* each array indexed on its own (GCC 12's UBSan misreads (cond ? A : B)[i] with arrays of two lengths) */
+    if (code < 1 || (size_t)code > n) *value = "";
+    else *value = vr == VR_shape_model ? SHAPE_NAMES[code - 1] : ELECTRICAL_NAMES[code - 1];
     return DI_OK;
 }
 
@@ -281,10 +337,8 @@ DiStatus di_set_string(DeaInstance *c, unsigned vr, const char *value, const cha
 DiStatus di_get_integer(DeaInstance *c, unsigned vr, int kinds, long long *value, const char *fn) {
     if (!(integer_kind(vr) & kinds)) return di_error(c, "%s: %u is not the value reference of a variable of this "
                                                      "type", fn, vr);
-    if (vr == VR_shape_model) *value = c->m.shape_model;
-    else if (vr == VR_electrical_model) *value = c->m.electrical_model;
-    else *value = 0;  /* n_shape_solves: the native FMU never solves the shape */
-    return DI_OK;
+    *value = 0;  /* n_shape_solves: the native FMU never solves the shape */
+    return c->phase == DI_FAILED ? refused_before(c, fn) : DI_OK;
 }
 
 DiStatus di_set_integer(DeaInstance *c, unsigned vr, int kinds, long long value, const char *fn) {
@@ -297,6 +351,7 @@ DiStatus di_set_integer(DeaInstance *c, unsigned vr, int kinds, long long value,
 
 DiStatus di_get_boolean(DeaInstance *c, unsigned vr, int *value, const char *fn) {
     if (vr != VR_init_equilibrium) return di_error(c, "%s: %u is not the value reference of a Boolean", fn, vr);
+    if (c->phase == DI_FAILED) { *value = 0; return refused_before(c, fn); }
     *value = c->m.init_equilibrium;
     return DI_OK;
 }
@@ -308,70 +363,236 @@ DiStatus di_set_boolean(DeaInstance *c, unsigned vr, int value, const char *fn) 
     return DI_OK;
 }
 
-/* -- FMU state ---------------------------------------------------------------------------- */
-typedef struct {  /* the model's values; the surrogate's patches stay the instance's own */
-    DeaModel m;
+/* -- FMU state ----------------------------------------------------------------------------
+ * A state is the model's values, the time and the phase. Nothing in it is trusted when it comes back
+ * (issue 37, item 1): its codes and numbers are checked, and the fields derived from the parameters (the
+ * scales, the integrated states' indices, the branches that are on) are derived again by dea_derive; a
+ * state that fails is refused with Error and the instance is left as it was. */
+enum { STATE_MAGIC = 0x53414544u, STATE_FREED = 0x44454144u };  /* "DEAS", "DEAD" */
+
+typedef struct {
+    unsigned magic;  /* STATE_MAGIC while the state lives: a pointer to anything else is refused */
+    int phase;
     double time;
-    DiPhase phase;
+    DeaModel m;      /* m.sur NULL: the surrogate's patches stay the instance's */
 } State;
 
-static const unsigned MAGIC = 0x44454132u;  /* "DEA2" */
+/* The platform a serialized state was written on: another's is refused (its libm rounds differently, and a
+ * layout could differ), as another build's is (the instantiation token hashes the sources and the table). */
+#if defined(__aarch64__) || defined(_M_ARM64)
+#define DI_ARCH "aarch64"
+#elif defined(__x86_64__) || defined(_M_X64)
+#define DI_ARCH "x86_64"
+#elif defined(__i386__) || defined(_M_IX86)
+#define DI_ARCH "x86"
+#else
+#define DI_ARCH "unknown"
+#endif
+#if defined(_WIN32)
+#define DI_OS "windows"
+#elif defined(__APPLE__)
+#define DI_OS "darwin"
+#elif defined(__linux__)
+#define DI_OS "linux"
+#else
+#define DI_OS "unknown"
+#endif
+#define DI_PLATFORM DI_ARCH "-" DI_OS
+
+/* Why a state cannot be restored, or NULL: *out is its model with every derived field derived again. */
+static const char *state_problem(const State *s, DeaModel *out) {
+    static const char *const problems[] = {"its phase is not one of the instance's", "its time is not finite",
+        "its shape_model code is not one of the FMU's", "its electrical_model code is not one of the FMU's",
+        "a flag is not 0 or 1", "a state is not finite", "x1 is not positive, or beyond the largest x1 the FMU takes",
+        "a branch state is not positive, or beyond the largest the FMU takes", "its carried sub-step is not finite and > 0",
+        "its carried stage values are not finite"};
+    const DeaModel *m = &s->m;
+    if (s->phase < DI_INSTANTIATED || s->phase > DI_FAILED) return problems[0];
+    if (!isfinite(s->time)) return problems[1];
+    if (m->shape_model < 1 || (size_t)m->shape_model > N_SHAPES) return problems[2];
+    if (m->electrical_model < 1 || (size_t)m->electrical_model > N_ELECTRICAL) return problems[3];
+    if ((m->init_equilibrium | m->has_substep | m->has_fsal) & ~1) return problems[4];
+    *out = *m;
+    out->sur = NULL;
+    if (s->phase != DI_RUNNING && s->phase != DI_TERMINATED) {  /* nothing derived is read before, or after a failure */
+        out->n_int = out->n_branch = out->br0 = out->charge = 0;
+        return NULL;
+    }
+    if (dea_derive(out) != DEA_OK) return out->message;  /* the parameters' own refusal */
+    for (int j = 0; j < DEA_N_STATES; j++)
+        if (!isfinite(m->x[j])) return problems[5];
+    if (!(m->x[DEA_S_x1] > 0.0 && m->x[DEA_S_x1] <= DEA_X1_MAX_IN_L * out->L)) return problems[6];
+    for (int j = DEA_S_BRANCH0; j < DEA_N_STATES; j++)
+        if (!(m->x[j] > 0.0 && m->x[j] <= DEA_BRANCH_STATE_MAX)) return problems[7];
+    if (m->has_substep && !(isfinite(m->substep) && m->substep > 0.0)) return problems[8];
+    if (m->has_fsal) {
+        int ok = isfinite(m->fsal_phi) && isfinite(m->fsal_F_ext);
+        for (int j = 0; j < out->n_int; j++) ok = ok && isfinite(m->fsal_y[j]) && isfinite(m->fsal_k[j]);
+        if (!ok) return problems[9];
+    }
+    return NULL;
+}
+
+static State *state_of(DeaInstance *c, const void *state, const char *fn) {
+    State *s = (State *)state;
+    if (!s) { di_error(c, "%s: NULL state", fn); return NULL; }
+    if (s->magic != STATE_MAGIC) {
+        di_error(c, "%s: not a live FMU state of this FMU (freed, or another FMU's)", fn);
+        return NULL;
+    }
+    return s;
+}
 
 DiStatus di_get_state(DeaInstance *c, void **state, const char *fn) {
     if (!state) return di_error(c, "%s: NULL", fn);
-    State *s = *state ? (State *)*state : calloc(1, sizeof *s);
-    if (!s) return di_error(c, "%s: out of memory", fn);
+    State *s = *state ? state_of(c, *state, fn) : calloc(1, sizeof *s);
+    if (!s) return di_error(c, "%s: %s", fn, *state ? "refused" : "out of memory");
+    s->magic = STATE_MAGIC;
     s->m = c->m;
     s->m.sur = NULL;
     s->time = c->time;
-    s->phase = c->phase;
+    s->phase = (int)c->phase;
     *state = s;
     return DI_OK;
 }
 
 DiStatus di_set_state(DeaInstance *c, const void *state, const char *fn) {
-    if (!state) return di_error(c, "%s: NULL state", fn);
-    const State *s = (const State *)state;
-    DeaSurrogate *own = c->m.sur;
-    if (s->phase != c->phase)  /* a state of another phase (before initialization, after terminate) */
+    const State *s = state_of(c, state, fn);
+    if (!s) return DI_ERROR;
+    if (s->phase != (int)c->phase)  /* a state of another phase (before initialization, after terminate) */
         return di_error(c, "%s: the state was taken in another phase of the instance (before initialization, "
-                        "or the instance has been terminated since)", fn);
-    if (s->m.shape_model != c->m.shape_model || s->m.L != c->m.L || s->m.R != c->m.R)
-        return di_error(c, "%s: the state belongs to another geometry or shape model", fn);
-    c->m = s->m;
-    c->m.sur = own;
+                        "or the instance has been terminated since); the instance is left as it was", fn);
+    DeaModel m;
+    const char *why = state_problem(s, &m);
+    if (why) return di_error(c, "%s: the state is refused, the instance is left as it was: %s", fn, why);
+    if (s->phase == DI_RUNNING && (m.shape_model != c->m.shape_model || m.L != c->m.L || m.R != c->m.R))
+        return di_error(c, "%s: the state belongs to another geometry or shape model; the instance is left as it "
+                        "was", fn);
+    m.sur = c->m.sur;
+    c->m = m;
     c->time = s->time;
     c->has_retry = 0;  /* a restored state's carried sub-step may differ: a retry is a new call */
     return DI_OK;
 }
 
 void di_free_state(void **state) {
-    if (state) { free(*state); *state = NULL; }
+    if (!state || !*state) return;
+    ((State *)*state)->magic = STATE_FREED;  /* a host that sets it again after freeing is told */
+    free(*state);
+    *state = NULL;
 }
 
-size_t di_serialized_size(void) { return sizeof(State) + sizeof MAGIC; }
+/* The serialized layout: a header that identifies the format, the build and the platform; the state's
+ * values in 8-byte slots (doubles, integers as int64), in the order of walk(); an FNV-1a checksum of all
+ * that precedes it. Written field by field, not as a memory image: no padding, no pointer. */
+enum { SER_VERSION = 1, SER_TOKEN = 48, SER_PLATFORM = 32, SER_HEADER = 16 + SER_TOKEN + SER_PLATFORM };
+
+typedef struct { unsigned char *p; size_t at; int mode; } Cursor;  /* mode 0 counts, 1 writes, 2 reads */
+
+static void slot_d(Cursor *k, double *v) {
+    if (k->mode == 1) memcpy(k->p + k->at, v, 8);
+    else if (k->mode == 2) memcpy(v, k->p + k->at, 8);
+    k->at += 8;
+}
+
+static void slot_i(Cursor *k, int *v) {
+    int64_t q = *v;
+    if (k->mode == 1) memcpy(k->p + k->at, &q, 8);
+    else if (k->mode == 2) { memcpy(&q, k->p + k->at, 8); *v = q >= -1000000 && q <= 1000000 ? (int)q : -1; }
+    k->at += 8;
+}
+
+static size_t walk(State *s, unsigned char *p, int mode) {
+    Cursor k = {p, 0, mode};
+    DeaModel *m = &s->m;
+    slot_i(&k, &s->phase);
+    slot_d(&k, &s->time);
+#define DI_SLOT(name) slot_d(&k, &m->name);
+    DEA_REAL_FIELDS(DI_SLOT)
+#undef DI_SLOT
+    slot_i(&k, &m->shape_model); slot_i(&k, &m->electrical_model); slot_i(&k, &m->init_equilibrium);
+    for (int j = 0; j < DEA_N_STATES; j++) slot_d(&k, &m->x[j]);
+    slot_d(&k, &m->substep); slot_i(&k, &m->has_substep);
+    for (int j = 0; j < DEA_N_INTEGRATED; j++) { slot_d(&k, &m->fsal_y[j]); slot_d(&k, &m->fsal_k[j]); }
+    slot_d(&k, &m->fsal_phi); slot_d(&k, &m->fsal_F_ext); slot_i(&k, &m->has_fsal);
+    return k.at;
+}
+
+static uint32_t fnv1a(const unsigned char *b, size_t n) {
+    uint32_t h = 2166136261u;
+    for (size_t k = 0; k < n; k++) { h ^= b[k]; h *= 16777619u; }
+    return h;
+}
+
+size_t di_serialized_size(void) {
+    State s;
+    memset(&s, 0, sizeof s);
+    return SER_HEADER + walk(&s, NULL, 0) + 4;
+}
+
+static void put_u32(unsigned char *b, uint32_t v) { memcpy(b, &v, 4); }
+static uint32_t get_u32(const unsigned char *b) { uint32_t v; memcpy(&v, b, 4); return v; }
 
 DiStatus di_serialize(DeaInstance *c, const void *state, unsigned char bytes[], size_t size, const char *fn) {
-    if (!state || !bytes || size < di_serialized_size()) return di_error(c, "%s: bad state or size", fn);
-    memcpy(bytes, &MAGIC, sizeof MAGIC);
-    memcpy(bytes + sizeof MAGIC, state, sizeof(State));
+    const size_t n = di_serialized_size();
+    State *s = state_of(c, state, fn);
+    if (!s) return DI_ERROR;
+    if (!bytes || size < n)
+        return di_error(c, "%s: %zu bytes given, the state needs %zu (SerializedFMUStateSize)", fn, size, n);
+    memset(bytes, 0, SER_HEADER);
+    memcpy(bytes, "DEAS", 4);
+    put_u32(bytes + 4, SER_VERSION);
+    put_u32(bytes + 8, (uint32_t)n);
+    put_u32(bytes + 12, (uint32_t)((n - SER_HEADER - 4) / 8));
+    memcpy(bytes + 16, DEA_GUID, strlen(DEA_GUID) < SER_TOKEN ? strlen(DEA_GUID) : SER_TOKEN - 1);
+    memcpy(bytes + 16 + SER_TOKEN, DI_PLATFORM, strlen(DI_PLATFORM));
+    walk(s, bytes + SER_HEADER, 1);
+    put_u32(bytes + n - 4, fnv1a(bytes, n - 4));
     return DI_OK;
 }
 
 DiStatus di_deserialize(DeaInstance *c, const unsigned char bytes[], size_t size, void **state, const char *fn) {
-    unsigned magic;
-    if (!bytes || !state || size != di_serialized_size()) return di_error(c, "%s: wrong size", fn);
-    memcpy(&magic, bytes, sizeof magic);
-    if (magic != MAGIC) return di_error(c, "%s: not a state of this FMU", fn);
+    const size_t n = di_serialized_size();
+    char token[SER_TOKEN], platform[SER_PLATFORM];
+    if (!bytes || !state) return di_error(c, "%s: NULL", fn);
+    if (size < SER_HEADER + 4 || memcmp(bytes, "DEAS", 4) != 0)
+        return di_error(c, "%s: %zu bytes that are not a serialized state of this FMU", fn, size);
+    memcpy(token, bytes + 16, SER_TOKEN);
+    token[SER_TOKEN - 1] = '\0';
+    memcpy(platform, bytes + 16 + SER_TOKEN, SER_PLATFORM);
+    platform[SER_PLATFORM - 1] = '\0';
+    if (get_u32(bytes + 4) != SER_VERSION)
+        return di_error(c, "%s: a state of serialization format %u; this FMU reads format %d", fn,
+                        (unsigned)get_u32(bytes + 4), SER_VERSION);
+    if (strcmp(token, DEA_GUID) != 0)
+        return di_error(c, "%s: a state of another build of the FMU (token %.40s; this is %s): refused", fn, token,
+                        DEA_GUID);
+    if (strcmp(platform, DI_PLATFORM) != 0)
+        return di_error(c, "%s: a state serialized on %.31s; this binary is %s: refused (a state is restored on "
+                        "the platform that wrote it)", fn, platform, DI_PLATFORM);
+    if (size != n || get_u32(bytes + 8) != n || get_u32(bytes + 12) != (uint32_t)((n - SER_HEADER - 4) / 8))
+        return di_error(c, "%s: %zu bytes (the header says %u); this FMU's states are %zu: truncated or extended",
+                        fn, size, (unsigned)get_u32(bytes + 8), n);
+    if (get_u32(bytes + n - 4) != fnv1a(bytes, n - 4))
+        return di_error(c, "%s: the state's checksum does not match its bytes: corrupted, refused", fn);
+    State tmp;
+    DeaModel derived;
+    memset(&tmp, 0, sizeof tmp);
+    walk(&tmp, (unsigned char *)bytes + SER_HEADER, 2);
+    const char *why = state_problem(&tmp, &derived);
+    if (why) return di_error(c, "%s: the state's contents are refused: %s", fn, why);
     State *s = calloc(1, sizeof *s);
     if (!s) return di_error(c, "%s: out of memory", fn);
-    memcpy(s, bytes + sizeof magic, sizeof *s);
-    s->m.sur = NULL;
+    *s = tmp;
+    s->m = derived;
+    s->magic = STATE_MAGIC;
     *state = s;
     return DI_OK;
 }
 
-/* -- directional derivatives (eqs 29-31 differentiated; the spring's gradient) ---------------- */
+/* -- directional derivatives (eqs 29-31 differentiated; the spring's gradient) ----------------
+ * Outside the model's domain there are no derivatives: NaN and Discard, as GetDerivatives answers there
+ * (never OK with a zero gradient, which an optimizer or a linearizer would take). */
 DiStatus di_directional_derivative(DeaInstance *c, const unsigned unknown[], size_t nu, const unsigned known[],
                                    size_t nk, const double seed[], double sensitivity[], const char *fn) {
     if (c->phase != DI_RUNNING) return di_error(c, "%s before initialization", fn);
@@ -387,18 +608,33 @@ DiStatus di_directional_derivative(DeaInstance *c, const unsigned unknown[], siz
         else return di_error(c, "%s: known %u is not a state or an input", fn, known[j]);
     }
     int have_j = 0;
+    DeaResult rj = DEA_OK, bad = DEA_OK;
     for (size_t i = 0; i < nu; i++) {
         int jd = state_index(unknown[i], DEA_DER_VRS);
         const double *w = row;
         if (jd >= 0) {
-            if (!have_j) { dea_jacobian(&c->m, J); have_j = 1; }
+            if (!have_j) { rj = dea_jacobian(&c->m, J); have_j = 1; }
+            if (rj != DEA_OK) bad = rj;
             w = J[jd];
-        } else if (!dea_output_gradient(&c->m, unknown[i], row)) {
-            return di_error(c, "%s: unknown %u is not a derivative or an output", fn, unknown[i]);
+        } else {
+            DeaResult rg;
+            if (!dea_output_gradient(&c->m, unknown[i], row, &rg))
+                return di_error(c, "%s: unknown %u is not a derivative or an output", fn, unknown[i]);
+            if (rg != DEA_OK) bad = rg;
         }
         double sum = 0.0;
         for (int k = 0; k < NK; k++) sum += w[k] * dz[k];
         sensitivity[i] = sum;
+    }
+    if (bad == DEA_OK && bad_input(c, fn)) {
+        for (size_t i = 0; i < nu; i++) sensitivity[i] = NAN;
+        return DI_DISCARD;
+    }
+    if (bad != DEA_OK) {
+        for (size_t i = 0; i < nu; i++) sensitivity[i] = NAN;
+        di_log(c, DI_DISCARD, "%s at t = %g s: x1 = %.9g m, phi = %.9g V is outside the model's domain (%s): no "
+               "derivatives there (NaN)", fn, c->time, c->m.x[DEA_S_x1], c->m.x[DEA_S_phi], c->m.message);
+        return DI_DISCARD;
     }
     return DI_OK;
 }
@@ -440,6 +676,10 @@ DiStatus di_get_states(DeaInstance *c, double x[], size_t nx, const char *fn) {
 
 DiStatus di_get_derivatives(DeaInstance *c, double der[], size_t nx, const char *fn) {
     if (n_states(c, der, nx, fn) != DI_OK) return DI_ERROR;
+    if (bad_input(c, fn)) {
+        for (int j = 0; j < DEA_N_STATES; j++) der[j] = NAN;
+        return DI_DISCARD;
+    }
     if (dea_derivatives(&c->m, der) != DEA_OK) {  /* no force there: never integrate a made-up one */
         for (int j = 0; j < DEA_N_STATES; j++) der[j] = NAN;
         di_log(c, DI_DISCARD, "%s at t = %g s: x1 = %.9g m, phi = %.9g V is outside the model's domain (%s): no "
@@ -462,6 +702,11 @@ DiStatus di_do_step(DeaInstance *c, double t, double h, const char *fn) {
     if (c->phase == DI_FAILED) return di_error(c, "%s after a failed initialization", fn);
     if (c->phase != DI_RUNNING) return di_error(c, "%s outside step mode (before initialization or after "
                                                 "terminate)", fn);
+    /* the host's communication point is the FMU's time (the end of its last step, or the restored state's),
+     * to rounding (tubular_dea_fmu.variables.COMMUNICATION_POINT_TOL) */
+    if (!isfinite(t) || fabs(t - c->time) > DEA_COMMUNICATION_POINT_TOL * fmax(1.0, fabs(c->time)))
+        return di_error(c, "%s: currentCommunicationPoint = %.17g s, but the FMU is at t = %.17g s (the end of its "
+                        "last step, or of the state set): refused, state kept", fn, t, c->time);
 #ifdef DEA_FLOOR
     c->time = t + h;  /* the benchmark's empty FMU: the same glue and calls, no physics */
     return DI_OK;

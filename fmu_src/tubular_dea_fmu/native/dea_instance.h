@@ -7,6 +7,7 @@
 
 #include <stddef.h>
 
+#include "dea_calls.h"
 #include "dea_model.h"
 
 /* fmi2Status and fmi3Status share these values. */
@@ -17,6 +18,14 @@ typedef enum { DI_INSTANTIATED, DI_INITIALIZATION, DI_RUNNING, DI_TERMINATED, DI
 /* The kinds of non-Real variables: what each typed getter accepts. */
 enum { DI_INT32 = 1 };
 
+/* The interface an instance was made for (a mask, as dea_calls.h's rows). */
+enum { DI_ME = 1, DI_CS = 2 };
+
+/* Every FMI function, by name (dea_calls.h, generated from tubular_dea_fmu/calls.py): DI_CALL_fmi2DoStep... */
+#define DI_CALL_ENUM(name, interfaces, phases) DI_CALL_##name,
+enum { DEA_CALLS(DI_CALL_ENUM) DI_N_CALLS };
+#undef DI_CALL_ENUM
+
 typedef void DiLogger(void *env, const char *instance_name, DiStatus status, const char *category,
                       const char *message);
 
@@ -25,6 +34,7 @@ typedef struct {
     double time;
     DiPhase phase;
     int logging, warned_rmin, has_time_variable;
+    int interface;  /* DI_ME or DI_CS: the calls of the other are refused */
     int terminal;  /* the last doStep's Discard cannot be avoided by a smaller step: the host should stop */
     double retry[4 + DEA_N_STATES];  /* a retryable Discard's t, h, u, F_ext and states: the same call again cannot succeed */
     int has_retry;
@@ -37,8 +47,11 @@ void di_log(DeaInstance *c, DiStatus status, const char *fmt, ...);
 DiStatus di_error(DeaInstance *c, const char *fmt, ...);
 
 /* NULL (with a logged message) when the token is not this FMU's. */
-DeaInstance *di_new(const char *name, const char *token, int logging, int has_time_variable, DiLogger *logger,
-                    void *env);
+DeaInstance *di_new(const char *name, const char *token, int interface, int logging, int has_time_variable,
+                    DiLogger *logger, void *env);
+/* DI_OK when the call (DI_CALL_...) is allowed on this instance's interface in its phase, else Error with a
+ * message naming the call, the interface or the phase and what is allowed (tubular_dea_fmu/calls.py). */
+DiStatus di_call(DeaInstance *c, int call);
 void di_free(DeaInstance *c);
 DiStatus di_enter_initialization(DeaInstance *c, double start_time, const char *fn);
 DiStatus di_exit_initialization(DeaInstance *c, const char *fn);

@@ -7,7 +7,6 @@
 #include <stdio.h>
 #include <string.h>
 
-#include "dea_table.h"
 #include "dea_variables.h"
 
 /* Every number this file shares with the Python core (the Dormand-Prince tableau, step control, tolerances,
@@ -263,7 +262,7 @@ void dea_unit_hints(const DeaModel *m, char *buf, size_t n) {  /* tubular_dea.pa
 #undef DEA_HINT
 }
 
-static DeaResult check_parameters(DeaModel *m) {
+static DeaResult check_parameters(DeaModel *m, int inputs) {
     /* the variable table's min (strict: the bound itself refused) and max, generated */
 #define DEA_CHECK_LOW(name, unit, low, strict, inf_ok) \
     if (!(isfinite(m->name) || ((inf_ok) && m->name == INFINITY)) || m->name < (low) || \
@@ -272,6 +271,13 @@ static DeaResult check_parameters(DeaModel *m) {
                     #name, (strict) ? ">" : ">=", (double)(low), (inf_ok) ? " (or INF: none)" : "", m->name, unit);
     DEA_PHYSICAL_CHECKS(DEA_CHECK_LOW)
 #undef DEA_CHECK_LOW
+#define DEA_CHECK_HIGH(name, unit, high) \
+    if (m->name > (high)) \
+        return fail(m, DEA_INVALID, "initialization failed: parameter %s = %g %s is above %g %s, far above any " \
+                    "elastomer (VHB 4910: about 50 kPa): the FMU takes SI units, Pa", #name, m->name, unit, \
+                    (double)(high), unit);
+    DEA_UPPER_CHECKS(DEA_CHECK_HIGH)
+#undef DEA_CHECK_HIGH
     const double aspect = m->L / m->R;  /* tubular_dea.params: ASPECT_RATIO_RANGE, H_OVER_R_MAX */
     if (!(aspect >= DEA_ASPECT_MIN && aspect <= DEA_ASPECT_MAX))
         return fail(m, DEA_INVALID, "initialization failed: aspect ratio L/R = %.4g (L = %g m, R = %g m) is "
@@ -286,7 +292,7 @@ static DeaResult check_parameters(DeaModel *m) {
                     (double)(low), (double)(high), m->name);
     DEA_NUMERICS_CHECKS(DEA_CHECK_RANGE)
 #undef DEA_CHECK_RANGE
-    if (!isfinite(m->u) || !isfinite(m->F_ext))
+    if (inputs && (!isfinite(m->u) || !isfinite(m->F_ext)))
         return fail(m, DEA_INVALID, "initialization failed: inputs must be finite, got u = %.17g, F_ext = %.17g",
                     m->u, m->F_ext);
     if (m->shape_model == DEA_EXACT) {
@@ -303,8 +309,8 @@ static DeaResult check_parameters(DeaModel *m) {
     return DEA_OK;
 }
 
-DeaResult dea_initialize(DeaModel *m) {
-    DeaResult r = check_parameters(m);
+static DeaResult derive(DeaModel *m, int inputs) {
+    DeaResult r = check_parameters(m, inputs);
     if (r != DEA_OK) return r;
     m->fs = 2.0 * PI * m->R * m->H * m->mu;
     m->k_e = m->eps / (m->mu * m->H * m->H);
@@ -319,7 +325,6 @@ DeaResult dea_initialize(DeaModel *m) {
         return fail(m, DEA_INVALID, "initialization failed: R_series = %.17g Ohm, R_leak = %.17g Ohm: a conductance "
                     "1/R is not finite (a denormal resistance)", m->R_series, m->R_leak);
     m->k_c = 2.0 * PI * m->eps * m->R * m->L / m->H;
-    m->has_substep = m->has_fsal = 0;
     /* the branches that are on (DynamicModel.branches) and the states the stepper integrates */
     const double G[DEA_N_BRANCHES] = {
 #define DEA_BRANCH_G(G, tau) m->G,
@@ -348,12 +353,23 @@ DeaResult dea_initialize(DeaModel *m) {
         m->int_index[m->n_int++] = DEA_S_BRANCH0 + 2 * b;
         m->int_index[m->n_int++] = DEA_S_BRANCH0 + 2 * b + 1;
     }
+    return DEA_OK;
+}
 
+DeaResult dea_derive(DeaModel *m) {
+    m->n_int = m->n_branch = m->br0 = m->charge = 0;  /* never the caller's: all from the parameters */
+    return derive(m, 0);
+}
+
+DeaResult dea_initialize(DeaModel *m) {
+    DeaResult r = derive(m, 1);
+    if (r != DEA_OK) return r;
+    m->has_substep = m->has_fsal = 0;
     dea_free(m);
     if (m->shape_model == DEA_SURROGATE && !(m->sur = dea_surrogate_new(m->L / m->R)))
         return fail(m, DEA_INVALID, "initialization failed: L/R = %.6g lies outside the surrogate's table "
                     "[%g, %g]; the native FMU has no exact shape solver (the Python FMUs use it there)",
-                    m->L / m->R, DEA_TABLE_A_MIN, DEA_TABLE_A_MAX);
+                    m->L / m->R, dea_surrogate_a_min(), dea_surrogate_a_max());
     if (m->init_equilibrium) {
         double x1 = 0.0;  /* the membrane voltage at rest: u, or the leakage's divider (DynamicModel.steady_voltage) */
         const double phi = !m->charge || m->inv_leak == 0.0 ? m->u : m->u * m->inv_rs / (m->inv_rs + m->inv_leak);
@@ -558,9 +574,10 @@ DeaResult dea_jacobian(DeaModel *m, double J[DEA_N_STATES][DEA_N_STATES + 2]) {
     return r;
 }
 
-int dea_output_gradient(DeaModel *m, unsigned vr, double row[DEA_N_STATES + 2]) {
+int dea_output_gradient(DeaModel *m, unsigned vr, double row[DEA_N_STATES + 2], DeaResult *r) {
     const int U = DEA_N_STATES, ideal = m->electrical_model == DEA_IDEAL;
     memset(row, 0, sizeof(double) * (DEA_N_STATES + 2));
+    *r = DEA_OK;
     for (int j = 0; j < DEA_N_STATES; j++)
         if (vr == DEA_STATE_VRS[j]) {  /* a state reads as itself; phi as u with the ideal source */
             row[j == DEA_S_phi && ideal ? U : j] = 1.0;
@@ -569,16 +586,16 @@ int dea_output_gradient(DeaModel *m, unsigned vr, double row[DEA_N_STATES + 2]) 
     if (vr == VR_stretch) { row[DEA_S_x1] = m->inv_L; return 1; }
     if (vr == VR_F_el) {
         double F, Fx, Fp;
-        if (dea_force_gradient(m, m->x[DEA_S_x1], dea_membrane_voltage(m, m->x[DEA_S_phi], m->u), &F, &Fx, &Fp)
-            != DEA_OK || !(F > 0.0))
-            return 1;  /* outside the domain or slack: no force, no gradient */
+        if ((*r = dea_force_gradient(m, m->x[DEA_S_x1], dea_membrane_voltage(m, m->x[DEA_S_phi], m->u), &F, &Fx,
+                                     &Fp)) != DEA_OK || !(F > 0.0))
+            return 1;  /* outside the domain (*r says) or slack: no force, no gradient */
         row[DEA_S_x1] = Fx;
         row[ideal ? U : DEA_S_phi] = Fp;
         return 1;
     }
     if (vr == VR_F_visc) {  /* the branches' own force: its gradient whatever the total (a huge F_el: no clip) */
         double Bx, Ba[2 * DEA_N_BRANCHES];
-        if (!m->n_branch || branch_gradient(m, DBL_MAX, &Bx, Ba) != DEA_OK) return 1;
+        if (!m->n_branch || (*r = branch_gradient(m, DBL_MAX, &Bx, Ba)) != DEA_OK) return 1;
         row[DEA_S_x1] = Bx;
         for (int j = 0; j < 2 * m->n_branch; j++) row[m->int_index[m->br0 + j]] = Ba[j];
         return 1;
@@ -587,7 +604,7 @@ int dea_output_gradient(DeaModel *m, unsigned vr, double row[DEA_N_STATES + 2]) 
     const int P = ideal ? U : DEA_S_phi;  /* the membrane voltage's column */
     if (vr == VR_C_mem || vr == VR_Q_mem) {  /* d(C phi) = phi C_x dx1 + (C + phi C_phi) dphi */
         double C, Cx, Cp;
-        if (dea_capacitance(m, x1, phi, &C, &Cx, &Cp) != DEA_OK) return 1;
+        if ((*r = dea_capacitance(m, x1, phi, &C, &Cx, &Cp)) != DEA_OK) return 1;
         row[DEA_S_x1] = vr == VR_C_mem ? Cx : phi * Cx;
         row[P] = vr == VR_C_mem ? Cp : C + phi * Cp;
         return 1;
@@ -602,9 +619,9 @@ int dea_output_gradient(DeaModel *m, unsigned vr, double row[DEA_N_STATES + 2]) 
             for (int j = 0; j < 4; j++) zp[j] = zm[j] = z0[j];
             zp[k] += dz;
             zm[k] -= dz;
-            if (dea_amplifier_current(m, zp[0], zp[1], zp[2], zp[3], &fp) != DEA_OK ||
-                dea_amplifier_current(m, zm[0], zm[1], zm[2], zm[3], &fm) != DEA_OK)
-                continue;
+            DeaResult rk = dea_amplifier_current(m, zp[0], zp[1], zp[2], zp[3], &fp);
+            if (rk == DEA_OK) rk = dea_amplifier_current(m, zm[0], zm[1], zm[2], zm[3], &fm);
+            if (rk != DEA_OK) { *r = rk; continue; }  /* a difference across the domain's edge: none */
             row[col[k]] += (fp - fm) / (2.0 * dz);
         }
         return 1;

@@ -64,6 +64,10 @@ typedef struct {
 void dea_defaults(DeaModel *m);
 void dea_free(DeaModel *m);  /* releases the surrogate's patches */
 DeaResult dea_initialize(DeaModel *m);
+/* The parameters' checks and the fields derived from them (scales, the integrated states' indices, the
+ * branches that are on), without the inputs, the surrogate or the initial state: a restored FMU state's
+ * model is derived again by it, never taken on trust. DEA_INVALID with the message if a check fails. */
+DeaResult dea_derive(DeaModel *m);
 double dea_membrane_voltage(const DeaModel *m, double phi, double u);
 DeaResult dea_force(const DeaModel *m, double x1, double phi, double *F);
 DeaResult dea_force_gradient(const DeaModel *m, double x1, double phi, double *F, double *dF_dx1, double *dF_dphi);
@@ -76,8 +80,9 @@ DeaResult dea_derivatives(DeaModel *m, double der[DEA_N_STATES]);
 /* d(der)/d(states, u, F_ext) at the current state: the rows of eq 32's Jacobian, any number of states. */
 DeaResult dea_jacobian(DeaModel *m, double J[DEA_N_STATES][DEA_N_STATES + 2]);
 /* d(output)/d(states, u, F_ext) of an output that depends on them (x1, v, phi, F_el, F_visc, stretch, C_mem,
- * Q_mem, I_amp); 0 when vr is not such an output. */
-int dea_output_gradient(DeaModel *m, unsigned vr, double row[DEA_N_STATES + 2]);
+ * Q_mem, I_amp); 0 when vr is not such an output. *r: DEA_OK, or why there is no gradient (outside the
+ * model's domain: the row is then not the output's gradient). */
+int dea_output_gradient(DeaModel *m, unsigned vr, double row[DEA_N_STATES + 2], DeaResult *r);
 DeaResult dea_step(DeaModel *m, double h);
 /* F_visc: the branches' axial force at the current state (tubular_dea.viscoelastic), N; 0 with none on. */
 DeaResult dea_branch_force(const DeaModel *m, double *F);

@@ -1,5 +1,19 @@
 /* The surrogate spring in C99 (see dea_surrogate.h). */
+#if !defined(_WIN32) && !defined(_POSIX_C_SOURCE)
+#define _POSIX_C_SOURCE 200112L  /* sched_yield under -std=c99 */
+#endif
 #include "dea_surrogate.h"
+
+#if defined(_WIN32)
+#include <windows.h>  /* Sleep: the cache's lock yields */
+#if defined(_MSC_VER)
+#include <intrin.h>
+#endif
+#define YIELD() Sleep(0)
+#else
+#include <sched.h>
+#define YIELD() sched_yield()
+#endif
 
 #include <math.h>
 #include <stdlib.h>
@@ -26,6 +40,9 @@ typedef struct {
 } Patch;
 
 struct DeaSurrogate {
+    double aspect_ratio;  /* the key of the process's cache (dea_surrogate_new) */
+    int refs;             /* the instances that use it; under the cache's lock */
+    DeaSurrogate *next;
     double e_star, e_max;
     Patch patch[2];
     Cubic k;  /* the 0-V shape factor in x = sqrt(lam - 1) / DEA_K_U_MAX (surrogate._k_slice) */
@@ -177,7 +194,7 @@ static void patch_free(Patch *p) {
     free(p->t.ux); free(p->t.uy); free(p->t.C); free(p->c.ux); free(p->c.uy); free(p->c.C);
 }
 
-void dea_surrogate_free(DeaSurrogate *s) {
+static void release(DeaSurrogate *s) {
     if (!s) return;
     patch_free(&s->patch[0]);
     patch_free(&s->patch[1]);
@@ -285,8 +302,22 @@ static int k_new(Cubic *q, Cubic *rho, const double *wa) {
     return cubic_new(rho, M, u, fine);
 }
 
-DeaSurrogate *dea_surrogate_new(double aspect_ratio) {
-    if (!(aspect_ratio >= DEA_TABLE_A_MIN && aspect_ratio <= DEA_TABLE_A_MAX)) return NULL;
+/* One set of patches per aspect ratio in the process, shared by every instance of that geometry (issue 37,
+ * item 5: 2.2 MB each, read-only once made): a list under a lock, each entry counted. The lock is a spin lock
+ * on the compiler's atomics (no pthread: the binary links only libc and libm), held for a lookup, and for a
+ * build the first time a geometry is seen (milliseconds, at instantiation only). */
+static DeaSurrogate *cache;
+#if defined(_MSC_VER)
+static volatile long cache_lock;
+static void lock(void) { while (_InterlockedExchange(&cache_lock, 1)) Sleep(0); }
+static void unlock(void) { _InterlockedExchange(&cache_lock, 0); }
+#else
+static volatile char cache_lock;
+static void lock(void) { while (__atomic_test_and_set(&cache_lock, __ATOMIC_ACQUIRE)) YIELD(); }
+static void unlock(void) { __atomic_clear(&cache_lock, __ATOMIC_RELEASE); }
+#endif
+
+static DeaSurrogate *build(double aspect_ratio) {
     double wa[DEA_TABLE_NA];
     double ac = (log(aspect_ratio) - log(DEA_TABLE_A_MIN)) / (log(DEA_TABLE_A_MAX) - log(DEA_TABLE_A_MIN));
     weights(DEA_TABLE_NA, ac, wa);
@@ -296,15 +327,46 @@ DeaSurrogate *dea_surrogate_new(double aspect_ratio) {
     s->e_max = DEA_TABLE_E_MAX;
     if (patch_new(&s->patch[0], 0, wa, 0.0, s->e_star) || patch_new(&s->patch[1], 1, wa, s->e_star, s->e_max) ||
         k_new(&s->k, &s->rho, wa)) {
-        dea_surrogate_free(s);
+        release(s);
         return NULL;
     }
     s->inv_k_u = 1.0 / DEA_K_U_MAX;
     s->k_rest = cubic_eval(&s->k, 0.0);
+    s->aspect_ratio = aspect_ratio;
     return s;
 }
 
+DeaSurrogate *dea_surrogate_new(double aspect_ratio) {
+    if (!(aspect_ratio >= DEA_TABLE_A_MIN && aspect_ratio <= DEA_TABLE_A_MAX)) return NULL;
+    lock();
+    DeaSurrogate *s = cache;
+    while (s && s->aspect_ratio != aspect_ratio) s = s->next;  /* the same bits: the same patches */
+    if (!s && (s = build(aspect_ratio))) {
+        s->next = cache;
+        cache = s;
+    }
+    if (s) s->refs++;
+    unlock();
+    return s;
+}
+
+void dea_surrogate_free(DeaSurrogate *s) {
+    if (!s) return;
+    lock();
+    if (--s->refs == 0) {  /* the last instance of this geometry: out of the cache, its memory back */
+        DeaSurrogate **p = &cache;
+        while (*p && *p != s) p = &(*p)->next;
+        if (*p) *p = s->next;
+    } else {
+        s = NULL;
+    }
+    unlock();
+    release(s);
+}
+
 double dea_surrogate_e_max(const DeaSurrogate *s) { return s->e_max; }
+double dea_surrogate_a_min(void) { return DEA_TABLE_A_MIN; }
+double dea_surrogate_a_max(void) { return DEA_TABLE_A_MAX; }
 
 int dea_surrogate_bounds(const DeaSurrogate *s, double e, double *lo, double *hi) {
     if (e > s->e_max) return 1;

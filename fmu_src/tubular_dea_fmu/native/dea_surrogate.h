@@ -12,10 +12,15 @@
 
 typedef struct DeaSurrogate DeaSurrogate;
 
-/* NULL when aspect_ratio lies outside the table (L/R in [2, 20]) or memory runs out. */
+/* The patches at aspect_ratio, shared by every instance of the process with that geometry (made the first time,
+ * counted; thread-safe); NULL when aspect_ratio lies outside the table (L/R in [2, 20]) or memory runs out. */
 DeaSurrogate *dea_surrogate_new(double aspect_ratio);
+/* One instance less: the last one frees the patches. */
 void dea_surrogate_free(DeaSurrogate *s);
 double dea_surrogate_e_max(const DeaSurrogate *s);
+/* The table's range of aspect ratios L/R (dea_table.h's, which only dea_surrogate.c includes). */
+double dea_surrogate_a_min(void);
+double dea_surrogate_a_max(void);
 
 /* Dimensionless force t = F/(2 pi R H mu) at stretch lam and e = Phi*^2.
  * Returns 0 inside the table (or in the near-slack band below it, where the force is continued
