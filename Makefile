@@ -3,13 +3,14 @@
 #   make test   run the test suite
 # Each creates .venv from pyproject.toml on first use and installs nothing outside it.
 #   make native-hosts   (optional, as root) Debian's libtbb12 for the ecos host
+#   make cross-tools    (optional, as root) wine and qemu-user, to run the Windows and ARM binaries in the tests
 #   make docs   the documentation site, out/docs/html/index.html (Sphinx; the examples are executed)
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test fmus curves bench docs clean native-hosts
+.PHONY: demo test fmus curves bench docs clean native-hosts cross-tools
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -47,3 +48,15 @@ native-hosts:
 
 clean:
 	rm -rf dist out
+
+# The emulators the platform tests run the Windows and aarch64 binaries under: Debian's wine, qemu-user and
+# the aarch64 C library (as root, with apt-get); then zig's C library for every target built once (its MinGW
+# CRT takes about 2 minutes the first time on a machine; zig caches it). Without them those runs skip with
+# a message naming the tool (CI always has them: .ci/run calls this).
+CROSS_PACKAGES := wine wine64 qemu-user libc6-arm64-cross
+cross-tools: $(STAMP)
+	@if command -v wine >/dev/null && command -v qemu-aarch64 >/dev/null && \
+	  test -e /usr/aarch64-linux-gnu/lib/ld-linux-aarch64.so.1; then echo "wine and qemu-user are installed"; \
+	else apt-get install -y -q --no-install-recommends $(CROSS_PACKAGES) || \
+	  (apt-get update -q && apt-get install -y -q --no-install-recommends $(CROSS_PACKAGES)); fi
+	$(PY) -m tubular_dea_build.cross

@@ -65,7 +65,7 @@ def compile_binary(platform: str, sources: list[Path], include: Path, out: Path,
         cmd.append("-lm")
     result = subprocess.run(cmd, capture_output=True, text=True)
     if result.returncode != 0:
-        raise RuntimeError(f"zig cc for {platform} failed:\n{result.stderr}")
+        raise RuntimeError(f"zig cc for {platform} failed (exit code {result.returncode}):\n{result.stderr}")
     for extra in out.parent.glob(out.stem + ".pdb"):  # zig's debug database beside a DLL: not shipped
         extra.unlink()
     for extra in out.parent.glob(out.stem + ".lib"):  # the import library: a host loads the DLL itself
@@ -113,3 +113,26 @@ def fat_slices(path: Path) -> list[tuple[int, bytes]]:
         cputype, _, offset, size, _ = struct.unpack(">iiIII", data[8 + 20 * k: 28 + 20 * k])
         out.append((cputype, data[offset: offset + size]))
     return out
+
+
+def warm(dest: Path) -> None:
+    """Compile a small library for every target once: zig builds and caches each target's C library (the
+    MinGW CRT takes about 2 minutes the first time), so that the first FMU build or test run does not."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        src = Path(tmp) / "warm.c"
+        # exported: zig's Mach-O linker crashes on a library that exports nothing
+        src.write_text("#include <math.h>\n#include <stdio.h>\n__attribute__((visibility(\"default\"))) "
+                       "int warm(char *b, double x) "
+                       "{ return snprintf(b, 32, \"%g\", exp(x)); }\n")
+        compile_all(list(TARGETS), [src], Path(tmp), Path(dest), "warm")
+
+
+if __name__ == "__main__":
+    import time
+
+    t0 = time.perf_counter()
+    with __import__("tempfile").TemporaryDirectory() as out:
+        warm(Path(out))
+    print(f"zig: every target's C library ready ({time.perf_counter() - t0:.0f} s)")

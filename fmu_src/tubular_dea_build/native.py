@@ -348,10 +348,13 @@ def model_description_fmi3(token: str) -> bytes:
 def build_description() -> bytes:
     """FMI 3's sources/buildDescription.xml: what a host compiles on another platform."""
     root = Element("fmiBuildDescription", fmiVersion="3.0")
-    files = SubElement(SubElement(root, "BuildConfiguration", modelIdentifier=MODEL_IDENTIFIER), "SourceFileSet",
-                       language="C99")
+    config = SubElement(root, "BuildConfiguration", modelIdentifier=MODEL_IDENTIFIER)
+    files = SubElement(config, "SourceFileSet", language="C99")
     for f in SOURCES + (GLUE[3],):
         SubElement(files, "SourceFile", name=f)
+    # the C library's math (libm on Linux; part of the C library on Windows and macOS), an external one
+    SubElement(config, "Library", name="m", external="true",
+               description="the C math library: -lm where it is a library of its own (Linux)")
     indent(root)
     return b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, encoding="utf-8")
 

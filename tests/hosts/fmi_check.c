@@ -11,6 +11,7 @@
  *   cases              the conformance cases: co-simulation steps (surrogate, cylinder, viscoelastic,
  *                      charge), model exchange (derivatives, an explicit Euler loop), refusals, a Discard
  *                      past pull-in, FMU state get/set and serialize/deserialize
+ *   state-out FILE     a cylinder's state after 20 steps, serialized into FILE; state-in FILE: read back
  *   fuzz-state N SEED  N corrupted serialized states (flips, truncations, splices, re-sealed contents)
  *   threads N T        N instances stepped on T threads, instances moving between threads (POSIX)
  *   heap N             heap per surrogate instance over N instances (glibc's mallinfo2)
@@ -398,6 +399,47 @@ static int cases(void) {
     return failures ? 1 : 0;
 }
 
+/* -- a serialized state written on one platform, read on another --------------------------------- */
+static const Param STATE_PARAMS[] = {{"shape_model", "cylinder"}, {NULL, NULL}};
+
+static int state_out(const char *path) {
+    current = "state_out";
+    Inst i;
+    if (start(&i, 0, STATE_PARAMS, 2000.0)) { fail("start"); return 1; }
+    for (int k = 0; k < 20; k++) do_step(&i, k * 1e-3, 1e-3);
+    void *st = NULL;
+    size_t n = 0;
+    get_state(&i, &st);
+    serialized_size(&i, st, &n);
+    unsigned char *bytes = malloc(n);
+    serialize(&i, st, bytes, n);
+    FILE *f = fopen(path, "wb");
+    if (!f || fwrite(bytes, 1, n, f) != n) fail("write %s", path);
+    if (f) fclose(f);
+    printf("%s x1 %.17g bytes %zu\n", current, get_real(&i, "x1", NULL), n);
+    free(bytes);
+    free_state(&i, &st);
+    free_instance(&i);
+    return failures ? 1 : 0;
+}
+
+static int state_in(const char *path) {
+    current = "state_in";
+    Inst i;
+    if (start(&i, 0, STATE_PARAMS, 2000.0)) { fail("start"); return 1; }
+    unsigned char bytes[65536];
+    FILE *f = fopen(path, "rb");
+    size_t n = f ? fread(bytes, 1, sizeof bytes, f) : 0;
+    if (f) fclose(f);
+    void *st = NULL;
+    int s = deserialize(&i, bytes, n, &st);
+    if (s == 0) s = set_state(&i, st);
+    printf("%s status %d x1 %.17g\n", current, s, get_real(&i, "x1", NULL));
+    if (st) free_state(&i, &st);
+    free_instance(&i);
+    return 0;
+}
+
 /* -- the serialized-state fuzz (issue 37, item 1) -------------------------------------------- */
 static uint64_t rng;
 static uint64_t next(void) {  /* xorshift64*: the same sequence on every platform */
@@ -552,13 +594,22 @@ int main(int argc, char **argv) {
     setvbuf(stdout, NULL, _IOLBF, 0);
     version = atoi(argv[1]);
     token = argv[3];
-    if (!(lib = load(argv[2]))) { fprintf(stderr, "cannot load %s\n", argv[2]); return 2; }
+    if (!(lib = load(argv[2]))) {
+#if defined(_WIN32)
+        fprintf(stderr, "cannot load %s (error %lu)\n", argv[2], (unsigned long)GetLastError());
+#else
+        fprintf(stderr, "cannot load %s: %s\n", argv[2], dlerror());
+#endif
+        return 2;
+    }
     FILE *f = fopen(argv[4], "r");
     if (!f) { fprintf(stderr, "cannot read %s\n", argv[4]); return 2; }
     while (n_names < 256 && fscanf(f, "%63s %u", names[n_names], &vrs[n_names]) == 2) n_names++;
     fclose(f);
     const char *cmd = argv[5];
     if (strcmp(cmd, "cases") == 0) return cases();
+    if (strcmp(cmd, "state-out") == 0 && argc >= 7) return state_out(argv[6]);
+    if (strcmp(cmd, "state-in") == 0 && argc >= 7) return state_in(argv[6]);
     if (strcmp(cmd, "fuzz-state") == 0 && argc >= 7)
         return fuzz_state(atol(argv[6]), argc >= 8 ? strtoull(argv[7], NULL, 10) : 0);
 #if defined(FMI_CHECK_THREADS)
