@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import subprocess
 import sys
 import time
@@ -191,7 +192,8 @@ def child_main(path):
 # -- the parent: programs, runs, checks ------------------------------------------------------------
 def run_program(kind, program, timeout=None):
     """Run a program in a fresh process: (log, problems)."""
-    path = FMU_PATHS[KINDS[kind]]
+    # TUBULAR_DEA_FUZZ_FMU: another build of this kind's FMU (the sanitized one, tests/test_sanitizers.py)
+    path = os.environ.get("TUBULAR_DEA_FUZZ_FMU") or FMU_PATHS[KINDS[kind]]
     n_calls = max(1, len(program))
     try:
         p = subprocess.run([sys.executable, "-m", "harness.conformance.fuzz", "--child", str(path)], input=json.dumps(program),
