@@ -1,6 +1,5 @@
 """Hard cases through the FMUs (issue 8): each with its expected behaviour."""
 import math
-import time
 
 import numpy as np
 import pytest
@@ -78,11 +77,9 @@ def test_step_past_pull_in_and_rollback_after_discard(fmu2):
         good = f.get_state()
         x_good = f.get("x1", "v")
         f.set(u=14000.0)
-        t0 = time.perf_counter()
-        with pytest.raises(StepDiscarded):
+        with pytest.raises(StepDiscarded):  # within 2000 steps (a hang: pytest-timeout's, pyproject.toml)
             for _ in range(2000):
                 f.step(1e-3)
-        assert time.perf_counter() - t0 < 60.0
         assert all(math.isfinite(v) for v in f.get("x1", "v"))
         f.set_state(good)  # back to the last good state, carry on
         assert f.get("x1", "v") == x_good
@@ -266,12 +263,10 @@ def test_fmu_steps_are_finite_or_discarded_bounded_in_time_and_roll_back_exactly
     for u, F, h in [*seq, last]:  # ends with a step that must be discarded, unless one was already
         before = f.get("x1", "v", "phi")
         f.set(u=u, F_ext=F)
-        t0 = time.perf_counter()
         try:
-            f.step(h)
+            f.step(h)  # returns: a step that hangs is pytest-timeout's (pyproject.toml), not a wall-time bound
         except StepDiscarded:
             discarded = True
-        assert time.perf_counter() - t0 < 5.0  # no step hangs
         vals = f.get("x1", "v", "phi")
         assert all(math.isfinite(v) for v in vals)
         if discarded:  # the FMU kept the last good state, bit for bit

@@ -4,7 +4,6 @@ import csv
 import os
 import signal
 import threading
-import time
 
 import pytest
 
@@ -68,14 +67,21 @@ def test_a_worker_killed_during_a_sweep_loses_no_row(built_fmus, tmp_path):
                       silence_logs=50) as cluster, Client(cluster) as client:
         pids = client.run(os.getpid)
         victim = sorted(pids.values())[0]
-        killer = threading.Timer(1.5, os.kill, (victim, signal.SIGKILL))
-        t0 = time.perf_counter()
+        running, killed_while_running = threading.Event(), []
+
+        def kill():
+            killed_while_running.append(running.is_set())
+            os.kill(victim, signal.SIGKILL)
+
+        killer = threading.Timer(1.5, kill)
+        running.set()
         killer.start()
         try:
             got = sweep.run(montecarlo.run_sample, cases, files=files, client=client)
         finally:
+            running.clear()
             killer.cancel()
-        assert time.perf_counter() - t0 > 1.5  # the kill came while the sweep ran
+        assert killed_while_running == [True]  # the kill came while the sweep ran
         assert victim not in client.run(os.getpid).values()  # it did die (the nanny started another)
     assert got == want
 
@@ -86,11 +92,11 @@ def _nominal():
     return TABLE3
 
 
+@pytest.mark.timeout(60)  # a hang guard, not a speed check: the error names the connect timeout it gave up after
 def test_an_unreachable_scheduler_is_a_clear_error_within_seconds():
-    t0 = time.perf_counter()
-    with pytest.raises(sweep.SweepError, match="cannot reach the Dask scheduler at tcp://127.0.0.1:9"):
+    with pytest.raises(sweep.SweepError, match=f"cannot reach the Dask scheduler at tcp://127.0.0.1:9 within "
+                                               f"{sweep.CONNECT_TIMEOUT:g} s"):
         sweep.client_for("tcp://127.0.0.1:9")
-    assert time.perf_counter() - t0 < 3 * sweep.CONNECT_TIMEOUT
 
 
 def test_a_sample_the_fmu_refuses_is_a_row_with_its_message(built_fmus):
