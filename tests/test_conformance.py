@@ -118,24 +118,45 @@ class Native:
         self.f = cls(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.modelExchange.modelIdentifier,
                      instanceName="conformance")
         self.f.instantiate()
-        self.f.setupExperiment(startTime=0.0)
-        self.f.enterInitializationMode()
-        for name, value in {**params, "u": u}.items():
-            kind = KINDS[name]
-            if kind == "string":
-                self.f.setString([self.vr[name]], [value])
-            elif kind == "boolean":
-                self.f.setBoolean([self.vr[name]], [value])
-            else:
-                self.f.setReal([self.vr[name]], [value])
-        self.f.exitInitializationMode()  # raises FMICallException on a refusal
+        Native.live += 1
+        try:
+            self.f.setupExperiment(startTime=0.0)
+            self.f.enterInitializationMode()
+            for name, value in {**params, "u": u}.items():
+                kind = KINDS[name]
+                if kind == "string":
+                    self.f.setString([self.vr[name]], [value])
+                elif kind == "boolean":
+                    self.f.setBoolean([self.vr[name]], [value])
+                else:
+                    self.f.setReal([self.vr[name]], [value])
+            self.f.exitInitializationMode()  # raises FMICallException on a refusal
+        except BaseException:  # a refusal: the instance is freed here, as no caller can close it
+            self._free()
+            raise
+
+    #: Instances instantiated and not yet freed (the module's teardown checks that none is left).
+    live = 0
 
     def get(self, *names):
         return self.f.getReal([self.vr[n] for n in names])
 
     def close(self):
-        self.f.terminate()
+        try:
+            self.f.terminate()
+        finally:
+            self._free()
+
+    def _free(self):
         self.f.freeInstance()
+        Native.live -= 1
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _no_instance_left():
+    """Every instance this module made is freed: refused ones too (they used to leak, about 30 per run)."""
+    yield
+    assert Native.live == 0, f"{Native.live} native FMI 2.0 instance(s) left unfreed"
 
 
 def python(params, u, resources):
