@@ -1,6 +1,6 @@
 # Two commands do all the set-up on a fresh machine:
 #   make demo   build the FMUs, run the paper's experiments, print the summary, write plots to out/
-#   make test   run the test suite
+#   make test   run the test suite (on every core)
 # Each creates .venv from pyproject.toml on first use and installs nothing outside it.
 #   make native-hosts   (optional, as root) Debian's libtbb12 for the ecos host
 #   make cross-tools    (optional, as root) wine and qemu-user, to run the Windows and ARM binaries in the tests
@@ -24,8 +24,10 @@ fmus: $(STAMP)
 demo: $(STAMP)
 	$(PY) -m harness demo
 
+# On every core (pytest-xdist); each build product is made once per run (tests/conftest.py). Modules with a
+# costly module-scoped fixture keep their tests in one worker (xdist_group, conftest.py; --dist loadgroup).
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n auto --dist loadgroup
 
 curves: $(STAMP)
 	$(PY) -m harness curves
