@@ -84,6 +84,8 @@ REFUSALS = {
     "zero_R_leak": {"R_leak": 0.0}, "negative_R_leak": {"R_leak": -1e9}, "nan_R_leak": {"R_leak": float("nan")},
     "minus_inf_R_leak": {"R_leak": -float("inf")},
     "denormal_R_series": {"electrical_model": "charge", "R_series": 5e-324},  # > 0, but 1/R is not finite
+    # above 1 GPa (tubular_dea.params.MODULUS_MAX): far above any elastomer, a unit mistake (issue 37)
+    "huge_mu": {"mu": 1e12}, "huge_visco_G": {"visco_G2": 2e9, "visco_tau2": 1.0},
 }
 KINDS = {v.name: v.kind for v in VARIABLES}
 TOL = 1e-12

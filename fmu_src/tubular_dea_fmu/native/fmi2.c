@@ -45,10 +45,11 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     (void)resources; (void)visible;
     if (!functions || !instanceName) return NULL;
     if (fmuType != fmi2ModelExchange && fmuType != fmi2CoSimulation) {
+        char text[160];  /* formatted here: a host's logger takes the text as its format (no % left in it) */
+        snprintf(text, sizeof text, "fmi2Instantiate: fmuType %d is neither fmi2ModelExchange (0) nor "
+                 "fmi2CoSimulation (1): refused", (int)fmuType);
         if (functions->logger)
-            functions->logger(functions->componentEnvironment, instanceName, fmi2Error, "logStatusError",
-                              "fmi2Instantiate: fmuType %d is neither fmi2ModelExchange (0) nor fmi2CoSimulation "
-                              "(1): refused", (int)fmuType);
+            functions->logger(functions->componentEnvironment, instanceName, fmi2Error, "logStatusError", text);
         return NULL;
     }
     Fmi2 *f = calloc(1, sizeof *f);
