@@ -51,12 +51,16 @@ def _debug_flag(kwargs, instance_name):
 
     from pythonfmu import __version__
 
+    import sys
+
     address = kwargs.get("logger")
-    if __version__ not in _LOGGER_LAYOUT_CHECKED or not isinstance(address, int) or address < 4096:
+    # the layout is libstdc++'s (Linux): MSVC's std::string keeps its size at +16 and its capacity at +24
+    if (__version__ not in _LOGGER_LAYOUT_CHECKED or sys.platform != "linux" or not isinstance(address, int)
+            or address < 65536):
         return None
     name = instance_name.encode()
     data = ctypes.c_void_p.from_address(address + 16).value
-    if ctypes.c_size_t.from_address(address + 24).value != len(name) or not data:
+    if ctypes.c_size_t.from_address(address + 24).value != len(name) or not data or data < 65536:
         return None
     if ctypes.string_at(data, len(name)) != name or ctypes.c_ubyte.from_address(address + 8).value > 1:
         return None
