@@ -13,7 +13,8 @@ Run ``python -m harness --help`` (or ``tubular-dea --help``) for the commands; t
 * ``sensing/`` -- self-sensing: the capacitance sensor (``sensor``), the static inverse of C_mem
   (``inverse``), the Kalman filter on the FMU's linearization (``observer``), the loop's sensor object
   (``self_sensing``);
-* ``analysis/`` -- ``linearize``, ``freqresp``, ``curves``, ``state_space`` (the plant over every state);
+* ``analysis/`` -- ``linearize``, ``freqresp``, ``curves``, ``state_space`` (the plant over every state),
+  ``plants`` (the plant models, shared with ``control/``);
 * ``studies/`` -- ``demo``, the paper's ``experiments``, ``accuracy``, ``montecarlo``, ``exact_scenes``,
   ``sweep`` (dask.distributed), ``viscoelastic`` (which material serves the paper's experiments) and
   ``self_sensing`` (the paper's loops on the capacitance);

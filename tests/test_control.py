@@ -7,6 +7,7 @@ import pytest
 
 from tubular_dea import TABLE3, DynamicModel
 
+from harness.analysis.plants import paper_plant, plant_from_linearization
 from harness.control import controllers as C
 from harness.constants import U_BIAS
 from harness.control.demo_controllers import design
@@ -28,7 +29,7 @@ def test_rms_of_eq45_on_signals_with_known_rms():
 
 
 def test_synthesis_on_eq38_reproduces_eq43():
-    G = C.paper_plant()
+    G = paper_plant()
     K, Kr, g_opt, g = C.hinf_mixsyn(G)
     w = np.logspace(-2, 2, 400)
     K43 = C.paper_K_eq43()
@@ -45,7 +46,7 @@ def test_synthesis_on_eq38_reproduces_eq43():
 
 def test_loop_runner_equals_python_control_simulation_of_the_discretized_loop():
     ts = 1e-3
-    G_mm = C.paper_plant()  # mm/V
+    G_mm = paper_plant()  # mm/V
     G_m = G_mm * 1e-3  # the runner measures metres
     ctrl = C.DiscreteController("Hinf eq44", K=C.paper_Kr_eq44(), ts=ts)
     exp = Experiment("sine", "sine", 3.0, amplitude=1e-4, frequency=0.5, noise_std=0.0)
@@ -64,7 +65,7 @@ def test_loop_runner_equals_python_control_simulation_of_the_discretized_loop():
 
 
 def test_paper_performance_gains_make_the_loop_four_orders_slower():
-    G = C.paper_plant()
+    G = paper_plant()
     ok = ct.step_info(ct.feedback(C.pid_eq40().tf() * G, 1))
     slow = ct.step_info(ct.feedback(C.pid_eq40().scaled(C.PID_GAIN["fast"]).tf() * G, 1))
     assert ok["SettlingTime"] < 2.0 and ok["Overshoot"] < 0.5  # the paper's spec, at unit gain
@@ -74,7 +75,7 @@ def test_paper_performance_gains_make_the_loop_four_orders_slower():
 def test_pi_tuned_to_spec_on_the_fmu_linearization():
     dm = DynamicModel(TABLE3, "cylinder")
     x = dm.equilibrium(2000.0)
-    G = C.plant_from_linearization(dm.jacobian(x, 2000.0))
+    G = plant_from_linearization(dm.jacobian(x, 2000.0))
     info = ct.step_info(ct.feedback(C.pid_for_spec(G).tf() * G, 1), SettlingTimeThreshold=0.02)
     assert info["SettlingTime"] < 2.0 and info["Overshoot"] < 0.5
 

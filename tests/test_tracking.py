@@ -11,6 +11,7 @@ import warnings
 
 import pytest
 
+from harness.analysis.plants import plant_from_linearization
 from harness.control import schedule
 from harness.loops.closed_loop import Experiment, run
 from harness.constants import U_BIAS
@@ -77,15 +78,13 @@ def test_the_scheduled_design_keeps_its_margins_and_the_specification_at_every_p
     """Designed on the FMU's pulse-response linearizations (as the demo does), checked on the physics core's."""
     import control as ct
 
-    from harness.control import controllers as C
-
     points = schedule.design_points("surrogate", fmu_path=fmu)
     assert len(points) >= 5
     dm = core_model("surrogate")
     for V, x, gains, _ in points:
         x_core = dm.equilibrium(V)
         assert x == pytest.approx(x_core, rel=1e-9)
-        G = C.plant_from_linearization(dm.jacobian(x_core, V))
+        G = plant_from_linearization(dm.jacobian(x_core, V))
         gm, pm, _, _, _, _ = ct.stability_margins(gains.tf() * G)
         assert gm > 3.0 and pm > 60.0, (V, gm, pm)
         info = ct.step_info(ct.feedback(gains.tf() * G, 1), SettlingTimeThreshold=0.02)

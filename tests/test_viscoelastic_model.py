@@ -211,7 +211,8 @@ def test_the_linearization_relaxed_at_low_frequency_unrelaxed_at_high(built_fmus
     # (closed forms); at small strain that is the unrelaxed elastic model's (mu = G_eq + sum G_n).
     import control as ct
 
-    from harness.analysis.state_space import linearize_state_space, plant_mm_per_V
+    from harness.analysis.plants import plant_mm_per_V
+    from harness.analysis.state_space import linearize_state_space
     fmu = built_fmus[0].parent / "TubularDEA_native_fmi2.fmu"
     A, B, x0, names = linearize_state_space(fmu, 2000.0, shape_model, VISCO)
     assert names == list(STATES[:7])  # branch 3 is off

@@ -20,10 +20,10 @@ import numpy as np
 from tqdm import tqdm
 
 from ..common import OUT, pyplot, write_csv
-from ..control import controllers as C
 from ..fmus.catalog import FMU_PATHS, ensure_fmus
 from ..fmus.runner import CoSimFMU
 from .linearize import U0, linearize_model_exchange
+from .plants import paper_plant, plant_from_linearization
 
 TS = 1e-3
 
@@ -56,7 +56,7 @@ def sweep(fmu_path, freqs, du, **kw):
 
 
 def linear_reference(lin, freqs, ts=TS):
-    G = C.plant_from_linearization(lin, to_mm=False)  # m/V
+    G = plant_from_linearization(lin, to_mm=False)  # m/V
     Gd = ct.c2d(ct.ss(G), ts, method="zoh")
     w = 2 * math.pi * np.asarray(freqs)
     return np.array([complex(Gd(np.exp(1j * wi * ts))) for wi in w]), G
@@ -81,7 +81,7 @@ def run(quick=False, out=OUT / "freqresp", shape_model="cylinder"):
                                   "h2_ratio_large", "mean_shift_large_m"], rows)
     a = np.array(rows)
     wf = np.logspace(math.log10(0.02), math.log10(8.0), 300)
-    paper = C.paper_plant()(2j * np.pi * wf) * 1e-3  # eq 38 in mm/V -> m/V
+    paper = paper_plant()(2j * np.pi * wf) * 1e-3  # eq 38 in mm/V -> m/V
     lin_c = G(2j * np.pi * wf)
     plt = pyplot()
     fig, (a1, a2, a3) = plt.subplots(3, 1, figsize=(7, 8), sharex=True)

@@ -16,7 +16,6 @@ import shutil
 from ctypes import c_double
 from dataclasses import dataclass
 
-import control as ct
 import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Model
@@ -140,10 +139,3 @@ def linearize_state_space(fmu_path, u0, shape_model="cylinder", params=None):
     (:func:`linearize_model_exchange_full` without outputs)."""
     lin = linearize_model_exchange_full(fmu_path, u0, shape_model, params)
     return lin.A, lin.B, lin.x0, lin.names
-
-
-def plant_mm_per_V(A, B, names):
-    """x1 (mm) per u (V) of the linearization: a python-control StateSpace."""
-    C = np.zeros((1, len(names)))
-    C[0, names.index("x1")] = 1e3
-    return ct.ss(A, B, C, [[0.0]], inputs=["u"], outputs=["x1"], states=list(names))

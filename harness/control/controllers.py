@@ -16,6 +16,8 @@ converts the FMU's metres.
   specification (step settling within 2 s, no overshoot).
 * :class:`DiscreteController` -- the discretized controller stepped by the
   loop, with output saturation and, for the PID, anti-windup.
+
+The plants they are designed on (eq 38, eq 33) are :mod:`harness.analysis.plants`.
 """
 from __future__ import annotations
 
@@ -32,18 +34,6 @@ TS = 1e-3  # s, the paper's sample time (section 5)
 # Performance gains of sections 4.1 and 4.2 (the paper multiplies its controllers by them).
 PID_GAIN = {"slow": 1.43e-5, "fast": 2e-4}
 HINF_GAIN = {"slow": 7e-5, "fast": 5e-4}
-
-
-def paper_plant():
-    """Eq 38: G(s) = 1.1/(s^3 + 16 s^2 + 900 s + 3000), in mm/V."""
-    return ct.tf([1.1], [1.0, 16.0, 900.0, 3000.0])
-
-
-def plant_from_linearization(lin, to_mm=True):
-    """Eq 33 from f1, f2, f3, 1/RC (SI, m/V), as a transfer function in mm/V (or m/V)."""
-    num, den = lin.transfer_function()
-    scale = 1e3 if to_mm else 1.0
-    return ct.tf([scale * c for c in num], den)
 
 
 def weights_eq41_42():

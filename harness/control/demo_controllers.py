@@ -15,6 +15,7 @@ import control as ct
 from tubular_dea import TABLE3
 
 from ..analysis.linearize import linearize_co_simulation
+from ..analysis.plants import paper_plant, plant_from_linearization
 from ..common import U_BIAS, U_MAX, U_MIN
 from ..fmus.core import core_model
 from . import controllers as C
@@ -56,8 +57,8 @@ def design(shape_model="cylinder", params=TABLE3, fmu=None):
         dm = core_model(shape_model, params)
         x_op = dm.equilibrium(U_BIAS)
         lin = dm.jacobian(x_op, U_BIAS)
-    G_fmu = C.plant_from_linearization(lin)  # mm/V
-    G_paper = C.paper_plant()
+    G_fmu = plant_from_linearization(lin)  # mm/V
+    G_paper = paper_plant()
     _, K_red, g_opt, g_used = C.hinf_mixsyn(G_fmu)
     pi_spec = C.pid_for_spec(G_fmu)
     info = dict(x_op_m=x_op, linearization=lin.as_dict(), gamma_opt_fmu=g_opt, gamma_fmu=g_used,

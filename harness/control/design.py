@@ -24,7 +24,8 @@ from tubular_dea.viscoelastic import material as named_material
 from tubular_dea.viscoelastic import material_parameters
 
 from ..analysis.linearize import linearize_co_simulation
-from ..analysis.state_space import linearize_state_space, plant_mm_per_V
+from ..analysis.plants import plant_from_linearization, plant_mm_per_V
+from ..analysis.state_space import linearize_state_space
 from ..common import OUT, U_BIAS
 from ..fmus.catalog import FMU_PATHS, NATIVE_SHAPES, fmu_for, model_exchange_twin
 from ..fmus.parameters import check_parameters, read_parameter_file
@@ -136,7 +137,7 @@ def design(fmu=None, voltage=U_BIAS, shape_model="cylinder", params=None):
         if not (lin.f1 < 0.0 and lin.f3 > 0.0 and lin.inv_rc > 0.0):
             raise DesignError(f"the linearization at u = {voltage:g} V is singular or unstable (f1 = {lin.f1:.4g} "
                               f"1/s^2, f3 = {lin.f3:.4g}): at or past pull-in no linear design holds")
-        G = C.plant_from_linearization(lin)  # mm/V
+        G = plant_from_linearization(lin)  # mm/V
         linearization = {"f1": lin.f1, "f2": lin.f2, "f3": lin.f3, "inv_rc": lin.inv_rc}
     K, Kr, gamma_opt, gamma = C.hinf_mixsyn(G)
     sg = C.small_gain(Kr, G)

@@ -32,6 +32,7 @@ from scipy.interpolate import CubicSpline
 
 from tubular_dea import Linearization
 
+from ..analysis.plants import plant_from_linearization
 from ..common import U_MAX, U_MIN
 from ..fmus.runner import CoSimFMU
 from . import controllers as C
@@ -133,7 +134,7 @@ def for_design(fmu_path, info, params=None):
     lin = Linearization(**info["linearization"])
     key = (str(fmu_path), tuple(sorted((params or {}).items())), tuple(sorted(info["linearization"].items())))
     if key not in _DESIGNS:
-        _, K_red, _, _ = C.hinf_mixsyn(C.plant_from_linearization(lin))
+        _, K_red, _, _ = C.hinf_mixsyn(plant_from_linearization(lin))
         _DESIGNS[key] = make(fmu_path, lin, K_red, C.pid_eq40(), params)
     return _DESIGNS[key]
 

@@ -31,6 +31,7 @@ from tubular_dea import TABLE3
 from tubular_dea.errors import DomainError
 
 from ..analysis.linearize import linearize_co_simulation
+from ..analysis.plants import plant_from_linearization
 from ..common import U_BIAS, U_MAX, U_MIN
 from ..fmus.core import core_model
 from ..fmus.runner import StepDiscarded
@@ -67,7 +68,7 @@ def design_points(shape_model="surrogate", voltages=DESIGN_VOLTAGES, params=None
         if not (lin.f1 < 0.0 and math.isfinite(lin.f3) and lin.f3 > 0.0):
             raise ValueError(f"the linearization at {V:g} V is singular (f1 = {lin.f1:.3g}, f3 = {lin.f3:.3g}): "
                              "at or past pull-in")
-        G = C.plant_from_linearization(lin)
+        G = plant_from_linearization(lin)
         gains = C.pid_for_spec(G)
         gm, pm, _, _, wp, _ = ct.stability_margins(gains.tf() * G)
         out.append((V, x, gains, dict(gain_margin=float(gm), phase_margin_deg=float(pm), crossover_rad_s=float(wp))))

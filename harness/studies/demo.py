@@ -7,6 +7,7 @@ import time
 
 import numpy as np
 
+from ..analysis.plants import paper_plant
 from ..common import OUT
 from ..control import controllers as C
 from ..control.demo_controllers import FF_NAMES
@@ -17,7 +18,7 @@ from . import self_sensing
 
 def hinf_on_paper_plant():
     """Section 4.2 on eq 38: the synthesis against eq 43/44 and the small-gain check."""
-    G = C.paper_plant()
+    G = paper_plant()
     K, Kr, g_opt, g = C.hinf_mixsyn(G)
     w = np.logspace(-2, 2, 400)
     K43 = C.paper_K_eq43()

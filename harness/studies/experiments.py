@@ -31,6 +31,7 @@ from tqdm import tqdm
 
 from tubular_dea import Linearization
 
+from ..analysis.plants import paper_plant, plant_from_linearization
 from ..common import OUT, U_BIAS, pyplot, safe_name, write_csv
 from ..control import controllers as C
 from ..control.demo_controllers import controllers_for, design
@@ -42,8 +43,8 @@ from ..scenes import SCENES_DIR, load, paper_experiments, run_scene, signal_path
 
 def linear_checks(info_fmu):
     """Stability of each continuous loop on eq 38 and on the FMU's linearization, and step specs."""
-    G_paper = C.paper_plant()
-    G_fmu = C.plant_from_linearization(Linearization(**info_fmu["linearization"]))
+    G_paper = paper_plant()
+    G_fmu = plant_from_linearization(Linearization(**info_fmu["linearization"]))
     _, K_red, _, _ = C.hinf_mixsyn(G_fmu)
     candidates = {
         "PID eq40": C.pid_eq40().tf(),

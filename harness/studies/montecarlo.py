@@ -38,6 +38,7 @@ from scipy.linalg import LinAlgWarning
 from tubular_dea import TABLE3, Linearization
 from tubular_dea.errors import DomainError
 
+from ..analysis.plants import plant_from_linearization
 from ..common import OUT, U_BIAS, pyplot, write_csv
 from ..control import controllers as C
 from ..control.demo_controllers import CONTROLLER_NAMES, design
@@ -84,7 +85,7 @@ def draw(samples, seed, spread, nominal):
 def _controllers():
     """The demo's controllers (discrete factories) and their continuous forms, per speed."""
     make, info = design("cylinder")
-    _, K_red, _, _ = C.hinf_mixsyn(C.plant_from_linearization(_lin(info["linearization"])))
+    _, K_red, _, _ = C.hinf_mixsyn(plant_from_linearization(_lin(info["linearization"])))
     pi_spec = C.PIDGains(**info["pi_spec"])
     continuous = {}
     for speed in ("fast", "slow"):
@@ -161,7 +162,7 @@ def _small_gain_columns(rows, samples, nominal, cfg):
     def plant(p):
         dm = core_model("surrogate", TABLE3.with_(**p))
         x = dm.equilibrium(U_BIAS)
-        return _freq(C.plant_from_linearization(dm.jacobian(x, U_BIAS)))
+        return _freq(plant_from_linearization(dm.jacobian(x, U_BIAS)))
 
     _, continuous, _ = _controllers()
     G0 = plant(nominal)

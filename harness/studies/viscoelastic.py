@@ -37,6 +37,7 @@ from tubular_dea.errors import ConvergenceError, DomainError
 from tubular_dea.shape import ShapeSolver
 from tubular_dea.viscoelastic import VHB_4910, with_material
 
+from ..analysis.plants import plant_from_linearization
 from ..common import OUT, U_BIAS, pyplot, write_csv
 from ..control import controllers as C
 from ..control.demo_controllers import controllers_for, design
@@ -306,7 +307,7 @@ def loop_plants():
 def loop_stability(info, lins):
     """The continuous loops K G on each plant's linearization ({plant: :func:`linear_model`}): the rightmost
     closed-loop pole, and the slowest (its time constant is how long the loop takes to follow the creep)."""
-    _, K_fmu, _, _ = C.hinf_mixsyn(C.plant_from_linearization(Linearization(**info["linearization"])))
+    _, K_fmu, _, _ = C.hinf_mixsyn(plant_from_linearization(Linearization(**info["linearization"])))
     rows = []
     for name, K in (("PID eq40", C.pid_eq40().tf()), ("Hinf eq44", C.paper_Kr_eq44()), ("Hinf FMU", K_fmu)):
         for plant, lin in lins.items():
