@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 
-from . import capacitance
+from . import capacitance, viscoelastic
 from .closed_form import (cylinder_stretch_dimensionless, uniaxial_force_dimensionless, uniaxial_limit,
                           uniaxial_shape_factor)
 from .errors import ContactError, NoPositiveRootError, PullInError, SlackMembraneError
@@ -284,8 +284,6 @@ class ExactSpring:
         """The viscoelastic branches' energy factor lambda -> (rho, rho') (:mod:`tubular_dea.viscoelastic`):
         :func:`~tubular_dea.viscoelastic.rho_cubic` over the exact shape factor's nodes (stretch 1 to 3;
         above, a DomainError)."""
-        from . import viscoelastic
-
         return viscoelastic.rho_cubic(self._k.curve.nodes, U_K, RESAMPLE_K)
 
     def shape_factor(self, lam: float) -> float:

@@ -36,6 +36,7 @@ from math import acos, sqrt
 import numpy as np
 
 from . import capacitance as cap
+from . import viscoelastic
 from .errors import DomainError, NoPositiveRootError, SlackMembraneError
 from .params import TABLE3, Parameters
 from .shape import ShapeSolver
@@ -346,12 +347,11 @@ class SurrogateSpring:
         uniform points of x; the native surrogate computes the same numbers); above stretch 2, or outside
         the table, the exact shape's (:meth:`tubular_dea.springs.ExactSpring.energy_factor`'s, built when
         first needed)."""
-        from . import viscoelastic as V
-
-        exact = V.LazyRho(lambda: V.rho_cubic(self._k_exact.curve.nodes, U_K, RESAMPLE_K))
+        exact = viscoelastic.LazyRho(lambda: viscoelastic.rho_cubic(self._k_exact.curve.nodes, U_K, RESAMPLE_K))
         if self._k is None:
             return exact
-        return V.rho_cubic(self.table.k_at_aspect_ratio(self.aspect_ratio), K_U_MAX, RESAMPLE_K, beyond=exact)
+        k = self.table.k_at_aspect_ratio(self.aspect_ratio)
+        return viscoelastic.rho_cubic(k, K_U_MAX, RESAMPLE_K, beyond=exact)
 
     @property
     def shape_factor_solves(self) -> int:

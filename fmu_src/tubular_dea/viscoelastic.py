@@ -91,7 +91,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .errors import BranchStateError, DomainError
 from .params import BRANCHES, Parameters
+from .surrogate_table import interpolation_matrix
 
 
 @dataclass(frozen=True)
@@ -261,8 +263,6 @@ def rates_source(n_branches: int, cylinder: bool, inline_cubic: bool = False) ->
 def rates_function(model):
     """The generated rates of a DynamicModel with branches (its ``rates``: dv/dt, then da1/dt, da3/dt of
     each branch that is on); a branch state that is not positive raises BranchStateError."""
-    from .errors import BranchStateError
-
     def refuse(z):
         bad = [(n, z[2 * j], z[2 * j + 1]) for j, (n, _, _) in enumerate(model.branches)
                if not (z[2 * j] > 0.0 and z[2 * j + 1] > 0.0)]
@@ -340,7 +340,6 @@ class CubicRho:
 
     def _beyond(self, lam):
         if self.beyond is None:
-            from .errors import DomainError
             raise DomainError(f"stretch {lam:.6g} is above {self.lam_max:g}, where the branches' energy "
                               "factor is tabulated")
         return self.beyond
@@ -396,8 +395,6 @@ def rho_cubic(nodes, u_max, samples, beyond=None) -> CubicRho:
     x = sqrt(lambda - 1)/u_max): :func:`rho_from_k` on ``samples`` uniform points of x, a not-a-knot cubic
     (:class:`CubicRho`)."""
     import numpy as np
-
-    from .surrogate_table import interpolation_matrix
 
     nodes = np.asarray(nodes, dtype=float)
     x = np.linspace(0.0, 1.0, samples)  # uniform: the hot path indexes its piece
