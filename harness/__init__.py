@@ -16,8 +16,8 @@ Run ``python -m harness --help`` (or ``tubular-dea --help``) for the commands; t
 * ``analysis/`` -- ``linearize``, ``freqresp``, ``curves``, ``state_space`` (the plant over every state),
   ``plants`` (the plant models, shared with ``control/``);
 * ``studies/`` -- ``demo``, the paper's ``experiments``, ``accuracy``, ``montecarlo``, ``exact_scenes``,
-  ``sweep`` (dask.distributed), ``viscoelastic`` (which material serves the paper's experiments) and
-  ``self_sensing`` (the paper's loops on the capacitance);
+  ``sweep`` (dask.distributed), ``viscoelastic_study`` (which material serves the paper's experiments),
+  ``capacitance_study`` and ``self_sensing_study`` (the paper's loops on the capacitance);
 * ``identify/`` -- ``harness identify``: the CSV records (``records``), what is fitted (``spec``), the fit
   through the FMU (``fit``) and its report (``report``);
 * ``perf/`` -- ``bench``, ``bench_shape``, ``scene_bench``;

@@ -28,7 +28,7 @@ from .fmus.runner import InitializationRefused
 from .identify import run as identify_run
 from .perf import bench, bench_shape, scene_bench
 from .scenes import SceneError, load, run_scene
-from .studies import accuracy, capacitance, demo, montecarlo, sweep, viscoelastic
+from .studies import accuracy, capacitance_study, demo, montecarlo, sweep, viscoelastic_study
 
 
 @dataclass(frozen=True)
@@ -246,7 +246,7 @@ def _viscoelastic_args(p):
 
 def _viscoelastic(a):
     ensure_fmus(quiet=a.json)
-    viscoelastic.run(quick=a.quick, as_json=a.json)
+    viscoelastic_study.run(quick=a.quick, as_json=a.json)
 
 
 def _capacitance_args(p):
@@ -254,7 +254,7 @@ def _capacitance_args(p):
 
 
 def _capacitance(a):
-    capacitance.run(as_json=a.json)
+    capacitance_study.run(as_json=a.json)
 
 
 # -- control design --------------------------------------------------------------------------------

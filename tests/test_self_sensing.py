@@ -22,7 +22,7 @@ from harness.scenes import SCENES_DIR, SceneError, load, parse, run_scene, signa
 from harness.scenes.run import scene_sensing
 from harness.sensing import CapacitanceSensor, KalmanObserver, SensingError, StaticInverse, check_capacitance
 from harness.sensing import self_sensing
-from harness.studies.self_sensing import predicted_kalman_rms
+from harness.studies.self_sensing_study import predicted_kalman_rms
 
 C_REST = 2.0 * math.pi * P.eps * P.R * P.L / P.H  # the undeformed cylinder's capacitance
 

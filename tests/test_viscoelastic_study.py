@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 from harness.studies import experiments
-from harness.studies import viscoelastic as S
+from harness.studies import viscoelastic_study as S
 from tubular_dea import TABLE1, TABLE3, DynamicModel, Plant
 from tubular_dea.dynamics import PAPER
 from tubular_dea.viscoelastic import VHB_4910, with_material

@@ -8,7 +8,7 @@ every FMU for every shape model. For eq 34's uniform cylinder it grows as the st
 shape necks between its disks as it stretches, so at 0 V its capacitance rises about half as fast, and
 under voltage it bulges and C_mem depends on phi too. Both tubes (Table 3: L/R = 9.76, Table 1: 3.78), at
 0 V and at half the voltage scale H sqrt(mu/eps), as ``python -m harness capacitance`` draws them
-(:mod:`harness.studies.capacitance`: the physics core's shape models); the exact shape solver, the costly
+(:mod:`harness.studies.capacitance_study`: the physics core's shape models); the exact shape solver, the costly
 one, at a few stretches only. The crosses are the native FMU's own ``C_mem`` output at the Table 3 tube's
 rest points under its 20.04 g load (0, 2 and 4 kV).
 """
@@ -19,11 +19,11 @@ from tubular_dea.errors import ConvergenceError, DomainError
 from harness.fmus.catalog import FMU_PATHS
 from harness.fmus.core import core_model
 from harness.fmus.runner import CoSimFMU
-from harness.studies.capacitance import TUBES, VOLTAGE_FRACTION
+from harness.studies.capacitance_study import TUBES, VOLTAGE_FRACTION
 
 
 def c_over_c0(model, p, stretches, phi):
-    """(stretch, C/C0) where the membrane is taut at phi, as harness.studies.capacitance.curves."""
+    """(stretch, C/C0) where the membrane is taut at phi, as harness.studies.capacitance_study.curves."""
     spring, c0 = core_model(model, p).spring, p.capacitance_scale  # 2 pi eps R L / H
     out = []
     for lam in stretches:

@@ -55,12 +55,12 @@ class RunRecord(TypedDict, total=False):
     rms_u_V: float
     max_abs_error_m: float
     estimate_rms_error_m: float  #: eq 45 of the position the controller saw minus the true x1
-    predicted_estimate_rms_m: float  #: the Kalman filter's, by the linear theory (harness.studies.self_sensing)
+    predicted_estimate_rms_m: float  #: the Kalman filter's, by the linear theory (harness.studies.self_sensing_study)
     settling_s: float  #: step references only (:func:`step_metrics`)
     overshoot: float
     reference_clipped: int  #: controllers with the static inverse: samples whose reference it clipped
     estimates_clipped: int  #: the capacitance's static inverse: estimates held at its table's x1 range
-    observer_model: str  #: the estimators' model where it is not the plant's (harness.studies.self_sensing)
+    observer_model: str  #: the estimators' model where it is not the plant's (harness.studies.self_sensing_study)
     capacitance_noise_F: float  #: the capacitance sensor's noise of such a run (F RMS)
     amplifier_saturated: int
     disturbance: bool  #: taps in the run

@@ -3,5 +3,7 @@
 :mod:`~harness.studies.accuracy` (``harness accuracy``), :mod:`~harness.studies.montecarlo`
 (``harness montecarlo``, settings in ``montecarlo.toml``), :mod:`~harness.studies.exact_scenes`
 (the exact shape's speed scenes), :mod:`~harness.studies.sweep` (the sweeps on dask.distributed) and
-:mod:`~harness.studies.viscoelastic` (``harness viscoelastic``: the VHB preset against the paper's quasi-static
-and dynamic experiments)."""
+:mod:`~harness.studies.viscoelastic_study` (``harness viscoelastic``: the VHB preset against the paper's
+quasi-static and dynamic experiments), :mod:`~harness.studies.capacitance_study` (``harness capacitance``)
+and :mod:`~harness.studies.self_sensing_study` (the paper's loops on the capacitance). A study named after
+what it studies carries ``_study``: the core's :mod:`tubular_dea.viscoelastic` is the model, this the study."""

@@ -13,7 +13,7 @@ from ..control import controllers as C
 from ..control.demo_controllers import FF_NAMES
 from ..fmus.catalog import FMU_PATHS, build_fmus, fmu_for
 from . import experiments as E
-from . import self_sensing
+from . import self_sensing_study
 
 
 def hinf_on_paper_plant():
@@ -47,10 +47,10 @@ def run(quick=False, fmu="native"):
     records += r3
     # Self-sensing (issue 28): the paper's PID and H-infinity loops closed on the capacitance (static inverse,
     # Kalman filter) beside the laser, the 0.003 Hz sines shortened to 60 s as below.
-    ss = self_sensing.run(fmi2, "cylinder")
+    ss = self_sensing_study.run(fmi2, "cylinder")
     # ... and on estimators built on a model that is not the plant, and with a useless sensor (the filter must
     # not run on its model alone)
-    ss_mm = self_sensing.run_mismatch(fmi2, "cylinder")
+    ss_mm = self_sensing_study.run_mismatch(fmi2, "cylinder")
     # The full shape from the surrogate (the FMUs' default) beside the cylinder, with the
     # controllers designed on its own linearization, and the paper's eq 40 for comparison.
     # (the 300 s sine shortened to 60 s, as --quick does: the surrogate costs twice the cylinder)
@@ -79,10 +79,10 @@ def run(quick=False, fmu="native"):
     print()
     print(E.summary_table(records))
     print()
-    print(f"Self-sensing (cylinder, 0.003 Hz sines 60 s; {self_sensing.CapacitanceSensor().describe()}):")
-    print(self_sensing.table(ss))
+    print(f"Self-sensing (cylinder, 0.003 Hz sines 60 s; {self_sensing_study.CapacitanceSensor().describe()}):")
+    print(self_sensing_study.table(ss))
     print("The estimators on a model that is not the plant (PID eq40; * a run that did not end ok):")
-    print(self_sensing.mismatch_table(ss_mm, ss))
+    print(self_sensing_study.mismatch_table(ss_mm, ss))
     print()
     print(f"H-infinity on eq 38: gamma_opt {hinf['gamma_opt']:.4f}; controller at {hinf['gamma_used']:.4f}; "
           f"gain within {100 * hinf['max_gain_deviation_vs_eq43']:.2f} % of eq 43 over 0.01-100 rad/s")
