@@ -20,7 +20,7 @@ from typing import Callable
 from tubular_dea import ELECTRICAL_MODELS, SHAPE_MODELS
 
 from .analysis import curves, freqresp, linearize
-from .common import OUT, U_BIAS, OutputError, check_writable
+from .common import OUT, U_BIAS, OutputError, check_writable, json_ready
 from .conformance import fuzz, hosts, regress
 from .control import design
 from .fmus.catalog import CHOICES, DIST, FUZZ_NAMES, build_fmus, ensure_fmus
@@ -118,17 +118,6 @@ def _scene_args(p):
     p.add_argument("--no-signals", action="store_true", help="write no signal CSVs (default: out/scenes/)")
 
 
-def _plain(value):
-    """A summary's value for strict JSON: NaN and infinities as None (JSON has neither)."""
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    return value
-
-
 def _scene(a):
     try:
         scene = load(a.file)
@@ -159,7 +148,7 @@ def _scene(a):
               file=sys.stderr)
         return 2
     if a.json:
-        print(json.dumps(_plain(list(summaries)), allow_nan=False))
+        print(json.dumps(json_ready(list(summaries)), allow_nan=False))
         return 0
     for s in summaries:
         print({k: v for k, v in s.items() if k != "messages"})

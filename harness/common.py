@@ -1,5 +1,5 @@
 """Small helpers shared by the harness commands (one place for each): the output folder, file names, CSV,
-plots; and the constants of :mod:`harness.constants`.
+strict JSON, plots; and the constants of :mod:`harness.constants`.
 
 The FMU catalog (which FMU runs what, where the FMUs are) is :mod:`harness.fmus.catalog`, the physics
 core's model :mod:`harness.fmus.core`.
@@ -7,6 +7,7 @@ core's model :mod:`harness.fmus.core`.
 from __future__ import annotations
 
 import csv
+import math
 import os
 import tempfile
 from contextlib import contextmanager
@@ -87,6 +88,34 @@ def write_csv(path: Path, header, rows) -> Path:
         w.writerow(header)
         w.writerows(rows)
     return Path(path)
+
+
+def json_ready(value):
+    """A value made ready for strict JSON (``json.dumps(..., allow_nan=False)``), the one cleaner of the
+    commands' ``--json`` outputs.
+
+    Parameters
+    ----------
+    value
+        A nest of dicts, lists, tuples, floats, ints, strings, bools, None, numpy arrays and numpy scalars.
+
+    Returns
+    -------
+    object
+        The same nest with dict keys as ``str``, tuples and arrays as lists, numpy scalars as Python
+        numbers, and every NaN or infinity as None (JSON has neither). Finite floats keep their value, so
+        ``json.dumps`` writes them as before. A key ``str`` changes is only a bool's or None's (``True``
+        where json would write ``true``): no output has one.
+    """
+    if isinstance(value, dict):
+        return {str(k): json_ready(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [json_ready(v) for v in value]
+    if isinstance(value, float):
+        return float(value) if math.isfinite(value) else None
+    if hasattr(value, "tolist") and not isinstance(value, str):  # numpy arrays and scalars, without numpy here
+        return json_ready(value.tolist())
+    return value
 
 
 def pyplot():

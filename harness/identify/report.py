@@ -23,7 +23,7 @@ import numpy as np
 from tubular_dea.params import UNITS
 from tubular_dea_fmu.variables import PHYSICAL
 
-from ..common import OUT, OutputError, atomic_path, check_writable, pyplot, safe_name, write_text
+from ..common import OUT, OutputError, atomic_path, check_writable, json_ready, pyplot, safe_name, write_text
 from .fit import Fit, SimulationRefused
 from .records import IdentifyError, check_fitted, check_units, read_records
 from .spec import problem
@@ -66,8 +66,8 @@ def summary(result) -> dict:
     records: the complex log ratio's), static (by file: each row's u, model, data, sigma), evaluations,
     wall_s, warnings."""
     names = result["names"]
-    corr = {a: {b: _finite(result["correlation"][i][j]) for j, b in enumerate(names)} for i, a in enumerate(names)}
-    return dict(estimates=result["estimates"], stderr={k: _finite(v) for k, v in result["stderr"].items()},
+    corr = {a: {b: json_ready(result["correlation"][i][j]) for j, b in enumerate(names)} for i, a in enumerate(names)}
+    return dict(estimates=result["estimates"], stderr={k: json_ready(v) for k, v in result["stderr"].items()},
                 correlation=corr, noise_std=math.sqrt(result["noise_variance"]),
                 rms_residual_m={r["file"]: r["rms"] for r in result["records"]
                                 if r["kind"] == "time" or r["output"] == "x1"},
@@ -78,10 +78,6 @@ def summary(result) -> dict:
                         for r in result["records"] if r["kind"] == "static"},
                 evaluations=result["evaluations"], wall_s=result["wall_s"], warnings=result["warnings"],
                 start=result["start"], plots=result.get("plots", []), out=result.get("out"))
-
-
-def _finite(v):
-    return v if isinstance(v, float) and math.isfinite(v) else None
 
 
 def print_table(result, file=None):

@@ -38,7 +38,7 @@ from tubular_dea.shape import ShapeSolver
 from tubular_dea.viscoelastic import VHB_4910, with_material
 
 from ..analysis.plants import plant_from_linearization
-from ..common import OUT, U_BIAS, pyplot, write_csv
+from ..common import OUT, U_BIAS, json_ready, pyplot, write_csv
 from ..control import controllers as C
 from ..control.demo_controllers import controllers_for, design
 from ..fmus.catalog import fmu_for
@@ -497,21 +497,6 @@ def summary_text(result):
     return "\n".join(L)
 
 
-def _plain(x):
-    """JSON-ready: numpy to lists and plain numbers, NaN to None."""
-    if isinstance(x, dict):
-        return {str(k): _plain(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_plain(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _plain(x.tolist())
-    if isinstance(x, (float, np.floating)):
-        return float(x) if math.isfinite(x) else None
-    if isinstance(x, np.integer):
-        return int(x)
-    return x
-
-
 def run(quick=False, as_json=False, out=OUT_DIR, fmu=None):
     """The study: the three parts, files into ``out``, the tables printed (or one JSON object).
 
@@ -532,7 +517,7 @@ def run(quick=False, as_json=False, out=OUT_DIR, fmu=None):
         closed_loops=dict(rows=loops["rows"], stability=loops["stability"], design_x_op_mm=loops["design_x_op_mm"]),
         quick=quick, shape_model=SHAPE, fmu=str(fmu), out=str(out), wall_s=time.perf_counter() - t0)
     if as_json:
-        print(json.dumps(_plain(result), allow_nan=False))
+        print(json.dumps(json_ready(result), allow_nan=False))
     else:
         print(summary_text(result))
         print(f"\nwrote {out}/ in {result['wall_s']:.0f} s")
