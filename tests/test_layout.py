@@ -1,10 +1,18 @@
-"""The tree's layout, read from the source with ``ast`` (issue 25, items 4 and 5): nothing is imported or run.
+"""The tree's layout, read from the source with ``ast`` (issues 25 and 38): nothing is imported or run.
 
-* no import cycle among the modules of ``harness/`` (every import counted, at any level, so that a cycle
-  cannot hide behind a function-level import);
-* no function-level import of a project module in ``harness/`` (lazy imports are for heavy optional
-  third-party dependencies only);
-* no module over :data:`MAX_LINES` lines in ``harness/``, ``fmu_src/`` or ``tests/`` (``tests/data`` aside);
+* no import cycle among the modules of ``harness/``, nor among those of ``fmu_src/`` (every import counted,
+  at any level, so that a cycle cannot hide behind a function-level import);
+* no import cycle among packages (:func:`package_graph`): the directories with ``__init__.py`` under
+  ``harness/`` and ``fmu_src/``, with the loose modules of a package beside its subpackages. A package
+  depends on another when any module in it imports any module in the other, function-level imports
+  included: a lazy import still makes the one package need the other (it only defers when), and the
+  lazy-import rule below leaves none between project modules anyway;
+* no function-level import of a project module in ``harness/`` or ``fmu_src/`` (lazy imports are for heavy
+  optional third-party dependencies only; the core's all load with ``tubular_dea/__init__.py`` anyway);
+* no module over :data:`MAX_LINES` lines in ``harness/``, ``fmu_src/`` or ``tests/`` (``tests/data``
+  aside), Python or C (``.c``, ``.h``), but for the C files of :data:`LONG_C_FILES`;
+* no module name in ``harness/`` that repeats another's in the harness or the core (``__init__``,
+  ``__main__`` aside): a study of the core's ``viscoelastic`` is ``viscoelastic_study``;
 * no ``sys.path`` manipulation in ``harness/`` or ``tests/``: the project is installed (``build_fmu.py``
   at the top level keeps its fallback for a checkout without an install).
 """
@@ -17,7 +25,21 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 HARNESS = ROOT / "harness"
+FMU_SRC = ROOT / "fmu_src"
 MAX_LINES = 600
+#: The C files allowed over :data:`MAX_LINES` today: {path: why, and which issue splits it}. Every other C
+#: file keeps the rule; a file here that is back under it may leave the list with its split.
+LONG_C_FILES = {
+    "fmu_src/tubular_dea_fmu/native/dea_model.c":
+        "the lumped model's formulas typed by hand (forces, branches, Jacobian, gradients): issue 38 item 1 "
+        "generates them, and the hand-written C keeps only the integrator and the table lookup",
+    "fmu_src/tubular_dea_fmu/native/dea_instance.c":
+        "the instance's life cycle with the FMU state and the call rules inline: issue 38 item 3 (the call "
+        "rules as one table) moves the shared glue out (dea_state.c, under way)",
+    "tests/hosts/fmi_check.c":
+        "the portable test host of issues 36 and 37 (conformance cases, state fuzz, threads, heap in one "
+        "file, as the cross builds compile one source): no issue splits it yet",
+}
 #: The project's own top-level packages: an import of one of these inside a function is a layout defect.
 PROJECT = ("harness", "tubular_dea", "tubular_dea_fmu", "tubular_dea_build")
 
@@ -32,6 +54,19 @@ def _module_name(path: Path) -> str:
 def _modules():
     """{dotted name: (path, parsed tree)} of every module of the harness package."""
     return {_module_name(p): (p, ast.parse(p.read_text(), str(p))) for p in sorted(HARNESS.rglob("*.py"))}
+
+
+def _fmu_src_modules():
+    """{dotted name: (path, parsed tree)} of every module under fmu_src/ (the import root there)."""
+    modules = {}
+    for p in sorted(FMU_SRC.rglob("*.py")):
+        if ".egg-info" in str(p):
+            continue
+        parts = list(p.relative_to(FMU_SRC).with_suffix("").parts)
+        if parts[-1] == "__init__":
+            parts.pop()
+        modules[".".join(parts)] = (p, ast.parse(p.read_text(), str(p)))
+    return modules
 
 
 def _rel(path: Path, root=ROOT) -> str:
@@ -106,6 +141,32 @@ def find_cycle(graph):
     return None
 
 
+def package_graph(modules, packages):
+    """{node: set of nodes it imports} among siblings: for each module-level import a -> b, the children of
+    the innermost package holding both that contain a and b (a subpackage, or a loose module of that
+    package). ``packages`` are the dotted names of the directories with ``__init__.py``. An import between
+    a package's ``__init__`` and a module inside it is the package's own business (the module-level check
+    sees a cycle there); everything else lands on one pair of siblings, so a cycle found is a cycle among
+    the subpackages (and loose modules) of one package, or among the top-level packages."""
+    graph = {}
+    for a, targets in import_graph(modules).items():
+        for b in targets:
+            pa, pb = a.split("."), b.split(".")
+            i = 0
+            while i < min(len(pa), len(pb)) and pa[i] == pb[i]:
+                i += 1
+            if i == len(pa) or i == len(pb):  # one is the other's ancestor package
+                continue
+            if i and ".".join(pa[:i]) not in packages:
+                continue  # a folder without __init__.py (harness/perf/floor): no package
+            graph.setdefault(".".join(pa[:i + 1]), set()).add(".".join(pb[:i + 1]))
+    return graph
+
+
+def _packages(modules):
+    return {name for name, (path, _) in modules.items() if path.name == "__init__.py"}
+
+
 def function_level_project_imports(modules=None):
     """['path:line: statement'] of each import of a project module inside a function or a class body."""
     modules = modules if modules is not None else _modules()
@@ -126,18 +187,31 @@ def function_level_project_imports(modules=None):
     return sorted(set(found))
 
 
-def long_modules(limit=MAX_LINES, root=ROOT):
-    """['path: N lines'] of the modules over ``limit`` lines in harness/, fmu_src/ and tests/ (not tests/data)."""
+def long_modules(limit=MAX_LINES, root=ROOT, exceptions=()):
+    """['path: N lines'] of the modules (Python and C: .py, .c, .h) over ``limit`` lines in harness/, fmu_src/
+    and tests/ (not tests/data, not egg-info), but for the paths in ``exceptions``."""
     out = []
     for top in ("harness", "fmu_src", "tests"):
-        for p in sorted((root / top).rglob("*.py")):
+        for p in sorted(q for ext in ("py", "c", "h") for q in (root / top).rglob(f"*.{ext}")):
             rel = p.relative_to(root)
-            if rel.parts[:2] == ("tests", "data") or ".egg-info" in str(rel):
+            if rel.parts[:2] == ("tests", "data") or ".egg-info" in str(rel) or str(rel) in exceptions:
                 continue
             n = len(p.read_text().splitlines())
             if n > limit:
                 out.append(f"{rel}: {n} lines")
-    return out
+    return sorted(out)
+
+
+def repeated_module_names(harness=HARNESS, core=FMU_SRC / "tubular_dea"):
+    """['name: path, path, ...'] of the module names in the harness that repeat another's in the harness or the
+    physics core (``__init__`` and ``__main__`` aside)."""
+    by_name = {}
+    for top in (harness, core):
+        for p in sorted(top.rglob("*.py")):
+            if p.stem not in ("__init__", "__main__"):
+                by_name.setdefault(p.stem, []).append(p)
+    return [f"{name}: " + ", ".join(_rel(p) for p in paths) for name, paths in sorted(by_name.items())
+            if len(paths) > 1 and any(p.is_relative_to(harness) for p in paths)]
 
 
 def _is_sys_path(node):
@@ -178,17 +252,20 @@ def test_the_harness_has_no_import_cycle():
 
 def test_fmu_src_has_no_import_cycle_either():
     # the core, the shipped glue and the build (fmu_src/ is the import root there)
-    src = ROOT / "fmu_src"
-    modules = {}
-    for p in sorted(src.rglob("*.py")):
-        parts = list(p.relative_to(src).with_suffix("").parts)
-        if parts[-1] == "__init__":
-            parts.pop()
-        modules[".".join(parts)] = (p, ast.parse(p.read_text(), str(p)))
-    graph = import_graph(modules)
+    graph = import_graph(_fmu_src_modules())
     assert len(graph) > 20 and "tubular_dea.stepping" in graph["tubular_dea"]
     cycle = find_cycle(graph)
     assert cycle is None, "import cycle: " + " -> ".join(cycle)
+
+
+def test_no_package_level_import_cycle_in_the_harness_or_fmu_src():
+    # one graph over both trees: the harness imports the core, never the other way round
+    modules = {**_modules(), **_fmu_src_modules()}
+    graph = package_graph(modules, _packages(modules))
+    assert "harness.analysis" in graph and "tubular_dea" in graph["harness"]  # both trees read
+    assert "tubular_dea" in graph["tubular_dea_fmu"]
+    cycle = find_cycle(graph)
+    assert cycle is None, "package-level import cycle: " + " -> ".join(cycle)
 
 
 def test_no_function_level_import_of_a_project_module_in_the_harness():
@@ -197,9 +274,26 @@ def test_no_function_level_import_of_a_project_module_in_the_harness():
         "\n".join(found)
 
 
+def test_no_function_level_import_of_a_project_module_in_fmu_src():
+    found = function_level_project_imports(_fmu_src_modules())
+    assert not found, "function-level imports of project modules (move them to the module's top):\n" + \
+        "\n".join(found)
+
+
 def test_no_module_over_600_lines():
-    found = long_modules()
+    found = long_modules(exceptions=LONG_C_FILES)
     assert not found, f"modules over {MAX_LINES} lines:\n" + "\n".join(found)
+
+
+def test_the_long_c_files_allowed_are_files_of_the_tree():
+    # a misspelt or moved entry would allow nothing and say nothing
+    missing = [f for f in LONG_C_FILES if not (ROOT / f).is_file()]
+    assert not missing, f"LONG_C_FILES names files that are not there: {missing}"
+
+
+def test_no_module_name_of_the_harness_repeats_another():
+    found = repeated_module_names()
+    assert not found, "module names that say nothing of their layer (rename the harness's):\n" + "\n".join(found)
 
 
 def test_no_sys_path_manipulation_in_the_harness_or_the_tests():
@@ -217,6 +311,19 @@ def test_the_cycle_check_sees_a_cycle_behind_a_function_level_import():
                   "harness.b": "def f():\n    from .a import g\n"})
     assert find_cycle(import_graph(mods)) == ["harness.a", "harness.b", "harness.a"]
     assert find_cycle(import_graph(_fake({"harness": "", "harness.a": "from . import b\n", "harness.b": ""}))) is None
+
+
+def test_the_package_check_sees_a_cycle_among_packages_and_spares_a_package_and_its_modules():
+    mods = _fake({"harness": "", "harness.common": "", "harness.a": "",
+                  "harness.a.x": "from ..common import y\nfrom ..b import m\n", "harness.b": "",
+                  "harness.b.m": "def f():\n    from ..a.x import z\n", "harness.cli": "from .a import x\n"})
+    packages = {"harness", "harness.a", "harness.b"}
+    graph = package_graph(mods, packages)
+    assert graph == {"harness.a": {"harness.b", "harness.common"}, "harness.b": {"harness.a"},
+                     "harness.cli": {"harness.a"}}
+    assert find_cycle(graph) == ["harness.a", "harness.b", "harness.a"]
+    mods["harness.b.m"] = (mods["harness.b.m"][0], ast.parse("from ..common import y\n"))
+    assert find_cycle(package_graph(mods, packages)) is None  # a -> b -> common, and the cli above: no cycle
 
 
 def test_the_function_level_check_sees_project_imports_and_spares_third_party_ones():
@@ -243,3 +350,24 @@ def test_the_length_check_counts_lines_and_spares_tests_data(tmp_path):
     (tmp_path / "tests" / "data" / "cases.py").write_text("x = 1\n" * 900)
     (tmp_path / "harness" / "short.py").write_text("x = 1\n" * 600)
     assert long_modules(root=tmp_path) == ["fmu_src/long.py: 601 lines"]
+
+
+def test_the_length_check_reads_c_and_spares_only_the_files_named(tmp_path):
+    for top in ("harness", "fmu_src/native", "tests"):
+        (tmp_path / top).mkdir(parents=True)
+    (tmp_path / "fmu_src" / "native" / "old.c").write_text("int x;\n" * 700)
+    (tmp_path / "fmu_src" / "native" / "new.c").write_text("int x;\n" * 601)
+    (tmp_path / "fmu_src" / "native" / "new.h").write_text("int x;\n" * 602)
+    (tmp_path / "fmu_src" / "native" / "ok.c").write_text("int x;\n" * 600)
+    assert long_modules(root=tmp_path, exceptions={"fmu_src/native/old.c": "why"}) == \
+        ["fmu_src/native/new.c: 601 lines", "fmu_src/native/new.h: 602 lines"]
+
+
+def test_the_name_check_sees_a_study_named_as_a_core_module(tmp_path):
+    (tmp_path / "harness" / "studies").mkdir(parents=True)
+    (tmp_path / "core").mkdir()
+    for p in ("core/viscoelastic.py", "core/__init__.py", "harness/__init__.py", "harness/studies/__init__.py",
+              "harness/studies/viscoelastic.py", "harness/studies/accuracy.py", "core/shape.py"):
+        (tmp_path / p).write_text("")
+    found = repeated_module_names(tmp_path / "harness", tmp_path / "core")
+    assert len(found) == 1 and found[0].startswith("viscoelastic: ")
