@@ -34,7 +34,7 @@ from tubular_dea_fmu import variables as fc
 from . import cross
 
 MODEL_IDENTIFIER = "TubularDEA_native"
-SOURCES = ("dea_model.c", "dea_surrogate.c", "dea_instance.c")  # model equations, table, shared glue
+SOURCES = ("dea_model.c", "dea_surrogate.c", "dea_instance.c", "dea_state.c")  # model, table, shared glue, FMU states
 GLUE = {2: "fmi2.c", 3: "fmi3.c"}
 HEADERS = ("dea_model.h", "dea_surrogate.h", "dea_instance.h")
 FMI_HEADERS = {2: ("fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h"),
