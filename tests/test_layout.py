@@ -33,9 +33,6 @@ LONG_C_FILES = {
     "fmu_src/tubular_dea_fmu/native/dea_model.c":
         "the lumped model's formulas typed by hand (forces, branches, Jacobian, gradients): issue 38 item 1 "
         "generates them, and the hand-written C keeps only the integrator and the table lookup",
-    "fmu_src/tubular_dea_fmu/native/dea_instance.c":
-        "the instance's life cycle with the FMU state and the call rules inline: issue 38 item 3 (the call "
-        "rules as one table) moves the shared glue out (dea_state.c, under way)",
     "tests/hosts/fmi_check.c":
         "the portable test host of issues 36 and 37 (conformance cases, state fuzz, threads, heap in one "
         "file, as the cross builds compile one source): no issue splits it yet",
