@@ -83,7 +83,7 @@ class CoSimFMU:
         def log(*args):
             # fmpy passes (env, instance, status, category, message) for FMI 2 and
             # (env, status, category, message) for FMI 3
-            msg = args[-1].decode() if isinstance(args[-1], bytes) else str(args[-1])
+            msg = args[-1].decode(errors="replace") if isinstance(args[-1], bytes) else str(args[-1])
             self.messages.append((int(args[-3]), msg))
             if logger:
                 logger(msg)

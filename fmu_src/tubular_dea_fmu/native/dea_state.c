@@ -116,8 +116,9 @@ DiStatus di_set_state(DeaInstance *c, const void *state, const char *fn) {
     if (why) return di_error(c, "%s: the state is refused, the instance is left as it was: %s", fn, why);
     if ((s->phase == DI_RUNNING || s->phase == DI_TERMINATED) &&
         (m.shape_model != c->m.shape_model || m.L != c->m.L || m.R != c->m.R))
-        return di_error(c, "%s: the state belongs to another geometry or shape model; the instance is left as it "
-                        "was", fn);
+        return di_error(c, "%s: the state belongs to another tube (shape_model code %d, L = %.9g m, R = %.9g m; this "
+                        "instance: %d, %.9g m, %.9g m); the instance is left as it was", fn, m.shape_model, m.L, m.R,
+                        c->m.shape_model, c->m.L, c->m.R);
     m.sur = c->m.sur;
     c->m = m;
     c->time = s->time;
@@ -201,30 +202,39 @@ DiStatus di_serialize(DeaInstance *c, const void *state, unsigned char bytes[], 
     return DI_OK;
 }
 
+/* A header's text field for a message: printable ASCII only (a corrupted byte must not reach the host's
+ * logger as a control character or invalid UTF-8). */
+static void printable(char *out, const unsigned char *in, size_t n) {
+    size_t k = 0;
+    for (; k + 1 < n && in[k]; k++) out[k] = in[k] >= 0x20 && in[k] < 0x7f ? (char)in[k] : '?';
+    out[k] = '\0';
+}
+
 DiStatus di_deserialize(DeaInstance *c, const unsigned char bytes[], size_t size, void **state, const char *fn) {
     const size_t n = di_serialized_size();
     char token[SER_TOKEN], platform[SER_PLATFORM];
     if (!bytes || !state) return di_error(c, "%s: NULL", fn);
     if (size < SER_HEADER + 4 || memcmp(bytes, "DEAS", 4) != 0)
         return di_error(c, "%s: %zu bytes that are not a serialized state of this FMU", fn, size);
-    memcpy(token, bytes + 16, SER_TOKEN);
-    token[SER_TOKEN - 1] = '\0';
-    memcpy(platform, bytes + 16 + SER_TOKEN, SER_PLATFORM);
-    platform[SER_PLATFORM - 1] = '\0';
+    /* the checksum first: a corrupted or truncated state is said to be so, not taken for another build's;
+     * a whole state of another build or platform has its own, and is named below */
+    if (get_u32(bytes + size - 4) != fnv1a(bytes, size - 4) || get_u32(bytes + 8) != size)
+        return di_error(c, "%s: %zu bytes whose checksum does not match: a corrupted or truncated state, refused",
+                        fn, size);
+    printable(token, bytes + 16, SER_TOKEN);
+    printable(platform, bytes + 16 + SER_TOKEN, SER_PLATFORM);
     if (get_u32(bytes + 4) != SER_VERSION)
         return di_error(c, "%s: a state of serialization format %u; this FMU reads format %d", fn,
                         (unsigned)get_u32(bytes + 4), SER_VERSION);
     if (strcmp(token, DEA_GUID) != 0)
-        return di_error(c, "%s: a state of another build of the FMU (token %.40s; this is %s): refused", fn, token,
+        return di_error(c, "%s: a state of another build of the FMU (token %s; this is %s): refused", fn, token,
                         DEA_GUID);
     if (strcmp(platform, DI_PLATFORM) != 0)
-        return di_error(c, "%s: a state serialized on %.31s; this binary is %s: refused (a state is restored on "
+        return di_error(c, "%s: a state serialized on %s; this binary is %s: refused (a state is restored on "
                         "the platform that wrote it)", fn, platform, DI_PLATFORM);
-    if (size != n || get_u32(bytes + 8) != n || get_u32(bytes + 12) != (uint32_t)((n - SER_HEADER - 4) / 8))
-        return di_error(c, "%s: %zu bytes (the header says %u); this FMU's states are %zu: truncated or extended",
-                        fn, size, (unsigned)get_u32(bytes + 8), n);
-    if (get_u32(bytes + n - 4) != fnv1a(bytes, n - 4))
-        return di_error(c, "%s: the state's checksum does not match its bytes: corrupted, refused", fn);
+    if (size != n || get_u32(bytes + 12) != (uint32_t)((n - SER_HEADER - 4) / 8))
+        return di_error(c, "%s: a state of %zu bytes (%u values); this build's states are %zu bytes (%u values): "
+                        "refused", fn, size, (unsigned)get_u32(bytes + 12), n, (unsigned)((n - SER_HEADER - 4) / 8));
     State tmp;
     DeaModel derived;
     memset(&tmp, 0, sizeof tmp);

@@ -43,7 +43,13 @@ fmi2Status fmi2SetDebugLogging(fmi2Component comp, fmi2Boolean loggingOn, size_t
 fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String guid, fmi2String resources,
                               const fmi2CallbackFunctions *functions, fmi2Boolean visible, fmi2Boolean loggingOn) {
     (void)resources; (void)visible;
-    if (!functions || !instanceName) return NULL;
+    if (!functions) return NULL;  /* no logger to tell */
+    if (!instanceName) {
+        if (functions->logger)
+            functions->logger(functions->componentEnvironment, "", fmi2Error, "logStatusError",
+                              "fmi2Instantiate: instanceName is NULL: refused");
+        return NULL;
+    }
     if (fmuType != fmi2ModelExchange && fmuType != fmi2CoSimulation) {
         char text[160];  /* formatted here: a host's logger takes the text as its format (no % left in it) */
         snprintf(text, sizeof text, "fmi2Instantiate: fmuType %d is neither fmi2ModelExchange (0) nor "
