@@ -157,14 +157,18 @@ def _ship_patched_export_library(fmu: Path) -> None:
 
 @contextlib.contextmanager
 def build_lock(folder: Path, what: str):
-    """Hold an exclusive lock on ``folder`` (a ``.build.lock`` file in it, flock) for a build: a second build
-    of the same folder (two ``build_fmu.py`` at once, the test suite's and a user's) waits for the first,
-    instead of both writing the same files. The lock goes with the process, however it ends."""
+    """Hold an exclusive lock on ``folder`` for a build (flock on a file in the cache named after the folder's
+    path, so that the folder holds the FMUs only): a second build of the same folder (two ``build_fmu.py`` at
+    once, the test suite's and a user's) waits for the first, instead of both writing the same files. The
+    lock goes with the process, however it ends."""
     import fcntl
+    import hashlib
 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    with open(folder / ".build.lock", "a") as fh:
+    CACHE.mkdir(parents=True, exist_ok=True)
+    key = hashlib.sha256(str(folder.resolve()).encode()).hexdigest()[:16]
+    with open(CACHE / f"build-{key}.lock", "a") as fh:
         try:
             fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
