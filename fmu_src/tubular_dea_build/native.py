@@ -68,6 +68,7 @@ def variables_header(guid="") -> str:
     lines.append("")
     for name, (_, items) in enums.items():  # the String parameters' items; the model stores 1 + their index
         lines.append(f"#define DEA_{name.upper()}_NAMES {{{', '.join(chr(34) + i + chr(34) for i in items)}}}")
+        lines.append(f"#define DEA_{name.upper()}_COUNT {len(items)}")
     for var in fc.VARIABLES:
         if var.start is None:
             continue

@@ -247,7 +247,7 @@ DiStatus di_get_reals(DeaInstance *c, const unsigned vr[], size_t n, double valu
         else if (vr[i] == VR_time && c->has_time_variable) value[i] = c->time;
         else if (jd >= 0) {
             if (!have_der) {
-                if (c->phase == DI_RUNNING && !(isfinite(c->m.u) && isfinite(c->m.F_ext))) {
+                if (c->phase == DI_RUNNING && bad_input(c, fn)) {
                     for (int j = 0; j < DEA_N_STATES; j++) der[j] = NAN;
                     bad_in = 1;
                 } else {
@@ -258,7 +258,7 @@ DiStatus di_get_reals(DeaInstance *c, const unsigned vr[], size_t n, double valu
             value[i] = der[jd];
         } else return di_error(c, "%s: %u is not the value reference of a Real / Float64", fn, vr[i]);
     }
-    if (bad_in) { bad_input(c, fn); return DI_DISCARD; }
+    if (bad_in) return DI_DISCARD;  /* said by bad_input */
     if (no_der) {
         di_log(c, DI_DISCARD, "%s at t = %g s: x1 = %.9g m, phi = %.9g V is outside the model's domain (%s): no "
                "derivatives there (NaN)", fn, c->time, c->m.x[DEA_S_x1], c->m.x[DEA_S_phi], c->m.message);
@@ -301,8 +301,8 @@ static int integer_kind(unsigned vr) {
 
 /* -- the structural parameters: Strings by item name, as in the Python FMUs -------------------- */
 static const char *const SHAPE_NAMES[] = DEA_SHAPE_MODEL_NAMES, *const ELECTRICAL_NAMES[] = DEA_ELECTRICAL_MODEL_NAMES;
-#define N_SHAPES (sizeof SHAPE_NAMES / sizeof SHAPE_NAMES[0])
-#define N_ELECTRICAL (sizeof ELECTRICAL_NAMES / sizeof ELECTRICAL_NAMES[0])
+#define N_SHAPES DEA_SHAPE_MODEL_COUNT
+#define N_ELECTRICAL DEA_ELECTRICAL_MODEL_COUNT
 
 DiStatus di_get_string(DeaInstance *c, unsigned vr, const char **value, const char *fn) {
     int code = vr == VR_shape_model ? c->m.shape_model : vr == VR_electrical_model ? c->m.electrical_model : 0;

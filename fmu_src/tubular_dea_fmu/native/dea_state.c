@@ -8,9 +8,6 @@
 #include "dea_instance.h"
 #include "dea_variables.h"
 
-static const char *const SHAPE_NAMES[] = DEA_SHAPE_MODEL_NAMES, *const ELECTRICAL_NAMES[] = DEA_ELECTRICAL_MODEL_NAMES;
-#define N_SHAPES (sizeof SHAPE_NAMES / sizeof SHAPE_NAMES[0])
-#define N_ELECTRICAL (sizeof ELECTRICAL_NAMES / sizeof ELECTRICAL_NAMES[0])
 
 /* -- FMU state ----------------------------------------------------------------------------
  * A state is the model's values, the time and the phase. Nothing in it is trusted when it comes back
@@ -58,8 +55,8 @@ static const char *state_problem(const State *s, DeaModel *out) {
     const DeaModel *m = &s->m;
     if (s->phase < DI_INSTANTIATED || s->phase > DI_FAILED) return problems[0];
     if (!isfinite(s->time)) return problems[1];
-    if (m->shape_model < 1 || (size_t)m->shape_model > N_SHAPES) return problems[2];
-    if (m->electrical_model < 1 || (size_t)m->electrical_model > N_ELECTRICAL) return problems[3];
+    if (m->shape_model < 1 || m->shape_model > DEA_SHAPE_MODEL_COUNT) return problems[2];
+    if (m->electrical_model < 1 || m->electrical_model > DEA_ELECTRICAL_MODEL_COUNT) return problems[3];
     if ((m->init_equilibrium | m->has_substep | m->has_fsal) & ~1) return problems[4];
     *out = *m;
     out->sur = NULL;
