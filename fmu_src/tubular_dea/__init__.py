@@ -14,10 +14,13 @@ Pure numpy/scipy; no FMI import. Modules, one concept each:
 * :mod:`~tubular_dea.surrogate` -- the tabulated exact spring;
 * :mod:`~tubular_dea.models` -- the registry of shape and electrical models;
 * :mod:`~tubular_dea.dynamics` -- the lumped model and its linearization (eqs 27-37);
-* :mod:`~tubular_dea.stepping` -- the plant's states and their time stepping;
+* :mod:`~tubular_dea.stepping` -- the plant's states and their time stepping, with
+  :mod:`~tubular_dea.dormand_prince` (the tableau and the step-size control);
 * :mod:`~tubular_dea.viscoelastic` -- the Maxwell branches (Wang et al. 2016) and their lumping;
 * :mod:`~tubular_dea.capacitance` -- the deformed membrane's capacitance, every shape model;
-* :mod:`~tubular_dea.errors` -- the limits of the model's domain.
+* :mod:`~tubular_dea.errors` -- the limits of the model's domain;
+* :mod:`~tubular_dea.generated` -- Python source generated from the core's text generators (the integrators,
+  the branches' rates): ``python -m tubular_dea_build.generate`` writes it, never edit it.
 """
 from .dynamics import DynamicModel, Linearization, analytic_linearization
 from .errors import (

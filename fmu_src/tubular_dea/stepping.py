@@ -14,85 +14,38 @@ hold, as in co-simulation):
   next step, and the last stage is reused as the next step's first while
   the state and the force input are unchanged (FSAL). A spring that can
   solve several shapes at once (the exact shape, ``stage_batch``) gets a
-  sub-step's six stages together (:func:`_stages_together`); the stages in
-  turn, one force call each, stay the fallback and every other spring's path.
+  sub-step's six stages together (:func:`tubular_dea.dormand_prince._stages_together`);
+  the stages in turn, one force call each, stay the fallback and every other spring's path.
 
 A step the physics cannot take raises (DomainError, ConvergenceError, or
 StepInputError for a bad input) and leaves the state as it was. A stage that
 falls outside the spring's domain (a sub-step grown past the trajectory, a
 stage beyond the limit point) rejects its sub-step like a too large error;
 only when the trajectory itself reaches the domain's edge, a sub-step of
-:data:`EDGE_SUBSTEP` still leaving it, is the DomainError raised: then no
+:data:`~tubular_dea.dormand_prince.EDGE_SUBSTEP` still leaving it, is the DomainError raised: then no
 smaller communication step can avoid it (the FMUs report it as terminal).
 :meth:`Plant.snapshot` and :meth:`Plant.restore` save and restore everything
 a step depends on, the spring's warm start included, so that a restored
 plant replays its trajectory bit for bit.
+
+The integrators themselves are ordinary functions in :mod:`tubular_dea.generated.integrators`, one per
+count of integrated states, written from :func:`integrator_source` by ``python -m tubular_dea_build.generate``
+(committed; ``tests/test_generated.py`` fails when they are stale): a traceback names their lines.
 """
 from __future__ import annotations
 
 import math
 from typing import NamedTuple
 
-from .errors import ContactError, ConvergenceError, DomainError, StepInputError  # noqa: F401 -- DomainError: the generated integrator
-
-class ButcherTableau(NamedTuple):
-    """An explicit embedded Runge-Kutta pair whose last stage is the solution (FSAL).
-
-    ``a[i]`` are the coefficients of stage i + 2 on stages 1 .. i + 1 (the
-    last row is ``b``, the 5th-order solution, evaluated as stage 7); ``c``
-    the stages' times (c1 = 0 omitted); ``e`` the error estimate's weights
-    on the 7 stages (b - b_hat). The one home of these numbers: the native
-    FMUs' C header is generated from this (``tubular_dea_build.native``).
-    """
-
-    c: tuple
-    a: tuple
-    e: tuple
-
-
-#: Dormand-Prince 5(4) (Hairer, Norsett, Wanner, Table II.5.2).
-DORMAND_PRINCE = ButcherTableau(
-    c=(1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0, 1.0),
-    a=((1 / 5,),
-       (3 / 40, 9 / 40),
-       (44 / 45, -56 / 15, 32 / 9),
-       (19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729),
-       (9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656),
-       (35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84)),
-    e=(71 / 57600, 0.0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40),
-)
-_TB = DORMAND_PRINCE
-# the names the stages below use (one home: DORMAND_PRINCE)
-_C2, _C3, _C4, _C5 = _TB.c[:4]
-_A21, = _TB.a[0]
-_A31, _A32 = _TB.a[1]
-_A41, _A42, _A43 = _TB.a[2]
-_A51, _A52, _A53, _A54 = _TB.a[3]
-_A61, _A62, _A63, _A64, _A65 = _TB.a[4]
-_B1, _, _B3, _B4, _B5, _B6 = _TB.a[5]
-_E1, _, _E3, _E4, _E5, _E6, _E7 = _TB.e
-
-# Step-size control (Hairer, Norsett, Wanner II.4): h_new = h * SAFETY * err^exponent, bounded.
-SAFETY = 0.9
-ACCEPT_EXPONENT = -0.2  # -1/(q + 1), q = 4: the order of the embedded error estimate
-REJECT_EXPONENT = -0.25  # a more cautious shrink after a rejection
-MAX_GROWTH = 5.0  # after an accepted sub-step (also when the error is below ERROR_FLOOR)
-MAX_SHRINK = 0.2  # after an accepted sub-step: never below this factor
-REJECT_SHRINK = 0.1  # after a rejected sub-step: never below this factor
-ERROR_FLOOR = 1e-10  # below it the error says nothing about the step size
-MAX_REJECTIONS = 200  # in one communication step
-MAX_SUBSTEPS = 200_000  # in one communication step: more is refused, never a hang. At rest the sub-step is
-# held by the explicit method's stability (25-65 sub-steps a simulated second, Table 3): about 3000 s
-FIRST_SUBSTEP = 1e-3  # s, when no sub-step size has been carried over yet
-MIN_SUBSTEP = 1e-14  # relative to max(1 s, h): accepted whatever its error
-# s: a stage outside the spring's domain in a sub-step no longer than this means the trajectory itself
-# reaches the edge (the disk moves by about v * 1e-9 s, a nanometre at 1 m/s): the DomainError is raised.
-# Longer sub-steps are rejected and shrunk by REJECT_SHRINK, as after a too large error.
-EDGE_SUBSTEP = 1e-9
-LAST_SLACK = 1e-12  # a sub-step that reaches within this fraction of the step's end is its last
-VELOCITY_SCALE = 100.0  # 1/s: absolute velocity tolerance = tolerance * L * VELOCITY_SCALE (L per 10 ms)
-STAGE_SWEEPS = 8  # solving a sub-step's stages together: at most this many sweeps, then one at a time
-STAGE_X_TOL = 1e-13  # relative to L: the stages have settled when the last sweep moved them by less
+# the tableau and the step-size control live in dormand_prince (the generated integrators import them from
+# there); re-exported here, where the native build and the tests read them
+from .dormand_prince import (ACCEPT_EXPONENT, DORMAND_PRINCE, EDGE_SUBSTEP, ERROR_FLOOR,  # noqa: F401
+                             FIRST_SUBSTEP, LAST_SLACK, MAX_GROWTH, MAX_REJECTIONS, MAX_SHRINK, MAX_SUBSTEPS,
+                             MIN_SUBSTEP, REJECT_EXPONENT, REJECT_SHRINK, SAFETY, STAGE_SWEEPS, STAGE_X_TOL,
+                             VELOCITY_SCALE, ButcherTableau)
+from .errors import StepInputError
+from .generated import integrators as _generated
+from .params import BRANCHES
 
 
 class PlantState(NamedTuple):
@@ -239,7 +192,8 @@ def integrate(model, y, phi0, h, u, F_ext, rtol, substep=None, fsal=None):
     the communication point cut short (a 5e-324 s step carries nothing of itself).
 
     The body is generated for the model's number of states from
-    :data:`DORMAND_PRINCE` (:func:`integrator_source`): plain floats, the
+    :data:`DORMAND_PRINCE` (:func:`integrator_source`, written into
+    :mod:`tubular_dea.generated.integrators`): plain floats, the
     stages unrolled, no per-stage function call for phi, and the first
     stage reused (FSAL) when the state and the force input are those the
     last step ended with. With x1 and v only it is, operation for
@@ -250,15 +204,29 @@ def integrate(model, y, phi0, h, u, F_ext, rtol, substep=None, fsal=None):
     return integrator(len(y), charge)(model, y, phi0, h, u, F_ext, rtol, substep, fsal)
 
 
-_INTEGRATORS = {}
+#: The most states an integrator integrates: x1, v, phi (the charge circuit) and two per viscoelastic branch.
+MAX_INTEGRATED = 3 + 2 * len(BRANCHES)
+#: The integrators generated (:mod:`tubular_dea.generated.integrators`): (n, charge) for every count of
+#: integrated states up to :data:`MAX_INTEGRATED`, with and without the charge circuit (its phi among them).
+#: The model has n = 2 + 2 b, or 3 + 2 b with the charge circuit (b branches on); the other counts serve a
+#: model with states of its own (a subclass of DynamicModel that adds one).
+INTEGRATOR_SHAPES = tuple((n, charge) for charge in (False, True) for n in range(3 if charge else 2,
+                                                                                  MAX_INTEGRATED + 1))
+
+
+def integrator_name(n: int, charge: bool = False) -> str:
+    """The generated integrator's name: ``integrate_3``, ``integrate_charge_5``."""
+    return f"integrate_charge_{n}" if charge else f"integrate_{n}"
 
 
 def integrator(n: int, charge: bool = False):
-    """The integrator of n states (:func:`integrate`'s body), generated once per (n, charge)."""
-    fn = _INTEGRATORS.get((n, charge))
-    if fn is None:
-        fn = _INTEGRATORS[n, charge] = _compile(n, charge)
-    return fn
+    """The integrator of n states (:func:`integrate`'s body): the generated function of that (n, charge)."""
+    try:
+        return _generated.INTEGRATORS[n, charge]
+    except KeyError:
+        raise ValueError(f"no integrator of {n} states{' with the charge circuit' if charge else ''}: the "
+                         f"generated ones (stepping.INTEGRATOR_SHAPES) integrate 2 to {MAX_INTEGRATED} states; "
+                         "widen it and regenerate with python -m tubular_dea_build.generate") from None
 
 
 def _lin(coefs, names):
@@ -266,8 +234,11 @@ def _lin(coefs, names):
     return " + ".join(f"{c} * {n}" for c, n in zip(coefs, names) if c is not None)
 
 
-def integrator_source(n: int, charge: bool = False) -> str:
-    """The Python source of the integrator of n states (x1, v and n - 2 internal states).
+def integrator_source(n: int, charge: bool = False, name: str | None = None) -> str:
+    """The Python source of the integrator of n states (x1, v and n - 2 internal states), a function
+    named ``name`` (default :func:`integrator_name`) whose globals are those
+    :mod:`tubular_dea.generated.integrators` imports (``tubular_dea_build.generate.INTEGRATOR_GLOBALS``:
+    math, the errors, :mod:`tubular_dea.dormand_prince`'s constants).
 
     State j at stage i is ``y{j}_{i}``, its derivative ``k{j}_{i}``; x1's
     derivative is v (eq 29); the others are the model's: eq 30's
@@ -279,11 +250,15 @@ def integrator_source(n: int, charge: bool = False) -> str:
         raise ValueError("the integrated states are x1, v (phi with the charge circuit) and any internal states")
     J = range(n)
     # the tableau's numbers as literals (constants to the byte code, not globals looked up at every stage)
-    a_names = [[f"({_TB.a[i][j]!r})" if _TB.a[i][j] != 0.0 else None for j in range(len(_TB.a[i]))]
-               for i in range(len(_TB.a))]
-    e_names = [f"({_TB.e[j]!r})" if _TB.e[j] != 0.0 else None for j in range(7)]
+    tb = DORMAND_PRINCE
+    a_names = [[f"({tb.a[i][j]!r})" if tb.a[i][j] != 0.0 else None for j in range(len(tb.a[i]))]
+               for i in range(len(tb.a))]
+    e_names = [f"({tb.e[j]!r})" if tb.e[j] != 0.0 else None for j in range(7)]
     ys = ", ".join(f"y{j}" for j in J)
-    L = ["def _integrate(model, y, phi0, h, u, F_ext, rtol, substep, fsal):",
+    internal = n - (3 if charge else 2)
+    what = ("x1, v, phi" if charge else "x1, v") + (f" and {internal} internal" if internal else "")
+    L = [f"def {name or integrator_name(n, charge)}(model, y, phi0, h, u, F_ext, rtol, substep, fsal):",
+         f'    """tubular_dea.stepping.integrate for {n} states ({what})."""',
          f"    {ys}, = y",
          "    p = model.p",
          "    force = model.spring.force",
@@ -318,20 +293,20 @@ def integrator_source(n: int, charge: bool = False) -> str:
         return [f"{indent}{', '.join(f'k{j}_{i}' for j in range(1, n))}, = rates(force({yi(0)}, {ph}), {st}, F_ext)"]
 
     L += rhs(1, "u + d0", "        ")
-    L += ["    k0_1 = y1",
-          # the exact shape's stage batch knows x1 and v only: with internal states the stages go in turn
-          "    stages = getattr(model.spring, 'stage_batch', None)  # the spring solves a sub-step's stages at once"
-          if n == 2 else "    stages = None",
-          "    max_substeps = getattr(model.spring, 'max_substeps', MAX_SUBSTEPS)  # fewer where a force costs a solve",
+    L.append("    k0_1 = y1")
+    if n == 2:  # the exact shape's stage batch knows x1 and v only: with internal states the stages go in turn
+        L.append("    stages = getattr(model.spring, 'stage_batch', None)  # the spring solves a sub-step's stages at once")
+    L += ["    max_substeps = getattr(model.spring, 'max_substeps', MAX_SUBSTEPS)  # fewer where a force costs a solve",
           "    x_tol = STAGE_X_TOL * p.L",
           "    n_reject = n_sub = 0",
           "    while s < h:",
           "        last = s + hs >= h * (1.0 - LAST_SLACK)",
           "        proposed = hs",
           "        if last:",
-          "            hs = h - s",
-          "        out = None",
-          "        try:  # free in Python 3.11 when nothing is raised"]
+          "            hs = h - s"]
+    if n == 2:
+        L.append("        out = None")
+    L.append("        try:  # free in Python 3.11 when nothing is raised")
     if n == 2:
         L += ["            if stages is not None:",
           "                batch = stages()  # None when the solver has no factorization to iterate with yet",
@@ -359,7 +334,7 @@ def integrator_source(n: int, charge: bool = False) -> str:
             else:
                 L.append(f"{ind}y{j}_{i} = y{j} + hs * ({_lin(row, ks)})")
         L.append(f"{ind}k0_{i} = y1_{i}")
-        ph = None if charge else "ph_end" if i >= 6 else f"u + d0 * exp(-(s + {_TB.c[i - 2]!r} * hs) * inv_tau)"
+        ph = None if charge else "ph_end" if i >= 6 else f"u + d0 * exp(-(s + {tb.c[i - 2]!r} * hs) * inv_tau)"
         L += rhs(i, ph, ind)
     for j in J:
         L.append(f"{ind}e{j} = hs * ({_lin(e_names, [f'k{j}_{m + 1}' for m in range(7)])})")
@@ -374,10 +349,11 @@ def integrator_source(n: int, charge: bool = False) -> str:
     for j in J:
         L.append(f"        sc{j} = atol{j} + rtol * max(abs(y{j}), abs(y{j}_7))")
     L.append(f"        err = math.sqrt({1.0 / n!r} * ({' + '.join(f'(e{j} / sc{j}) ** 2' for j in J)}))")
-    L += ["        if err <= 1.0 or hs <= MIN_SUBSTEP * max(1.0, h):",
-          "            if out is not None:",
-          "                batch.commit()  # the end state becomes the solver's warm start",
-          "            s = h if last else s + hs",
+    L.append("        if err <= 1.0 or hs <= MIN_SUBSTEP * max(1.0, h):")
+    if n == 2:
+        L += ["            if out is not None:",
+              "                batch.commit()  # the end state becomes the solver's warm start"]
+    L += ["            s = h if last else s + hs",
           f"            {ys} = {', '.join(f'y{j}_7' for j in J)}",
           f"            {', '.join(f'k{j}_1' for j in J)} = {', '.join(f'k{j}_7' for j in J)}  # FSAL",
           "            fac = SAFETY * err ** ACCEPT_EXPONENT if err > ERROR_FLOOR else MAX_GROWTH",
@@ -404,56 +380,3 @@ def integrator_source(n: int, charge: bool = False) -> str:
           f"    return y, phi, substep, (y, {'u' if charge else 'phi_m(phi, u)'}, F_ext, "
           f"({', '.join(f'k{j}_1' for j in range(1, n))},))"]
     return "\n".join(L) + "\n"
-
-
-def _compile(n, charge=False):
-    namespace = dict(globals())
-    exec(compile(integrator_source(n, charge), f"<tubular_dea.stepping integrator of {n} states>", "exec"), namespace)
-    return namespace["_integrate"]
-
-
-def _stages_together(batch, acc, x, v, k1v, hs, ph, F_ext, x_tol):
-    """The Dormand-Prince stages of one sub-step with all six forces solved together (``batch``).
-
-    The stage states depend on the earlier stages' forces, so the forces are
-    iterated: from the warm start's force at every stage, each sweep places
-    the stages with the current forces and takes one chord iteration of all
-    six shapes there (:class:`tubular_dea.collocation.ChordBatch`). Done when
-    the shapes have converged and the stages moved by less than x_tol (m)
-    in the last sweep: a stage moves by about hs^2/m times the change of the
-    forces, so two or three sweeps settle both. Returns (xn, vn, k7v, ex,
-    ev) as :func:`integrate` uses them, or None if the batch cannot converge
-    (the caller takes the stages in turn).
-    """
-    F = [batch.force0] * 6
-    prev = None
-    for _ in range(STAGE_SWEEPS):
-        v2 = v + hs * _A21 * k1v
-        k2v = acc(F[0], v2, F_ext)
-        v3 = v + hs * (_A31 * k1v + _A32 * k2v)
-        k3v = acc(F[1], v3, F_ext)
-        v4 = v + hs * (_A41 * k1v + _A42 * k2v + _A43 * k3v)
-        k4v = acc(F[2], v4, F_ext)
-        v5 = v + hs * (_A51 * k1v + _A52 * k2v + _A53 * k3v + _A54 * k4v)
-        k5v = acc(F[3], v5, F_ext)
-        v6 = v + hs * (_A61 * k1v + _A62 * k2v + _A63 * k3v + _A64 * k4v + _A65 * k5v)
-        k6v = acc(F[4], v6, F_ext)
-        vn = v + hs * (_B1 * k1v + _B3 * k3v + _B4 * k4v + _B5 * k5v + _B6 * k6v)
-        k7v = acc(F[5], vn, F_ext)
-        # positions (k_ix = v_i)
-        xs = (x + hs * _A21 * v,
-              x + hs * (_A31 * v + _A32 * v2),
-              x + hs * (_A41 * v + _A42 * v2 + _A43 * v3),
-              x + hs * (_A51 * v + _A52 * v2 + _A53 * v3 + _A54 * v4),
-              x + hs * (_A61 * v + _A62 * v2 + _A63 * v3 + _A64 * v4 + _A65 * v5),
-              x + hs * (_B1 * v + _B3 * v3 + _B4 * v4 + _B5 * v5 + _B6 * v6))
-        if prev is not None and done and max(abs(a - b) for a, b in zip(xs, prev)) < x_tol:
-            ex = hs * (_E1 * v + _E3 * v3 + _E4 * v4 + _E5 * v5 + _E6 * v6 + _E7 * vn)
-            ev = hs * (_E1 * k1v + _E3 * k3v + _E4 * k4v + _E5 * k5v + _E6 * k6v + _E7 * k7v)
-            return xs[5], vn, k7v, ex, ev
-        done = batch.sweep(xs, ph)
-        if done is None:
-            return None
-        F = batch.forces
-        prev = xs
-    return None

@@ -92,6 +92,7 @@ import math
 from dataclasses import dataclass
 
 from .errors import BranchStateError, DomainError
+from .generated import branch_rates as _generated_rates
 from .params import BRANCHES, Parameters
 from .surrogate_table import interpolation_matrix
 
@@ -219,50 +220,75 @@ def energy_factor(spring):
     return own()  # the exact shape's and the surrogate's: rho_cubic over their 0-V shape factor's nodes
 
 
-def rates_source(n_branches: int, cylinder: bool, inline_cubic: bool = False) -> str:
-    """Python source of the rates of x1, v's acceleration and n_branches branches (DynamicModel.rates):
-    unrolled, plain floats, the constants bound at definition (the stepper calls it at every stage)."""
+#: The variants of the generated rates (:mod:`tubular_dea.generated.branch_rates`), for 1 .. len(BRANCHES)
+#: branches each: the cylinder's (rho = 1), the tabulated shapes' (CubicRho, inline) and any other factor's.
+RATES_KINDS = ("cylinder", "cubic", "factor")
+#: The constants a rates factory binds, after inv_L, g, c, inv_m and (coef_j, inv_tau_j) of each branch
+RATES_CONSTANTS = ("log", "factor", "refuse")
+RATES_CUBIC_CONSTANTS = ("rho1", "lam_max", "sqrt", "inv_u", "nm1", "n_last", "X", "CC", "scale")
+
+
+def rates_factory_name(n_branches: int, kind: str) -> str:
+    """The generated factory's name: ``make_rates_cylinder_2``, ``make_rates_cubic_3``, ``make_rates_factor_1``."""
+    return f"make_rates_{kind}_{n_branches}"
+
+
+def rates_source(n_branches: int, kind: str) -> str:
+    """Python source of the factory of the rates of x1, v's acceleration and n_branches branches
+    (DynamicModel.rates): ``make_rates_<kind>_<n>(inv_L, g, c, inv_m, coef1, inv_tau1, ..., log, factor,
+    refuse[, the CubicRho's arrays])`` returns ``rates``, unrolled, plain floats, the constants its closure's
+    (the stepper calls it at every stage). Written into :mod:`tubular_dea.generated.branch_rates` by
+    ``python -m tubular_dea_build.generate``; ``kind`` is one of :data:`RATES_KINDS`."""
+    if kind not in RATES_KINDS:
+        raise ValueError(f"unknown kind {kind!r} of rates; choose one of {RATES_KINDS}")
     J = range(1, n_branches + 1)
     zs = ", ".join(f"a1_{j}, a3_{j}" for j in J)
-    L = [f"def rates(F_el, x1, v, {zs}, F_ext):",
-         "    lam = x1 * inv_L",
-         "    l2 = lam * lam",
-         "    il2 = 1.0 / l2",
-         "    i3 = il2 / lam"]
-    L.append(f"    if not ({' and '.join(f'a1_{j} > 0.0 and a3_{j} > 0.0' for j in J)}):")
-    L.append(f"        _refuse(({zs},))")
-    if cylinder:
+    constants = ["inv_L", "g", "c", "inv_m", *(f"{x}{j}" for j in J for x in ("coef", "inv_tau")), *RATES_CONSTANTS,
+                 *(RATES_CUBIC_CONSTANTS if kind == "cubic" else ())]
+    L = [f"def {rates_factory_name(n_branches, kind)}({', '.join(constants)}):",
+         f'    """The rates of {n_branches} branch{"es" if n_branches > 1 else ""} ({kind}): '
+         'tubular_dea.viscoelastic.rates_function."""',
+         f"    def rates(F_el, x1, v, {zs}, F_ext):",
+         "        lam = x1 * inv_L",
+         "        l2 = lam * lam",
+         "        il2 = 1.0 / l2",
+         "        i3 = il2 / lam"]
+    L.append(f"        if not ({' and '.join(f'a1_{j} > 0.0 and a3_{j} > 0.0' for j in J)}):")
+    L.append(f"            refuse(({zs},))")
+    if kind == "cylinder":
         terms = [f"coef{j} * (lam * a1_{j} - a3_{j} * i3)" for j in J]
-    elif inline_cubic:  # CubicRho.__call__, inline (the surrogate's: called at every stage)
-        L += ["    if lam <= 1.0:",
-              "        rho, drho = rho1, 0.0",
-              "    elif lam > lam_max:",
-              "        rho, drho = factor(lam)",
-              "    else:",
-              "        xr = sqrt(lam - 1.0) * inv_u",
-              "        ir = int(xr * nm1)",
-              "        if ir > n_last:",
-              "            ir = n_last",
-              "        dr = xr - X[ir]",
-              "        c0, c1, c2, c3 = CC[ir]",
-              "        rho = ((c0 * dr + c1) * dr + c2) * dr + c3",
-              "        drho = ((3.0 * c0 * dr + 2.0 * c1) * dr + c2) * scale / xr"]
+    elif kind == "cubic":  # CubicRho.__call__, inline (the surrogate's: called at every stage)
+        L += ["        if lam <= 1.0:",
+              "            rho, drho = rho1, 0.0",
+              "        elif lam > lam_max:",
+              "            rho, drho = factor(lam)",
+              "        else:",
+              "            xr = sqrt(lam - 1.0) * inv_u",
+              "            ir = int(xr * nm1)",
+              "            if ir > n_last:",
+              "                ir = n_last",
+              "            dr = xr - X[ir]",
+              "            c0, c1, c2, c3 = CC[ir]",
+              "            rho = ((c0 * dr + c1) * dr + c2) * dr + c3",
+              "            drho = ((3.0 * c0 * dr + 2.0 * c1) * dr + c2) * scale / xr"]
         terms = None
     else:
-        L.append("    rho, drho = factor(lam)")
+        L.append("        rho, drho = factor(lam)")
         terms = None
     if terms is None:
         terms = [f"coef{j} * (rho * (lam * a1_{j} - a3_{j} * i3) + drho * 0.5 * (l2 * a1_{j} + a3_{j} * il2 "
                  f"- log(a1_{j} * a3_{j}) - 2.0))" for j in J]
-    L.append(f"    F = F_el + {' + '.join(terms)}")
+    L.append(f"        F = F_el + {' + '.join(terms)}")
     rates = ", ".join(f"(il2 - a1_{j}) * inv_tau{j}, (l2 - a3_{j}) * inv_tau{j}" for j in J)
-    L.append(f"    return g + (F_ext - (F if F > 0.0 else 0.0) - c * v) * inv_m, {rates}")
+    L.append(f"        return g + (F_ext - (F if F > 0.0 else 0.0) - c * v) * inv_m, {rates}")
+    L.append("    return rates")
     return "\n".join(L) + "\n"
 
 
 def rates_function(model):
     """The generated rates of a DynamicModel with branches (its ``rates``: dv/dt, then da1/dt, da3/dt of
-    each branch that is on); a branch state that is not positive raises BranchStateError."""
+    each branch that is on), from the factory of its variant in :mod:`tubular_dea.generated.branch_rates`
+    with the model's constants; a branch state that is not positive raises BranchStateError."""
     def refuse(z):
         bad = [(n, z[2 * j], z[2 * j + 1]) for j, (n, _, _) in enumerate(model.branches)
                if not (z[2 * j] > 0.0 and z[2 * j + 1] > 0.0)]
@@ -270,17 +296,19 @@ def rates_function(model):
                                + ": A_n must stay positive definite")
 
     ns = {"inv_L": 1.0 / model.p.L, "g": model.p.g, "c": model.p.c, "inv_m": 1.0 / model.p.m,
-          "log": math.log, "factor": model.branch_factor, "_refuse": refuse}
+          "log": math.log, "factor": model.branch_factor, "refuse": refuse}
     for j, (_, coef, inv_tau) in enumerate(model.branches, start=1):
         ns[f"coef{j}"], ns[f"inv_tau{j}"] = coef, inv_tau
     f = model.branch_factor
-    inline = isinstance(f, CubicRho)
-    if inline:
+    kind = "cylinder" if f is cylinder_rho else "cubic" if isinstance(f, CubicRho) else "factor"
+    if kind == "cubic":
         ns.update(rho1=f.rho1, lam_max=f.lam_max, sqrt=math.sqrt, inv_u=f.inv_u, nm1=f.nm1, n_last=f.n, X=f.x,
                   CC=f.c, scale=f.scale)
-    src = rates_source(len(model.branches), f is cylinder_rho, inline)
-    exec(compile(src, f"<tubular_dea.viscoelastic rates of {len(model.branches)} branches>", "exec"), ns)
-    return ns["rates"]
+    make = _generated_rates.FACTORIES.get((len(model.branches), kind))
+    if make is None:
+        raise ValueError(f"no generated rates of {len(model.branches)} branches ({kind}): regenerate with "
+                         "python -m tubular_dea_build.generate")
+    return make(**ns)
 
 
 # -- the surrogate's energy factor: from its table's 0-V shape factor k (both languages) ---------------------

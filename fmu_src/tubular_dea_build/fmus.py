@@ -32,7 +32,7 @@ from tubular_dea.surrogate import accuracy, shape_factor_accuracy
 from tubular_dea.surrogate_table import build_table
 from tubular_dea_fmu.variables import SURROGATE_TABLE
 
-from . import native, pythonfmu3_patch
+from . import generate, native, pythonfmu3_patch
 
 SRC = Path(__file__).resolve().parents[1]  # fmu_src/ (or site-packages, installed)
 CORE = Path(tubular_dea.__file__).resolve().parent
@@ -238,12 +238,25 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--dest", "--out", default=str(DEFAULT_DEST), help="folder for the FMUs (default: %(default)s)")
     args = ap.parse_args(argv)
+    regenerate()
     dest = Path(args.dest)
     try:
         dest.mkdir(parents=True, exist_ok=True)
     except OSError as exc:  # a file there, no permission, a read-only file system: said, not a traceback
         raise SystemExit(f"cannot write the FMUs to {dest}: {exc.strerror or exc}") from None
     build(dest)
+
+
+def regenerate() -> None:
+    """The generated Python source first (:func:`tubular_dea_build.generate.write_all`): what the Python FMUs
+    carry is the core's files on disk, so a stale generated module is rewritten before it is shipped. In the
+    source tree a file rewritten here is a change to commit (the committed one was stale)."""
+    try:
+        written = generate.write_all()
+    except OSError as exc:  # an installed core on a read-only file system whose generated files are stale
+        raise SystemExit(f"cannot write the generated sources under {generate.SRC}: {exc.strerror or exc}") from None
+    for path in written:
+        print(f"regenerated {generate.shown(path)} (its producer gave other text: commit it)")
 
 
 if __name__ == "__main__":
