@@ -34,9 +34,13 @@ def test_no_generated_file_is_stale():
                        + ", ".join(f"fmu_src/{p}" for p in found) + f"; regenerate them with: {generate.COMMAND}")
 
 
-def test_the_generated_files_are_the_modules_the_core_imports():
+def test_every_module_of_the_generated_package_is_a_registered_generated_file():
+    # a module there that FILES does not list would never be checked for staleness
     files = {(generate.SRC / p).resolve() for p in generate.FILES}
-    assert files == {Path(integrators.__file__).resolve(), Path(branch_rates.__file__).resolve()}
+    assert {Path(integrators.__file__).resolve(), Path(branch_rates.__file__).resolve()} <= files
+    package = Path(integrators.__file__).resolve().parent
+    unlisted = sorted(p.name for p in package.glob("*.py") if p.name != "__init__.py" and p.resolve() not in files)
+    assert not unlisted, f"modules in {package} that tubular_dea_build/generate.py's FILES does not list: {unlisted}"
 
 
 def test_every_generated_file_starts_with_the_header_naming_its_source():
