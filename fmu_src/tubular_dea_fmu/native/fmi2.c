@@ -115,9 +115,10 @@ fmi2Status fmi2GetInteger(fmi2Component comp, const fmi2ValueReference vr[], siz
     INSTANCE(fmi2GetInteger);
     if (n && (!vr || !value)) return (fmi2Status)di_error(c, "%s", "fmi2GetInteger: NULL array");
     for (size_t i = 0; i < n; i++) {
-        long long v;
-        if (di_get_integer(c, vr[i], DI_INT32, &v, "fmi2GetInteger") != DI_OK) return fmi2Error;
+        long long v = 0;  /* written with an Error too: 0 after a refused initialization */
+        DiStatus s = di_get_integer(c, vr[i], DI_INT32, &v, "fmi2GetInteger");
         value[i] = (fmi2Integer)v;
+        if (s != DI_OK) return fmi2Error;
     }
     return fmi2OK;
 }

@@ -149,9 +149,10 @@ fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], 
         if (counts(c, nvr, nValues, "fmi3Get" #Name) != fmi3OK) return fmi3Error;                               \
         if (nvr && (!vr || !values)) return (fmi3Status)di_error(c, "%s", "fmi3Get" #Name ": NULL array");      \
         for (size_t i = 0; i < nvr; i++) {                                                                      \
-            long long v;                                                                                        \
-            if (di_get_integer(c, vr[i], kinds, &v, "fmi3Get" #Name) != DI_OK) return fmi3Error;                \
+            long long v = 0; /* written with an Error too: 0 after a refused initialization */                 \
+            DiStatus s = di_get_integer(c, vr[i], kinds, &v, "fmi3Get" #Name);                                  \
             values[i] = (Type)v;                                                                                \
+            if (s != DI_OK) return fmi3Error;                                                                   \
         }                                                                                                       \
         return fmi3OK;                                                                                          \
     }                                                                                                           \
@@ -220,9 +221,10 @@ fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference vr[], 
     if (counts(c, nvr, nValues, "fmi3GetBoolean") != fmi3OK) return fmi3Error;
     if (nvr && (!vr || !values)) return (fmi3Status)di_error(c, "%s", "fmi3GetBoolean: NULL array");
     for (size_t i = 0; i < nvr; i++) {
-        int v;
-        if (di_get_boolean(c, vr[i], &v, "fmi3GetBoolean") != DI_OK) return fmi3Error;
+        int v = 0;  /* written with an Error too: false after a refused initialization */
+        DiStatus s = di_get_boolean(c, vr[i], &v, "fmi3GetBoolean");
         values[i] = v != 0;
+        if (s != DI_OK) return fmi3Error;
     }
     return fmi3OK;
 }
