@@ -3,6 +3,7 @@ import gc
 import contextlib
 import math
 import re
+import shutil
 import zipfile
 from pathlib import Path
 
@@ -438,7 +439,8 @@ def test_calls_in_the_wrong_state_change_nothing(fmus, kind):
     from fmpy.fmi1 import FMICallException
 
     refused = pytest.raises(FMICallException) if kind == "fmi3" else contextlib.nullcontext()
-    with CoSimFMU(fmus[kind], {"shape_model": "cylinder"}, {"u": 2000.0}) as f:
+    f = CoSimFMU(fmus[kind], {"shape_model": "cylinder"}, {"u": 2000.0})
+    try:
         f.step(1e-3)
         stretch = f.get("stretch")
         with refused:
@@ -457,6 +459,13 @@ def test_calls_in_the_wrong_state_change_nothing(fmus, kind):
         with pytest.raises(StepDiscarded):
             f.step(1e-3)
         assert f.get("x1", "v", "phi") == x
+        with refused:  # terminate again: the call-sequence table (calls.py) allows it in the running phase only
+            f.fmu.terminate()
+        assert any("fmi2Terminate in the terminated phase" in m or "fmi3Terminate in the terminated phase" in m
+                   for _, m in f.messages), f.messages
+    finally:  # no close(): it would terminate a third time
+        f.fmu.freeInstance()
+        shutil.rmtree(f.unzipdir, ignore_errors=True)
 
 
 def test_fmi3_misuse_is_an_error_and_the_instance_stays_usable(fmus):

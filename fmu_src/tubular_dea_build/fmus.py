@@ -41,7 +41,7 @@ SHIPPED = Path(tubular_dea_fmu.__file__).resolve().parent
 TREE = SRC.parent if (SRC.parent / "pyproject.toml").exists() and SRC.name == "fmu_src" else None
 #: What the Python FMUs carry in their resources beside the adapter: the core and tubular_dea_fmu's
 #: Python modules (the C sources and the adapters stay out).
-SHIPPED_MODULES = ("__init__.py", "variables.py", "instance.py", "host.py")
+SHIPPED_MODULES = ("__init__.py", "variables.py", "calls.py", "instance.py", "host.py")
 #: resources/requirements.txt of the Python FMUs: what `pythonfmu deploy` installs into a host's Python.
 REQUIREMENTS = "numpy>=1.24\nscipy>=1.11\nthreadpoolctl>=3.1\n"
 DEFAULT_DEST = TREE / "dist" if TREE else Path("dist")

@@ -44,7 +44,23 @@ The fixes (measured causes, issue 14):
    and left the array as it was with fmi3Error; an integrator that does not
    stop on the status (fmpy's CVode callback) went on with stale numbers. The
    array is now NaN and the status Discard, the standard's answer for a state
-   where the derivatives cannot be evaluated.
+   where the derivatives cannot be evaluated; any other exception there (the
+   call refused by the call-sequence table, tubular_dea_fmu/calls.py) is an
+   Error, the array NaN too.
+
+7. **No values after an Error from a getter.** A getter whose Python raised
+   (a getter after a refused initialization, which the table answers with
+   no values; an unknown value reference) left the host's array as it was:
+   the native FMUs write NaN (0, false, "") with their Error, so that a host
+   that ignores statuses shows NaN, not a plausible value; so does this now.
+
+8. **The interface untold.** Both instantiation functions built the same
+   Python object, which could not tell a model-exchange instance from a
+   co-simulation one, so the table's interface rules (doStep on a
+   model-exchange instance, the continuous states on a co-simulation one)
+   could not be checked there. The interface ("ModelExchange",
+   "CoSimulation") now reaches the Python constructor as ``interface``
+   (through ``CppfmuInstantiateSlave``'s unused mimeType argument).
 
 Also: the ``sys.path`` entry's string was leaked on every instantiation.
 """
@@ -128,9 +144,58 @@ PATCHES = [
      "        component->logger.Log(fmi3Error, \"\", e.what());\n        return fmi3Error;\n",
      "        component->slave->GetContinuousStateDerivatives(derivatives, nStates);\n        return fmi3OK;\n"
      "    } catch (const cppfmu::FatalError& e) {\n        component->logger.Log(fmi3Fatal, \"\", e.what());\n"
-     "        return fmi3Fatal;\n    } catch (const std::exception& e) {  // tubular-dea patch: Discard, NaN\n"
+     "        return fmi3Fatal;\n    } catch (const std::exception& e) {  // tubular-dea patch: NaN; Discard outside the domain\n"
      "        for (size_t i = 0; i < nStates; i++) derivatives[i] = std::numeric_limits<double>::quiet_NaN();\n"
-     "        component->logger.Log(fmi3Discard, \"\", e.what());\n        return fmi3Discard;\n"),
+     "        // the domain's message is tubular_dea_fmu/instance.py's derivatives(); anything else is a refusal\n"
+     "        const bool domain = std::string(e.what()).find(\"outside the model's domain\") != std::string::npos;\n"
+     "        component->logger.Log(domain ? fmi3Discard : fmi3Error, \"\", e.what());\n"
+     "        return domain ? fmi3Discard : fmi3Error;\n"),
+    # 7. a getter that raised: its values NaN (0, false, ""), as the native FMUs write with their Error
+    *(("src/cppfmu/fmi_functions.cpp",
+       f"        component->slave->Get{name}(vr, nvr, values, nValues);\n        return fmi3OK;\n"
+       "    } catch (const cppfmu::FatalError& e) {\n        component->logger.Log(fmi3Fatal, \"\", e.what());\n"
+       "        return fmi3Fatal;\n    } catch (const std::exception& e) {\n",
+       f"        component->slave->Get{name}(vr, nvr, values, nValues);\n        return fmi3OK;\n"
+       "    } catch (const cppfmu::FatalError& e) {\n        component->logger.Log(fmi3Fatal, \"\", e.what());\n"
+       "        return fmi3Fatal;\n    } catch (const std::exception& e) {\n"
+       f"        for (size_t i = 0; values && i < nValues; i++) values[i] = {fill};  // tubular-dea patch\n")
+      for name, fill in (("Float64", "std::numeric_limits<double>::quiet_NaN()"), ("Int32", "0"), ("Int64", "0"),
+                         ("UInt64", "0"), ("Boolean", "false"), ("String", '""'))),
+    # 8. the interface, told to Python: the instantiation functions pass it as the (unused) mimeType, the
+    #    instance keeps it and hands it to the Python constructor (called again by fmi3Reset)
+    ("src/cppfmu/fmi_functions.cpp",
+     "            fmuResourceLocation,\n            \"application/x-fmu-sharedlibrary\",\n",
+     "            fmuResourceLocation,\n            \"CoSimulation\",  // tubular-dea patch: the interface, for Python\n"),
+    ("src/cppfmu/fmi_functions.cpp",
+     "            resourcePath,\n            \"application/x-fmu-sharedlibrary\",\n",
+     "            resourcePath,\n            \"ModelExchange\",  // tubular-dea patch: the interface, for Python\n"),
+    ("src/pythonfmu/PySlaveInstance.cpp",  # after patch 5
+     "    cppfmu::FMIString fmuResourceLocation,\n    cppfmu::FMIString,\n    cppfmu::FMIFloat64,\n",
+     "    cppfmu::FMIString fmuResourceLocation,\n    cppfmu::FMIString interfaceType,  // tubular-dea patch\n"
+     "    cppfmu::FMIFloat64,\n"),
+    ("src/pythonfmu/PySlaveInstance.cpp",
+     "            instanceName, resources, logger, visible, pyState);\n",
+     "            instanceName, resources, logger, visible, pyState, interfaceType ? interfaceType : \"\");\n"),
+    ("src/pythonfmu/PySlaveInstance.hpp",
+     "const cppfmu::Logger& logger, bool visible, std::shared_ptr<IPyState> pyState);\n",
+     "const cppfmu::Logger& logger, bool visible, std::shared_ptr<IPyState> pyState,\n"
+     "        std::string interfaceType = \"\");  // tubular-dea patch: the interface, for Python\n"),
+    ("src/pythonfmu/PySlaveInstance.hpp",
+     "    const cppfmu::Logger& logger_;\n",
+     "    const cppfmu::Logger& logger_;\n    const std::string interface_;  // tubular-dea patch\n"),
+    ("src/pythonfmu/PySlaveInstance.cpp",
+     "const cppfmu::Logger& logger, const bool visible, std::shared_ptr<IPyState> pyState)\n",
+     "const cppfmu::Logger& logger, const bool visible, std::shared_ptr<IPyState> pyState,\n"
+     "    std::string interfaceType)  // tubular-dea patch: the interface, for Python\n"),
+    ("src/pythonfmu/PySlaveInstance.cpp",
+     "    , visible_(visible)\n{\n",
+     "    , visible_(visible)\n    , interface_(std::move(interfaceType))  // tubular-dea patch\n{\n"),
+    ("src/pythonfmu/PySlaveInstance.cpp",
+     "    PyObject* kwargs = Py_BuildValue(\"{ss,ss,sn,si}\",\n",
+     "    PyObject* kwargs = Py_BuildValue(\"{ss,ss,sn,si,ss}\",  // tubular-dea patch: the interface\n"),
+    ("src/pythonfmu/PySlaveInstance.cpp",
+     "        \"visible\", visible_);\n",
+     "        \"visible\", visible_,\n        \"interface\", interface_.c_str());\n"),
     # the leaked sys.path string
     ("src/pythonfmu/PySlaveInstance.cpp",
      "        int success = PyList_Insert(sys_path, 0, PyUnicode_FromString(resources_.c_str()));\n",

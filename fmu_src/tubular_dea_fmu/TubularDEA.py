@@ -4,6 +4,24 @@ Thin: the variables come from ``tubular_dea_fmu.variables.VARIABLES``, the numer
 ``tubular_dea_fmu.instance.TubularDEAModel``. pythonfmu has no unit attributes, so
 :meth:`TubularDEA.to_xml` adds UnitDefinitions, the ``unit`` of every Real
 and the InitialUnknowns of the ModelStructure.
+
+The call sequence is ``tubular_dea_fmu/calls.py``'s table, the native FMUs' own: every FMI call that reaches
+Python asks ``TubularDEAModel.check_call`` first. What reaches Python is decided by pythonfmu 0.7.0's export
+library (``src/pythonfmu/fmi2.cpp`` and ``PySlaveInstance.cpp`` of NTNU-IHB/PythonFMU; the package ships no
+sources to rebuild):
+
+* to Python: fmi2SetupExperiment, Enter/ExitInitializationMode, Terminate, DoStep, Get/Set Real, Integer,
+  Boolean and String (``get_real`` ...: one check a call, before the variables' getters), Get/SetFMUstate;
+* the wrapper's own answer, in every phase: fmi2SetDebugLogging (OK), fmi2Reset (a new Python object: a new
+  instance, phase instantiated), fmi2FreeFMUstate and the state's (de)serialization (static methods of the
+  class: no instance to ask), fmi2GetRealStatus (the last successful time) and fmi2GetBooleanStatus
+  (fmi2Terminated), fmi2GetStatus, fmi2CancelStep, fmi2GetDirectionalDerivative and the input and output
+  derivatives (Error: not supported), fmi2GetIntegerStatus and fmi2GetStringStatus (Discard);
+* the interface: the library has the co-simulation functions only and does not tell Python the fmuType
+  (an fmi2ModelExchange instantiation is accepted): the instance is a co-simulation one;
+* the status: any Python exception becomes fmi2Fatal (and the wrapper crashes later), so a refusal is
+  logged as an Error and the call answers OK (doStep: Discard; a getter after a refused initialization:
+  NaN, 0, false, "").
 """
 import math
 import sys
@@ -18,6 +36,7 @@ from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Intege
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
+from tubular_dea_fmu.calls import CS
 from tubular_dea_fmu.instance import StepRejected, TubularDEAModel
 from tubular_dea_fmu.variables import (DEFAULT_EXPERIMENT, DEPENDENCIES, DESCRIPTION, INPUTS, UNITS, VARIABLES, VERSION)
 
@@ -83,7 +102,7 @@ class TubularDEA(Fmi2Slave):
         # below a Warning dropped here unless the host asked for debug logging (log)
         self._flag = _debug_flag(kwargs, self.instance_name)
         self._host_debug = bool(self._flag.value) if self._flag is not None else True
-        self.model = TubularDEAModel()
+        self.model = TubularDEAModel(CS)  # the library's only interface (the module's docstring)
         self.model.resources = self.resources
         self.model.report = lambda message: self.log(message, Fmi2Status.error)
         self._told_stderr = False
@@ -109,8 +128,6 @@ class TubularDEA(Fmi2Slave):
         model = self.model
         attr = _OUT_GETTERS.get(var.name, var.name)
         getter = model.getter(attr)
-        if var.causality == "output" and var.kind == "real":  # after a refused initialization: no result
-            getter = (lambda g: lambda: math.nan if model.phase == "failed" else g())(getter)
         kw = dict(
             causality=getattr(Fmi2Causality, var.causality),
             variability=getattr(Fmi2Variability, var.variability),
@@ -132,14 +149,59 @@ class TubularDEA(Fmi2Slave):
         if why:
             self.log(why, Fmi2Status.error)
 
-    # -- FMI calls ---------------------------------------------------------------
+    # -- FMI calls: each asks the table first (calls.py; what the wrapper answers itself: the docstring) -------
+    def _refused(self, call):
+        """True (the refusal logged as an Error: the wrapper has no fmi2Error) when ``call`` is refused now."""
+        why = self.model.check_call(call)
+        if why is None:
+            return False
+        self.log(why, Fmi2Status.error)
+        return True
+
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        self._refused("fmi2SetupExperiment")
+
     def enter_initialization_mode(self):
-        self.model.enter_initialization()
+        if not self._refused("fmi2EnterInitializationMode"):
+            self.model.enter_initialization()
 
     def terminate(self):
-        self.model.terminate()
+        if not self._refused("fmi2Terminate"):
+            self.model.terminate()
+
+    def get_real(self, vrs):
+        if self._refused("fmi2GetReal"):  # after a refused initialization: no values
+            return [math.nan] * len(vrs)
+        return super().get_real(vrs)
+
+    def get_integer(self, vrs):
+        return [0] * len(vrs) if self._refused("fmi2GetInteger") else super().get_integer(vrs)
+
+    def get_boolean(self, vrs):
+        return [False] * len(vrs) if self._refused("fmi2GetBoolean") else super().get_boolean(vrs)
+
+    def get_string(self, vrs):
+        return [""] * len(vrs) if self._refused("fmi2GetString") else super().get_string(vrs)
+
+    def set_real(self, vrs, values):
+        if not self._refused("fmi2SetReal"):
+            super().set_real(vrs, values)
+
+    def set_integer(self, vrs, values):
+        if not self._refused("fmi2SetInteger"):
+            super().set_integer(vrs, values)
+
+    def set_boolean(self, vrs, values):
+        if not self._refused("fmi2SetBoolean"):
+            super().set_boolean(vrs, values)
+
+    def set_string(self, vrs, values):
+        if not self._refused("fmi2SetString"):
+            super().set_string(vrs, values)
 
     def exit_initialization_mode(self):
+        if self._refused("fmi2ExitInitializationMode"):
+            return
         error = self.model.try_initialize()
         for note in self.model.notes:
             self.log(note, Fmi2Status.ok)
@@ -152,6 +214,8 @@ class TubularDEA(Fmi2Slave):
             print(f"TubularDEA.fmu ({self.instance_name}): {error}; every doStep is refused", file=sys.stderr)
 
     def do_step(self, current_time, step_size):
+        if self._refused("fmi2DoStep"):
+            return False  # fmi2Discard: pythonfmu's only answer short of fmi2Fatal
         try:
             self.model.step(current_time, step_size)
         except StepRejected as exc:
@@ -166,9 +230,13 @@ class TubularDEA(Fmi2Slave):
         return True
 
     def _get_fmu_state(self):
+        if self._refused("fmi2GetFMUstate"):
+            return None  # the wrapper hands it on with OK; setFMUstate refuses it
         return {"model": self.model.get_state()}
 
     def _set_fmu_state(self, state):
+        if self._refused("fmi2SetFMUstate"):
+            return
         why = self.model.set_state(state.get("model") if isinstance(state, dict) else None)
         if why:
             self.log(why, Fmi2Status.error)

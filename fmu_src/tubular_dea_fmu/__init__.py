@@ -1,6 +1,8 @@
 """What ships inside the FMUs, besides the physics core ``tubular_dea``.
 
 * :mod:`~tubular_dea_fmu.variables` -- the one table of the FMUs' variables (every FMU is made from it);
+* :mod:`~tubular_dea_fmu.calls` -- the one table of the FMI call sequence (which call on which interface
+  in which phase: the native FMUs' C is generated from it, the Python instance asks it);
 * :mod:`~tubular_dea_fmu.instance` -- one Python FMU instance, FMI-independent;
 * ``TubularDEA.py``, ``TubularDEA_fmi3.py`` -- the pythonfmu and pythonfmu3 adapters (the FMUs' model
   scripts, copied to the root of their resources);

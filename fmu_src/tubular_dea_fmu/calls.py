@@ -9,6 +9,12 @@ of initialization and terminate (FMI's step mode, event mode and continuous-time
 events, so they are not told apart). ``failed`` is the phase after a refused initialization: there only
 freeInstance and reset (and freeing FMU states) are allowed; the getters answer Error and write NaN, so
 that a host that ignores statuses shows NaN, not a plausible value.
+
+The Python FMUs consult the same table (issue 38, item 3): ``TubularDEAModel.check_call`` looks the call up
+in :data:`ALLOWED` (one set per interface and phase: a set lookup on the OK path) and words a refusal with
+:func:`refusal`, whose formats (:data:`REFUSED_INTERFACE` ...) the C's ``di_call`` prints too
+(``dea_calls.h`` carries them). Which calls pythonfmu's and pythonfmu3's wrappers answer without asking
+Python is said in the adapters (``TubularDEA.py``, ``TubularDEA_fmi3.py``).
 """
 from __future__ import annotations
 
@@ -78,10 +84,63 @@ RULES = {
 }
 
 
+#: The getters of the variables' values: allowed in every phase, but after a refused initialization (the
+#: phase :data:`NO_VALUES_PHASE`) they have nothing to answer: Error, and NaN (0, false, "") written.
+VALUE_GETTERS = frozenset([f"fmi2Get{t}" for t in _VALUES] + [f"fmi3Get{t}" for t in _TYPES3])
+NO_VALUES_PHASE = "failed"
+
+#: The refusals' messages, printf formats (``%s``: the call, then what each names); the C's di_call and
+#: refused_before print them (dea_calls.h), :func:`refusal` fills them for the Python FMUs.
+REFUSED_INTERFACE = "%s: a %s call, and this instance was instantiated for %s: refused, nothing changed"
+REFUSED_AFTER_FAILURE = ("%s after a refused initialization: only FreeInstance and Reset are allowed (the refusal's "
+                         "message says which parameter)")
+REFUSED_PHASE = "%s in the %s phase: allowed only in %s; refused, nothing changed"
+NO_VALUES = "%s after a refused initialization: no values (NaN); the refusal's message says which parameter"
+#: how the messages name an interface: the call's kind, and the instance's
+CALL_KIND = {ME: "model-exchange", CS: "co-simulation"}
+INSTANCE_KIND = {ME: "model exchange", CS: "co-simulation"}
+
+
 def allowed(name: str, interface: str, phase: str) -> bool:
     """Whether the call ``name`` is allowed on an instance of ``interface`` in ``phase``."""
     interfaces, phases = RULES[name]
     return interface in interfaces and phase in phases
+
+
+def _allowed_sets():
+    """(interface, phase) -> the calls that answer there (a getter after a refused initialization does not).
+    The interface None: an instance that does not know its interface (the phase alone decides)."""
+    sets = {}
+    for interface in (ME, CS, None):
+        for phase in PHASES:
+            sets[interface, phase] = frozenset(
+                name for name, (interfaces, phases) in RULES.items()
+                if (interface is None or interface in interfaces) and phase in phases
+                and not (phase == NO_VALUES_PHASE and name in VALUE_GETTERS))
+    return sets
+
+
+#: (interface, phase) -> frozenset of the call names allowed there (what ``check_call`` looks up)
+ALLOWED = _allowed_sets()
+
+
+def refusal(name: str, interface: str | None, phase: str) -> str | None:
+    """The message of the call ``name`` refused on an instance of ``interface`` (None: unknown, not checked) in
+    ``phase``, as the native FMUs' di_call (and refused_before, for a getter without values) word it; None
+    where it is allowed. Built only for a refusal: the OK path is :data:`ALLOWED`'s lookup."""
+    interfaces, phases = RULES[name]
+    if interface is not None and interface not in interfaces:
+        return REFUSED_INTERFACE % (name, CALL_KIND[ME if ME in interfaces else CS], INSTANCE_KIND[interface])
+    if phase in phases:
+        return NO_VALUES % name if phase == NO_VALUES_PHASE and name in VALUE_GETTERS else None
+    if phase == "failed":
+        return REFUSED_AFTER_FAILURE % name
+    return REFUSED_PHASE % (name, phase, ", ".join(p for p in PHASES if p in phases))
+
+
+def _c_string(text: str) -> str:
+    assert all(32 <= ord(ch) < 127 and ch not in '"\\' for ch in text), text
+    return f'"{text}"'
 
 
 def c_header() -> str:
@@ -90,6 +149,9 @@ def c_header() -> str:
              "#ifndef DEA_CALLS_H", "#define DEA_CALLS_H", "",
              "/* interfaces: 1 model exchange, 2 co-simulation; phases: bit k for DiPhase k */",
              "#define DEA_PHASE_NAMES {" + ", ".join(f'"{p}"' for p in PHASES) + "}",
+             "/* the refusals' messages (printf formats; tubular_dea_fmu.calls.refusal fills the same for Python) */",
+             *(f"#define DEA_{n} {_c_string(globals()[n])}"
+               for n in ("REFUSED_INTERFACE", "REFUSED_AFTER_FAILURE", "REFUSED_PHASE", "NO_VALUES")),
              "#define DEA_CALLS(X) \\"]
     for name, (interfaces, phases) in RULES.items():
         imask = (1 if ME in interfaces else 0) | (2 if CS in interfaces else 0)

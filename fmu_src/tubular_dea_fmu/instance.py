@@ -20,6 +20,7 @@ from tubular_dea.surrogate_table import A_RANGE
 from tubular_dea.threads import OneBlasThread
 from tubular_dea.viscoelastic import relaxed
 
+from .calls import ALLOWED, refusal
 from .variables import (BRANCH_STATE_MAX, COMPUTED, P, PARAMETERS, PHYSICAL, STATES, SURROGATE_TABLE, VARIABLES,
                         X1_MAX_IN_L)
 
@@ -52,9 +53,14 @@ class TubularDEAModel:
     the states x1, v, phi are the plant's once it is initialized.
     ``report`` is called with the message of an error that an FMI getter
     cannot return as a status (the adapter logs it).
+
+    ``interface`` is the FMI interface the instance was made for (``calls.ME`` or ``calls.CS``; None where
+    the wrapper does not say: the phase alone is checked). The call sequence is
+    :mod:`tubular_dea_fmu.calls`' table, the native FMUs' own: the adapters ask :meth:`check_call` at every
+    FMI call that reaches Python; the methods here only move the phase.
     """
 
-    def __init__(self):
+    def __init__(self, interface=None):
         for v in VARIABLES:
             if v.start is not None and v.name not in STATES:
                 setattr(self, v.name, v.start)
@@ -73,36 +79,41 @@ class TubularDEAModel:
         self.report = lambda message: None
         self.notes = []  # what initialization says beside errors (the adapters log it as info)
         self.warnings = []  # ... and as warnings (values that look like another unit)
-        self.phase = "instantiated"  # then initialization, running or failed, terminated
+        self.interface = interface
+        self._enter("instantiated")  # then initialization, running or failed, terminated (calls.PHASES)
 
-    # -- the call sequence ----------------------------------------------------
+    # -- the call sequence (tubular_dea_fmu/calls.py) ------------------------------
+    def _enter(self, phase):
+        self.phase = phase
+        self._allowed = ALLOWED[self.interface, phase]  # the calls that answer now
+
+    def check_call(self, name):
+        """None when the FMI call ``name`` (``"fmi2DoStep"``, ``"fmi3GetFloat64"``: calls.RULES' keys) is allowed
+        on this instance now, else the refusal's message, worded as the native FMUs' di_call words it: the
+        call, the interface or the phase, and what is allowed (calls.refusal). A getter after a refused
+        initialization is refused too (no values: the adapter answers NaN). The OK path is one set lookup."""
+        if name in self._allowed:
+            return None
+        return refusal(name, self.interface, self.phase)
+
     def enter_initialization(self):
-        self.phase = "initialization"
+        self._enter("initialization")
 
     def terminate(self):
-        self.phase = "terminated"
-
-    def refusal(self, name):
-        """Why setting ``name`` now is refused (a message), or None: the FMI state machine's rules."""
-        if self.phase in ("terminated", "failed"):
-            return f"{name} set after terminate or a failed initialization: refused, nothing changed"
-        if name in PARAMETERS and self.phase == "running":
-            return (f"{name} is a fixed parameter: set it before exitInitializationMode; refused, "
-                    f"nothing changed")
-        return None
+        self._enter("terminated")
 
     def set_variable(self, name, value):
-        """Set a parameter or an input unless the call sequence forbids it; returns the refusal or None."""
-        why = self.refusal(name)
-        if why is None:
-            setattr(self, name, value)
-        return why
+        """Set a parameter or an input (the adapter has checked the call: calls.SETTABLE's phases); a fixed
+        parameter after initialization is refused (dea_instance.c's settable()): returns the refusal or None."""
+        if self.phase == "running" and name in PARAMETERS:
+            return (f"{name} is a fixed parameter: set it before exitInitializationMode; refused, "
+                    f"nothing changed")
+        setattr(self, name, value)
+        return None
 
     def set_states(self, values):
-        """Model exchange: the continuous states (:data:`STATES`' order) from the importer; returns the
-        refusal or None (nothing changed)."""
-        if self.phase != "running":
-            return "continuous states set outside the running phase: refused"
+        """Model exchange: the continuous states (:data:`STATES`' order) from the importer, once initialized
+        (the adapter has checked the call); returns the refusal or None (nothing changed)."""
         if len(values) != len(STATES):
             return (f"the model has {len(STATES)} continuous states ({', '.join(STATES)}), got {len(values)} "
                     "values: refused")
@@ -143,7 +154,7 @@ class TubularDEAModel:
         except Exception as exc:  # noqa: BLE001 -- never let it reach the wrapper (fatal)
             self.error = f"initialization failed: {_internal(exc)}"
             self.plant = None
-        self.phase = "failed" if self.error else "running"
+        self._enter("failed" if self.error else "running")
         return self.error
 
     def _unit_hints(self):
@@ -389,12 +400,9 @@ class TubularDEAModel:
 
     # -- co-simulation --------------------------------------------------------------
     def step(self, t, h):
-        """Advance from t to t + h. Raises StepRejected (state unchanged) if the physics cannot."""
-        if self.error is not None:
-            raise StepRejected(self.error, error=True)
-        if self.phase == "terminated":
-            raise StepRejected("doStep after terminate: refused", error=True)
-        if self.plant is None:
+        """Advance from t to t + h (the adapter has checked the call: the running phase). Raises StepRejected
+        (state unchanged) if the physics cannot."""
+        if self.plant is None:  # not initialized: the adapters' check_call refuses doStep before this
             raise StepRejected("doStep called before initialization (exitInitializationMode)", error=True)
         if not math.isfinite(t):  # the time would be NaN from here on
             raise StepRejected(f"doStep from t = {t!r} s: the communication point is not finite, refused (state "

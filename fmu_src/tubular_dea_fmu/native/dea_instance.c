@@ -77,7 +77,8 @@ DeaInstance *di_new(const char *name, const char *token, int interface, int logg
     return c;
 }
 
-/* -- the call-sequence rules (dea_calls.h, from tubular_dea_fmu/calls.py) ----------------------- */
+/* -- the call-sequence rules (dea_calls.h, from tubular_dea_fmu/calls.py: the Python FMUs' check_call reads the
+ * same table and words its refusals with the same formats, calls.refusal) ------------------------------ */
 #define DI_CALL_ROW(name, interfaces, phases) {#name, interfaces, phases},
 static const struct { const char *name; unsigned char interfaces, phases; } CALLS[DI_N_CALLS] = {
     DEA_CALLS(DI_CALL_ROW)};
@@ -87,20 +88,17 @@ static const char *const PHASE_NAMES[] = DEA_PHASE_NAMES;
 DiStatus di_call(DeaInstance *c, int call) {
     const char *fn = CALLS[call].name;
     if (!(CALLS[call].interfaces & c->interface))
-        return di_error(c, "%s: a %s call, and this instance was instantiated for %s: refused, nothing changed",
-                        fn, CALLS[call].interfaces & DI_ME ? "model-exchange" : "co-simulation",
+        return di_error(c, DEA_REFUSED_INTERFACE, fn, CALLS[call].interfaces & DI_ME ? "model-exchange"
+                                                                                     : "co-simulation",
                         c->interface == DI_ME ? "model exchange" : "co-simulation");
     if (CALLS[call].phases & (1u << c->phase)) return DI_OK;
-    if (c->phase == DI_FAILED)
-        return di_error(c, "%s after a refused initialization: only FreeInstance and Reset are allowed (the "
-                        "refusal's message says which parameter)", fn);
+    if (c->phase == DI_FAILED) return di_error(c, DEA_REFUSED_AFTER_FAILURE, fn);
     char allowed[160] = "";
     for (int k = 0; k <= DI_FAILED; k++)
         if (CALLS[call].phases & (1u << k))
             snprintf(allowed + strlen(allowed), sizeof allowed - strlen(allowed), "%s%s", allowed[0] ? ", " : "",
                      PHASE_NAMES[k]);
-    return di_error(c, "%s in the %s phase: allowed only in %s; refused, nothing changed", fn,
-                    PHASE_NAMES[c->phase], allowed);
+    return di_error(c, DEA_REFUSED_PHASE, fn, PHASE_NAMES[c->phase], allowed);
 }
 
 void di_free(DeaInstance *c) {
@@ -218,8 +216,7 @@ static int bad_input(DeaInstance *c, const char *fn) {
 /* After a refused initialization nothing the FMU could answer is a value: NaN (0, false, "") and Error, so
  * that a host that ignores statuses shows NaN, not the start values. */
 static DiStatus refused_before(DeaInstance *c, const char *fn) {
-    return di_error(c, "%s after a refused initialization: no values (NaN); the refusal's message says which "
-                    "parameter", fn);
+    return di_error(c, DEA_NO_VALUES, fn);
 }
 
 DiStatus di_get_reals(DeaInstance *c, const unsigned vr[], size_t n, double value[], const char *fn) {
