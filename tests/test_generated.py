@@ -55,7 +55,7 @@ def test_write_all_writes_only_what_changed_and_stale_names_it(tmp_path):
     assert sorted(generate.stale(tmp_path)) == sorted(generate.FILES)  # nothing there: all missing
     assert sorted(generate.write_all(tmp_path)) == sorted(generate.FILES)
     assert generate.stale(tmp_path) == [] and generate.write_all(tmp_path) == []
-    first, second = sorted(generate.FILES)
+    first, second = sorted(generate.FILES)[:2]
     untouched = (tmp_path / second).stat()
     (tmp_path / first).write_text((tmp_path / first).read_text() + "# a hand edit\n")
     assert generate.stale(tmp_path) == [first]

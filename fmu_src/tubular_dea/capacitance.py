@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 
 from .chebyshev import grid
+from .generated import lumped as K
 from .params import Parameters
 from .shape import ShapeSolver
 
@@ -44,26 +45,20 @@ def uniaxial(params: Parameters, x1: float, phi: float) -> float:
 
 
 def cylinder_and_gradient(params: Parameters, x1: float, phi: float = 0.0):
-    """(C, dC/dx1, dC/dphi) of the uniform cylinder, F, F/m, F/V: C = K lambda^2, K = 2 pi eps R L/H."""
-    lam = x1 / params.L
-    k = params.capacitance_scale
-    return k * lam * lam, 2.0 * k * lam / params.L, 0.0
+    """(C, dC/dx1, dC/dphi) of the uniform cylinder, F, F/m, F/V: C = K lambda^2, K = 2 pi eps R L/H
+    (the generated kernel, :mod:`tubular_dea.generated.lumped`)."""
+    return (*K.cylinder_capacitance(x1, 1.0 / params.L, params.capacitance_scale), 0.0)
 
 
 def uniaxial_and_gradient(params: Parameters, x1: float, phi: float):
     """(C, dC/dx1, dC/dphi) of the free uniaxial state: C = K lambda/sqrt(1 - e lambda^2) (rho2 of
-    :func:`uniaxial`), so dC/dlambda = K (1 - e lambda^2)^-3/2 and dC/de = K lambda^3/2 (1 - e lambda^2)^-3/2,
-    de/dphi = 2 eps phi/(mu H^2); ValueError where the state does not exist."""
+    :func:`uniaxial`), its gradient taken by sympy (the generated kernel); ValueError where the state does
+    not exist."""
     p = params
-    lam = x1 / p.L
-    e = p.e(phi)
-    a = 1.0 - e * lam * lam
-    if a <= 0.0:
-        raise ValueError(f"x1/L = {lam:.6g} at phi = {phi:.6g} V: no free uniaxial state (1 - e lambda^2 <= 0)")
-    k = p.capacitance_scale
-    s = 1.0 / (a * math.sqrt(a))  # the native FMUs' operations
-    k_e = p.eps / (p.mu * p.H * p.H)
-    return k * lam / math.sqrt(a), k * s / p.L, k * 0.5 * lam * lam * lam * s * 2.0 * k_e * phi
+    a, C, C_x1, C_phi = K.uniaxial_capacitance(x1, phi, 1.0 / p.L, p.k_e, p.capacitance_scale)
+    if not a > 0.0:
+        raise ValueError(f"x1/L = {x1 / p.L:.6g} at phi = {phi:.6g} V: no free uniaxial state (1 - e lambda^2 <= 0)")
+    return C, C_x1, C_phi
 
 
 def from_state(params: Parameters, st) -> tuple:

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 
 from .errors import NoPositiveRootError
+from .generated import lumped as K
 from .material import positive_quartic_root
 
 
@@ -21,16 +22,15 @@ def cylinder_stretch_dimensionless(t, e):
 
 
 def uniaxial_force_dimensionless(lam, e):
-    """t of the free uniaxial state (s2 = 0) at stretch lam, neo-Hookean.
+    """t of the free uniaxial state (s2 = 0) at stretch lam, neo-Hookean, and rho = r/R there.
 
-    s2 = 0 gives rho^4 = 1/(lam^2 (1 - e lam^2)); then t = s1(lam, rho).
-    Raises NoPositiveRootError where 1 - e lam^2 <= 0.
+    s2 = 0 gives rho^4 = 1/(lam^2 (1 - e lam^2)); then t = s1(lam, rho) (the generated kernel,
+    :mod:`tubular_dea.generated.lumped`). Raises NoPositiveRootError where 1 - e lam^2 <= 0.
     """
-    a = 1.0 - e * lam * lam
-    if a <= 0.0:
+    a, t, _, l2 = K.uniaxial_t(lam, e)
+    if not a > 0.0:
         raise NoPositiveRootError("1 - Phi*^2 lambda1^2 <= 0: no free uniaxial state")
-    rho = (lam * lam * a) ** -0.25
-    return lam - 1.0 / (lam ** 3 * rho * rho) - e * lam * rho * rho, rho
+    return t, l2
 
 
 #: k(1) of the free uniaxial state, and of the full shape at every aspect ratio (tubular_dea.shape_factor):
@@ -53,7 +53,7 @@ def uniaxial_shape_factor(lam):
     """
     if lam <= 1.0:
         return SHAPE_FACTOR_AT_REST
-    return lam * (lam * lam + lam + 1.0) / ((lam + 1.0) * (lam * lam + 1.0))
+    return K.uniaxial_shape_factor(lam)[0]
 
 
 #: The free uniaxial state's largest force is searched below UNIAXIAL_LAM_HI / sqrt(e) (where
@@ -67,7 +67,7 @@ def uniaxial_limit(e):
     """Largest force of the free uniaxial state at Phi*^2 = e: (t_max, stretch at it)."""
     from scipy.optimize import minimize_scalar
 
-    lam_hi = UNIAXIAL_LAM_HI / math.sqrt(e) if e > UNIAXIAL_E_FREE else UNIAXIAL_LAM_FREE
+    lam_hi = UNIAXIAL_LAM_HI * K.uniaxial_edge(e)[0] if e > UNIAXIAL_E_FREE else UNIAXIAL_LAM_FREE
     res = minimize_scalar(lambda l: -uniaxial_force_dimensionless(l, e)[0],
                           bounds=(1.0, lam_hi), method="bounded", options={"xatol": 1e-10})
     return -res.fun, res.x

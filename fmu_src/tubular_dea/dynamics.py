@@ -41,6 +41,7 @@ import numpy as np
 
 from . import viscoelastic
 from .errors import DomainError
+from .generated import lumped as K
 from .models import ELECTRICAL_MODELS, make_spring
 from .params import Parameters
 from .springs import FD_STEP
@@ -110,6 +111,9 @@ class DynamicModel:
         self.shape_model = shape_model
         self.electrical_model = electrical_model
         self.spring = make_spring(shape_model, params, **spring_kwargs)
+        #: dv/dt of eq 30 made consistent, g + (F_ext - F_el - c v)/m: the generated kernel's closure
+        #: (tubular_dea_build/lumped.py), called as acceleration(F_el, v, F_ext) at every stage
+        self.acceleration = K.make_acceleration(params.g, params.c, 1.0 / params.m)
         self._inv_m = 1.0 / params.m
         self._c = params.c
         self._g = params.g
@@ -120,7 +124,7 @@ class DynamicModel:
         self._inv_leak = 1.0 / params.R_leak  # 0 for R_leak = inf: no leakage
         self._inv_L = 1.0 / params.L
         #: the branches that are on: (n, 2 pi R H G_n, 1/tau_n)
-        self.branches = tuple((n, 2.0 * math.pi * params.R * params.H * G, 1.0 / tau) for n, G, tau in params.branches)
+        self.branches = tuple((n, K.branch_scale(params.R, params.H, G)[0], 1.0 / tau) for n, G, tau in params.branches)
         for n, coef, inv_tau in self.branches:  # finite parameters whose products are not (5e-324 s, 1e308 Pa)
             if not (math.isfinite(inv_tau) and math.isfinite(coef)):
                 raise ValueError(f"visco_tau{n} = {getattr(params, f'visco_tau{n}')!r} s, visco_G{n} = "
@@ -153,27 +157,29 @@ class DynamicModel:
         the charge circuit's voltage rate (module docstring)."""
         cap = self.spring.capacitance
         inv_rs, inv_leak = self._inv_rs, self._inv_leak
+        rate = K.charge_rate  # (D, dphi/dt), D = C + phi dC/dphi: the generated kernel
+
+        def refuse(x1, phi, D):
+            raise DomainError(f"x1 = {x1!r} m, phi = {phi!r} V: the membrane's differential capacitance "
+                              f"C + phi dC/dphi = {D!r} F is not positive")
+
         if not self.branches:  # the elastic model: eq 30 inline, no argument packing (called at every stage)
-            g, c, inv_m = self._g, self._c, self._inv_m
+            acc = self.acceleration
 
             def elastic(F_el, x1, v, phi, F_ext, u):
-                C, Cx, Cp = cap(x1, phi)
-                D = C + phi * Cp
+                D, dphi = rate(phi, v, u, *cap(x1, phi), inv_rs, inv_leak)
                 if not D > 0.0:
-                    raise DomainError(f"x1 = {x1!r} m, phi = {phi!r} V: the membrane's differential capacitance "
-                                      f"C + phi dC/dphi = {D!r} F is not positive")
-                return g + (F_ext - F_el - c * v) * inv_m, ((u - phi) * inv_rs - phi * inv_leak - phi * Cx * v) / D
+                    refuse(x1, phi, D)
+                return acc(F_el, v, F_ext), dphi
 
             return elastic
 
         def rates(F_el, x1, v, phi, *rest):
-            C, Cx, Cp = cap(x1, phi)
-            D = C + phi * Cp
+            D, dphi = rate(phi, v, rest[-1], *cap(x1, phi), inv_rs, inv_leak)
             if not D > 0.0:
-                raise DomainError(f"x1 = {x1!r} m, phi = {phi!r} V: the membrane's differential capacitance "
-                                  f"C + phi dC/dphi = {D!r} F is not positive")
+                refuse(x1, phi, D)
             k = mech(F_el, x1, v, *rest[:-1])
-            return (k[0], ((rest[-1] - phi) * inv_rs - phi * inv_leak - phi * Cx * v) / D, *k[1:])
+            return (k[0], dphi, *k[1:])
 
         return rates
 
@@ -186,9 +192,8 @@ class DynamicModel:
         ideal, where the circuit is not modelled, the membrane's charging current dQ/dt = (C + phi dC/dphi)
         dphi/dt + phi (dC/dx1) v (ideal: the voltage held over a step, dphi/dt = 0)."""
         if self._charge:
-            return (u - phi) * self._inv_rs
-        C, Cx, Cp = self.spring.capacitance(x1, phi)
-        return (C + phi * Cp) * self.voltage_rate(phi, u) + phi * Cx * v
+            return K.series_current(phi, u, self._inv_rs)[0]
+        return K.membrane_current(phi, v, self.voltage_rate(phi, u), *self.spring.capacitance(x1, phi))[0]
 
     def steady_voltage(self, u: float) -> float:
         """The membrane voltage at rest under a held u: u (rc, ideal), u R_leak/(R_leak + R_series) (charge:
@@ -247,7 +252,13 @@ class DynamicModel:
 
     def branch_force(self, x1: float, z) -> float:
         """The branches' axial force sum F_n, N (:mod:`tubular_dea.viscoelastic`), z = (a1, a3) per branch."""
-        return viscoelastic.branch_gradient(self, x1, z)[0] if self.branches else 0.0
+        if not self.branches:
+            return 0.0
+        rho, drho = self.branch_factor(x1 * self._inv_L)
+        F = 0.0
+        for j, (_, coef, _) in enumerate(self.branches):  # the generated kernel's force, in the branches' order
+            F += K.branch(x1, z[2 * j], z[2 * j + 1], self._inv_L, coef, 0.0, rho, drho)[0]
+        return F
 
     def rates(self, F_el: float, x1: float, v: float, *internal_and_F_ext):
         """(dv/dt, d(internal)/dt ...): the integrated states' derivatives beyond dx1/dt = v.
@@ -262,13 +273,9 @@ class DynamicModel:
         """The voltage across the membrane: the state phi (rc), or u itself (ideal source)."""
         return u if self._ideal else phi
 
-    def acceleration(self, F_el: float, v: float, F_ext: float = 0.0) -> float:
-        """dv/dt of eq 30 made consistent: g + (F_ext - F_el - c v)/m."""
-        return self._g + (F_ext - F_el - self._c * v) * self._inv_m
-
     def voltage_rate(self, phi: float, u: float) -> float:
         """dphi/dt of eq 31: (u - phi)/tau; 0 for the ideal source (phi = u, no state)."""
-        return 0.0 if self._ideal else (u - phi) * self._inv_tau
+        return 0.0 if self._ideal else K.rc_rate(phi, u, self._inv_tau)[0]
 
     def derivatives(self, states, u: float, F_ext: float = 0.0, F_el: float | None = None) -> tuple:
         """The states' time derivatives in their declared order (eqs 29-31: dx1/dt, dv/dt, dphi/dt).
@@ -300,17 +307,54 @@ class DynamicModel:
 
     def linearize(self, states, u: float, F_ext: float = 0.0):
         """(A, B): d(derivatives)/d(states) and d(derivatives)/d(u, F_ext) at a point, for any number of
-        declared states (eq 32 for x1, v, phi).
+        declared states (eq 32 for x1, v, phi, extended to the branches).
 
-        The membrane force enters through the spring's own gradient (exact for the cylinder, as
-        :meth:`jacobian`); the rest of the right-hand side (eqs 29-31 and any internal states'
-        rates, closed forms) is differenced centrally with the force held on its tangent, which for
-        eqs 29-31, linear in everything but the force, is exact up to rounding. With viscoelastic
-        branches on, the whole matrix is analytic (:meth:`_visco_linearization`, eq 32 extended).
+        The Jacobian is the generated kernel's (``jacobian_rc``, ``jacobian_ideal``, ``jacobian_charge`` of
+        :mod:`tubular_dea.generated.lumped`): the rates of tubular_dea_build/lumped.py differentiated by
+        sympy, the shape model's own gradient of the force (exact for the closed forms) and energy factor
+        entering through the chain rule; 0 where the disk sees no force (the total F_el + sum F_n clipped at
+        0). The charge circuit's phi row is differenced (:meth:`_charge_row`): it needs the capacitance's
+        second derivatives. A model with a state that lumped.py does not declare (a prototype subclass) is
+        differenced instead (:meth:`_differenced_linearization`).
         """
+        states = [float(x) for x in states]
+        names = self.state_names
+        if not set(names) <= set(K.COLUMNS):
+            return self._differenced_linearization(states, u, F_ext)
+        n = len(states)
+        x1, phi = states[0], states[2]
+        z = states[3:]
+        phi_m = self.membrane_voltage(phi, u)
+        F0, Fx, Fp = self.spring.force_and_gradient(x1, phi_m)
+        args = {"x1": x1, "F_x1": Fx, "F_phi": Fp, "c": self._c, "inv_m": self._inv_m, "inv_L": self._inv_L,
+                "inv_tau": self._inv_tau, "rho": 1.0, "drho": 0.0, "d2rho": 0.0}
+        for b in range(1, len(viscoelastic.BRANCHES) + 1):  # a branch that is off: no force, no rate
+            args.update({f"coef{b}": 0.0, f"inv_tau{b}": 0.0, f"visco_a1_{b}": 1.0, f"visco_a3_{b}": 1.0})
+        F_total = F0
         if self.branches:
-            return self._visco_linearization(states, u, F_ext)
-        states = [float(v) for v in states]
+            lam = x1 * self._inv_L
+            args["rho"], args["drho"] = self.branch_factor(lam)
+            args["d2rho"] = viscoelastic.curvature(self.branch_factor, lam)
+            for j, (b, coef, inv_tau) in enumerate(self.branches):
+                args.update({f"coef{b}": coef, f"inv_tau{b}": inv_tau, f"visco_a1_{b}": z[2 * j],
+                             f"visco_a3_{b}": z[2 * j + 1]})
+            F_total = F0 + self.branch_force(x1, z)
+        args["on"] = 1.0 if F_total > 0.0 else 0.0  # slack: no force, no gradient
+        kernel = getattr(K, f"jacobian_{self.electrical_model}")
+        values = kernel(*(args[a] for a in K.ARGUMENTS[kernel.__name__]))
+        col = {name: k for k, name in enumerate((*names, "u", "F_ext"))}
+        J = np.zeros((n, n + 2))
+        for (row, column), value in zip(K.ENTRIES[kernel.__name__], values):
+            if row in col and column in col:  # the branches that are off have no states here
+                J[col[row], col[column]] = value
+        if self._charge:
+            J[2, :3], J[2, n] = self._charge_row(x1, states[1], phi, u)
+        return J[:, :n], J[:, n:]
+
+    def _differenced_linearization(self, states, u, F_ext):
+        """(A, B) by central differences of :meth:`derivatives`, the membrane force held on its tangent (the
+        spring's own gradient): for eqs 29-31, linear in everything but the force, exact up to rounding;
+        for a state the generated model does not know, its rates' own differences."""
         n = len(states)
         i_x, i_phi = self.state_names.index("x1"), self.state_names.index("phi")
         phi_m = self.membrane_voltage(states[i_phi], u)
@@ -321,7 +365,7 @@ class DynamicModel:
             F = F0 + Fx * (z[i_x] - states[i_x]) + Fp * dphi_m
             return np.array(self.derivatives(z[:n], z[n], z[n + 1], F_el=F))
 
-        z0 = np.array(states + [u, F_ext])
+        z0 = np.array(list(states) + [u, F_ext])
         scale = np.array([s.nominal_in_L * self.p.L + s.nominal_abs for s in self.states]
                          + [max(abs(u), 1.0), max(abs(F_ext), self.p.m * self.p.g, 1e-6)])
         J = np.empty((n, n + 2))
@@ -330,49 +374,6 @@ class DynamicModel:
             dz[k] = 1e-6 * scale[k]
             J[:, k] = (f(z0 + dz) - f(z0 - dz)) / (2.0 * dz[k])
         return J[:, :n], J[:, n:]
-
-    def _visco_linearization(self, states, u, F_ext):
-        """Eq 32 extended to the branches, analytic (the native FMUs' dea_jacobian, the same formulas).
-
-        Rows: dx1/dt = v; dv/dt = g + (F_ext - F - c v)/m with F = F_el + sum F_n, so its x1 entry is
-        -(dF_el/dx1 + dF_visc/dx1)/m and its a entries -dF_n/da/m (0 where F is clipped at 0); the RC
-        circuit's; each branch's a1' = (lambda^-2 - a1)/tau, a3' = (lambda^2 - a3)/tau: d/dx1 =
-        -2 lambda^-3/(L tau) and 2 lambda/(L tau), d/da = -1/tau. The branch force's gradient:
-        :func:`tubular_dea.viscoelastic.branch_gradient`.
-        """
-        states = [float(x) for x in states]
-        n = len(states)
-        x1, phi = states[0], states[2]
-        z = states[3:]
-        phi_m = self.membrane_voltage(phi, u)
-        F0, Fx, Fp = self.spring.force_and_gradient(x1, phi_m)
-        Fv, Bx, Ba = viscoelastic.branch_gradient(self, x1, z)
-        if not F0 + Fv > 0.0:  # the membrane slack: no force, no gradient
-            Fx = Fp = Bx = 0.0
-            Ba = [0.0] * len(Ba)
-        A, B = np.zeros((n, n)), np.zeros((n, 2))
-        inv_m = self._inv_m
-        A[0, 1] = 1.0
-        A[1, 0] = -(Fx + Bx) * inv_m
-        A[1, 1] = -self._c * inv_m
-        if self._ideal:
-            B[1, 0] = -Fp * inv_m
-        else:
-            A[1, 2] = -Fp * inv_m
-            A[2, 2] = -self._inv_tau
-            B[2, 0] = self._inv_tau
-        if self._charge:
-            A[2, :3], B[2, 0] = self._charge_row(x1, states[1], phi, u)
-        B[1, 1] = inv_m
-        lam = x1 * self._inv_L
-        for j, (_, _, inv_tau) in enumerate(self.branches):
-            i1, i3 = 3 + 2 * j, 4 + 2 * j
-            A[1, i1], A[1, i3] = -Ba[2 * j] * inv_m, -Ba[2 * j + 1] * inv_m
-            A[i1, 0] = -2.0 * inv_tau * self._inv_L / lam ** 3
-            A[i1, i1] = -inv_tau
-            A[i3, 0] = 2.0 * inv_tau * lam * self._inv_L
-            A[i3, i3] = -inv_tau
-        return A, B
 
     def _charge_row(self, x1, v, phi, u):
         """d(dphi/dt)/d(x1, v, phi) and d/du of the charge circuit: central differences of its rate, steps

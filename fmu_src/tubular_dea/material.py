@@ -40,7 +40,8 @@ class NeoHookean(Material):
 
     @staticmethod
     def w(l1, l2):
-        return 0.5 * (l1 * l1 + l2 * l2 + 1.0 / (l1 * l1 * l2 * l2) - 3.0)
+        """w = W_s/mu: floats or sympy symbols alike (tubular_dea_build/lumped.py differentiates it)."""
+        return (l1 * l1 + l2 * l2 + 1 / (l1 * l1 * l2 * l2) - 3) / 2
 
     @staticmethod
     def dw(l1, l2):

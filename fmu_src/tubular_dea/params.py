@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields, replace
+from .generated import lumped as K
 
 #: Standard gravity, m/s^2.
 G0 = 9.80665
@@ -189,19 +190,19 @@ class Parameters:
     # Derived scales -------------------------------------------------------
     @property
     def force_scale(self) -> float:
-        """2 pi R H mu, N: the axial force per unit nominal stress s1/mu (eq 15)."""
-        return 2.0 * math.pi * self.R * self.H * self.mu
+        """2 pi R H mu, N: the axial force per unit nominal stress s1/mu (eq 15; the generated kernel's)."""
+        return K.scales(self.R, self.H, self.L, self.mu, self.eps)[0]
 
     @property
     def capacitance_scale(self) -> float:
         """2 pi eps R L / H, F: the undeformed tube's capacitance (C_mem = this times c, c = lambda^2 for the
         uniform cylinder; :mod:`tubular_dea.capacitance`)."""
-        return 2.0 * math.pi * self.eps * self.R * self.L / self.H
+        return K.scales(self.R, self.H, self.L, self.mu, self.eps)[3]
 
     @property
     def voltage_scale(self) -> float:
         """H sqrt(mu/eps), V: the voltage at which Phi* = 1 (section 2.1)."""
-        return self.H * math.sqrt(self.mu / self.eps)
+        return K.scales(self.R, self.H, self.L, self.mu, self.eps)[2]
 
     @property
     def weight(self) -> float:
@@ -219,9 +220,15 @@ class Parameters:
         """mu + sum of G_n, Pa: the unrelaxed modulus (every branch strained as the equilibrium network)."""
         return self.mu + sum(G for _, G, _ in self.branches)
 
+    @property
+    def k_e(self) -> float:
+        """eps/(mu H^2), 1/V^2: Phi*^2 = k_e phi^2 (the generated scales', as every kernel computes e)."""
+        return K.scales(self.R, self.H, self.L, self.mu, self.eps)[1]
+
     def e(self, phi: float) -> float:
-        """Phi*^2 = eps Phi^2 / (mu H^2), the dimensionless electrostatic loading."""
-        return self.eps * phi * phi / (self.mu * self.H * self.H)
+        """Phi*^2 = eps Phi^2 / (mu H^2), the dimensionless electrostatic loading: k_e phi^2 (the generated
+        scales' k_e, as every kernel computes it)."""
+        return self.k_e * (phi * phi)
 
     def check_aspect_ratio(self) -> None:
         """Raise ValueError if L/R is outside what the shape solver supports."""

@@ -449,7 +449,7 @@ class StageSolves:
         p = solver.p
         self.solver, self.batch = solver, batch
         self._to_zeta = 0.5 / p.R
-        self._k_e = p.eps / (p.mu * p.H * p.H)  # e = Phi*^2 as the stored trajectories were made (p.e rounds otherwise)
+        self._k_e = p.k_e  # e = k_e phi phi, as the solver forms it (p.e rounds otherwise)
         self._fs = solver._fs
         self.force0 = batch.start.t * self._fs
         self.forces = None

@@ -27,6 +27,7 @@ from . import capacitance, viscoelastic
 from .closed_form import (cylinder_stretch_dimensionless, uniaxial_force_dimensionless, uniaxial_limit,
                           uniaxial_shape_factor)
 from .errors import ContactError, NoPositiveRootError, PullInError, SlackMembraneError
+from .generated import lumped as K
 from .params import Parameters
 from .shape import ShapeSolver
 from .shape_factor import RESAMPLE_K, U_K, ExactShapeFactor
@@ -58,6 +59,8 @@ EQUILIBRIUM_RTOL = 1e-15
 #: Relative tolerance of the stretch at the free uniaxial state's largest force, where a search stops
 #: (the native FMUs' golden section; scipy's bounded search here, closed_form.uniaxial_limit).
 LIMIT_SEARCH_RTOL = 1e-12
+#: The golden section's ratio, (sqrt 5 - 1)/2: the native FMUs' search for that largest force.
+GOLDEN_SECTION = (math.sqrt(5.0) - 1.0) / 2.0
 #: The lowest stretch a force-controlled equilibrium is bracketed from (the surrogate's, below its table).
 EQUILIBRIUM_LAM_LOW = 1e-3
 
@@ -80,7 +83,7 @@ class _ClosedForm:
     def __init__(self, params: Parameters):
         self.p = params
         self._fs = params.force_scale
-        self._k_e = params.eps / (params.mu * params.H * params.H)
+        self._k_e = params.k_e  # e = k_e phi^2
         self._inv_L = 1.0 / params.L
         self._k_c = params.capacitance_scale  # C of the undeformed tube
 
@@ -98,30 +101,25 @@ class CylinderSpring(_ClosedForm):
     i.e. m x2' = -F_el - c x2 with the F_el above (gravity is added by the
     consistent model of :mod:`tubular_dea.dynamics`). It is the positive root
     of eq 24 at r = R, theta = 90 deg solved for the force instead of lambda1.
+
+    ``force`` and ``force_and_gradient`` are the generated kernels' closures
+    (:mod:`tubular_dea.generated.lumped`, from tubular_dea_build/lumped.py: eq 34 is the material's s1 at
+    l2 = 1, its gradient taken by sympy), the constants bound.
     """
 
     name = "cylinder"
 
-    def force(self, x1: float, phi: float) -> float:
-        e = self._k_e * phi * phi
-        if e >= 1.0:
-            raise NoPositiveRootError(
-                f"phi = {phi:.6g} V reaches H sqrt(mu/eps) = {self.p.voltage_scale:.6g} V: "
-                "A = 1 - Phi*^2 <= 0, eq 24 has no positive root"
-            )
-        lam = x1 * self._inv_L
-        f = self._fs * ((1.0 - e) * lam - 1.0 / (lam * lam * lam))
-        return f if f > 0.0 else 0.0
+    def __init__(self, params: Parameters):
+        super().__init__(params)
+        consts = (self._inv_L, self._k_e, self._fs, self._refuse)
+        self.force = K.make_cylinder_force(*consts)
+        self.force_and_gradient = K.make_cylinder_force_gradient(*consts)
 
-    def force_and_gradient(self, x1: float, phi: float):
-        F = self.force(x1, phi)
-        if F == 0.0:
-            return 0.0, 0.0, 0.0
-        e = self._k_e * phi * phi
-        lam = x1 * self._inv_L
-        dF_dx1 = self._fs * self._inv_L * ((1.0 - e) + 3.0 / lam ** 4)
-        dF_dphi = -self._fs * lam * 2.0 * self._k_e * phi
-        return F, dF_dx1, dF_dphi
+    def _refuse(self, x1, phi):
+        raise NoPositiveRootError(
+            f"phi = {phi:.6g} V reaches H sqrt(mu/eps) = {self.p.voltage_scale:.6g} V: "
+            "A = 1 - Phi*^2 <= 0, eq 24 has no positive root"
+        )
 
     def equilibrium(self, F: float, phi: float) -> float:
         """x1 where F_el = F (eq 24 at r = R): the positive quartic root times L."""
@@ -135,8 +133,7 @@ class CylinderSpring(_ClosedForm):
     def capacitance(self, x1: float, phi: float):
         """(C, dC/dx1, dC/dphi): C = 2 pi eps R L lambda^2/H, independent of phi (slack too: the wall's area
         and thickness follow lambda alone)."""
-        lam = x1 * self._inv_L
-        return self._k_c * lam * lam, 2.0 * self._k_c * lam * self._inv_L, 0.0
+        return (*K.cylinder_capacitance(x1, self._inv_L, self._k_c), 0.0)
 
     def shape_factor(self, lam: float) -> float:
         """k_s = 1: at 0 V eq 34 is t = lambda - lambda^-3 itself (every lambda; slack below 1 in force only)."""
@@ -153,27 +150,23 @@ class UniaxialSpring(_ClosedForm):
 
     name = "uniaxial"
 
+    def __init__(self, params: Parameters):
+        super().__init__(params)
+        consts = (self._inv_L, self._k_e, self._fs, self._refuse)
+        self.force = K.make_uniaxial_force(*consts)
+        self.force_and_gradient = K.make_uniaxial_force_gradient(*consts)  # exact: sympy's
+
+    def _refuse(self, x1, phi):
+        raise NoPositiveRootError(
+            f"x1/L = {x1 * self._inv_L:.6g} at phi = {phi:.6g} V: 1 - Phi*^2 lambda^2 <= 0, no free uniaxial state"
+        )
+
     def _state(self, x1, phi):
-        e = self._k_e * phi * phi
-        lam = x1 * self._inv_L
-        a = 1.0 - e * lam * lam
-        if a <= 0.0:
-            raise NoPositiveRootError(
-                f"x1/L = {lam:.6g} at phi = {phi:.6g} V: 1 - Phi*^2 lambda^2 <= 0, no free uniaxial state"
-            )
-        rho2 = 1.0 / math.sqrt(lam * lam * a)
-        return e, lam, a, rho2
-
-    def force(self, x1: float, phi: float) -> float:
-        e, lam, a, rho2 = self._state(x1, phi)
-        t = lam - 1.0 / (lam ** 3 * rho2) - e * lam * rho2
-        return self._fs * t if t > 0.0 else 0.0
-
-    def force_and_gradient(self, x1: float, phi: float):
-        if self.force(x1, phi) == 0.0:
-            return 0.0, 0.0, 0.0
-        # Central differences: the closed form is cheap and smooth where taut.
-        return central_gradient(self.force, x1, phi, self.p.voltage_scale)
+        """(a, F, l2^2) of the kernel; NoPositiveRootError where a = 1 - Phi*^2 lambda^2 <= 0."""
+        a, F, _, _, l2sq = K.uniaxial_force(x1, phi, self._inv_L, self._k_e, self._fs)
+        if not a > 0.0:
+            self._refuse(x1, phi)
+        return a, F, l2sq
 
     def equilibrium(self, F: float, phi: float) -> float:
         """x1 on the rising branch where F_el = F; PullInError above the largest force."""
@@ -197,8 +190,10 @@ class UniaxialSpring(_ClosedForm):
         return lam * self.p.L
 
     def r_min(self, x1: float, phi: float) -> float:
-        _, _, _, rho2 = self._state(x1, phi)
-        return self.p.R * min(1.0, math.sqrt(rho2))
+        a, r = K.uniaxial_radius(x1, phi, self._inv_L, self._k_e, self.p.R)
+        if not a > 0.0:
+            self._refuse(x1, phi)
+        return min(self.p.R, r)
 
     def capacitance(self, x1: float, phi: float):
         """(C, dC/dx1, dC/dphi) of the free uniaxial state (:func:`tubular_dea.capacitance.uniaxial_and_gradient`:

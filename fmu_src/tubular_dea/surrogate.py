@@ -155,7 +155,7 @@ class SurrogateSpring:
         self.aspect_ratio = params.L / params.R
         self.covered = table.covers(self.aspect_ratio)
         self._fs = params.force_scale
-        self._k_e = params.eps / (params.mu * params.H * params.H)
+        self._k_e = params.k_e
         self._inv_L = 1.0 / params.L
         self._k_c = 2.0 * math.pi * params.eps * params.R * params.L / params.H  # C = k_c c
         self._e_max = table.e_max if self.covered else -1.0  # uncovered: every call goes to the exact solver

@@ -92,6 +92,7 @@ import math
 from dataclasses import dataclass
 
 from .errors import BranchStateError, DomainError
+from .generated import lumped as K
 from .generated import branch_rates as _generated_rates
 from .params import BRANCHES, Parameters
 from .surrogate_table import interpolation_matrix
@@ -118,18 +119,19 @@ VHB_4910 = ViscoMaterial(G_eq=15.36e3, branches=((26.06e3, 0.6074), (26.53e3, 6.
 
 
 def relaxed(lam: float) -> tuple:
-    """(a1, a3) of a branch relaxed at stretch lam: C^-1's entries (its force is then 0)."""
-    return lam ** -2, lam * lam
+    """(a1, a3) of a branch relaxed at stretch lam: C^-1's entries (its force is then 0; the generated
+    kernel, :mod:`tubular_dea.generated.lumped`)."""
+    return K.branch_relaxed(lam, 1.0)
 
 
 def rates(lam: float, a1: float, a3: float, tau: float) -> tuple:
     """(da1/dt, da3/dt) of a branch at stretch lam (1/s): Wang et al.'s evolution on the cylinder."""
-    return (lam ** -2 - a1) / tau, (lam * lam - a3) / tau
+    return K.branch_cylinder(lam, a1, a3, 1.0, 0.0, 1.0 / tau)[1:]
 
 
 def force(R: float, H: float, G: float, lam: float, a1: float, a3: float) -> float:
     """The branch's axial force on the cylinder, N: 2 pi R H G (lam a1 - a3 lam^-3)."""
-    return 2.0 * math.pi * R * H * G * (lam * a1 - a3 / lam ** 3)
+    return K.branch_cylinder(lam, a1, a3, 1.0, 2.0 * math.pi * R * H * G, 0.0)[0]
 
 
 def relax_held(lam: float, a1: float, a3: float, tau: float, t: float) -> tuple:
@@ -146,7 +148,7 @@ def retardation_time(G_eq: float, G: float, tau: float) -> float:
 
 def psi(lam: float, a1: float, a3: float) -> float:
     """The branch's free energy per unit volume and G_n (dimensionless): 0 when relaxed, w_c unstrained."""
-    return 0.5 * (lam * lam * a1 + a3 / (lam * lam) - math.log(a1 * a3) - 2.0)
+    return K.branch_energy(lam, a1, a3)[0]
 
 
 def uniaxial_rho(lam: float) -> tuple:
@@ -157,8 +159,7 @@ def uniaxial_rho(lam: float) -> tuple:
     """
     if lam < 1.0:
         return 0.75, 0.0
-    s = 1.0 / (lam + 1.0)
-    return lam * (lam + 2.0) * s * s, 2.0 * s * s * s
+    return K.uniaxial_rho(lam)[:2]
 
 
 def with_material(params: Parameters, material: ViscoMaterial) -> Parameters:
@@ -231,58 +232,6 @@ RATES_CUBIC_CONSTANTS = ("rho1", "lam_max", "sqrt", "inv_u", "nm1", "n_last", "X
 def rates_factory_name(n_branches: int, kind: str) -> str:
     """The generated factory's name: ``make_rates_cylinder_2``, ``make_rates_cubic_3``, ``make_rates_factor_1``."""
     return f"make_rates_{kind}_{n_branches}"
-
-
-def rates_source(n_branches: int, kind: str) -> str:
-    """Python source of the factory of the rates of x1, v's acceleration and n_branches branches
-    (DynamicModel.rates): ``make_rates_<kind>_<n>(inv_L, g, c, inv_m, coef1, inv_tau1, ..., log, factor,
-    refuse[, the CubicRho's arrays])`` returns ``rates``, unrolled, plain floats, the constants its closure's
-    (the stepper calls it at every stage). Written into :mod:`tubular_dea.generated.branch_rates` by
-    ``python -m tubular_dea_build.generate``; ``kind`` is one of :data:`RATES_KINDS`."""
-    if kind not in RATES_KINDS:
-        raise ValueError(f"unknown kind {kind!r} of rates; choose one of {RATES_KINDS}")
-    J = range(1, n_branches + 1)
-    zs = ", ".join(f"a1_{j}, a3_{j}" for j in J)
-    constants = ["inv_L", "g", "c", "inv_m", *(f"{x}{j}" for j in J for x in ("coef", "inv_tau")), *RATES_CONSTANTS,
-                 *(RATES_CUBIC_CONSTANTS if kind == "cubic" else ())]
-    L = [f"def {rates_factory_name(n_branches, kind)}({', '.join(constants)}):",
-         f'    """The rates of {n_branches} branch{"es" if n_branches > 1 else ""} ({kind}): '
-         'tubular_dea.viscoelastic.rates_function."""',
-         f"    def rates(F_el, x1, v, {zs}, F_ext):",
-         "        lam = x1 * inv_L",
-         "        l2 = lam * lam",
-         "        il2 = 1.0 / l2",
-         "        i3 = il2 / lam"]
-    L.append(f"        if not ({' and '.join(f'a1_{j} > 0.0 and a3_{j} > 0.0' for j in J)}):")
-    L.append(f"            refuse(({zs},))")
-    if kind == "cylinder":
-        terms = [f"coef{j} * (lam * a1_{j} - a3_{j} * i3)" for j in J]
-    elif kind == "cubic":  # CubicRho.__call__, inline (the surrogate's: called at every stage)
-        L += ["        if lam <= 1.0:",
-              "            rho, drho = rho1, 0.0",
-              "        elif lam > lam_max:",
-              "            rho, drho = factor(lam)",
-              "        else:",
-              "            xr = sqrt(lam - 1.0) * inv_u",
-              "            ir = int(xr * nm1)",
-              "            if ir > n_last:",
-              "                ir = n_last",
-              "            dr = xr - X[ir]",
-              "            c0, c1, c2, c3 = CC[ir]",
-              "            rho = ((c0 * dr + c1) * dr + c2) * dr + c3",
-              "            drho = ((3.0 * c0 * dr + 2.0 * c1) * dr + c2) * scale / xr"]
-        terms = None
-    else:
-        L.append("        rho, drho = factor(lam)")
-        terms = None
-    if terms is None:
-        terms = [f"coef{j} * (rho * (lam * a1_{j} - a3_{j} * i3) + drho * 0.5 * (l2 * a1_{j} + a3_{j} * il2 "
-                 f"- log(a1_{j} * a3_{j}) - 2.0))" for j in J]
-    L.append(f"        F = F_el + {' + '.join(terms)}")
-    rates = ", ".join(f"(il2 - a1_{j}) * inv_tau{j}, (l2 - a3_{j}) * inv_tau{j}" for j in J)
-    L.append(f"        return g + (F_ext - (F if F > 0.0 else 0.0) - c * v) * inv_m, {rates}")
-    L.append("    return rates")
-    return "\n".join(L) + "\n"
 
 
 def rates_function(model):
@@ -436,29 +385,5 @@ def curvature(factor, lam: float) -> float:
     if factor is cylinder_rho:
         return 0.0
     if factor is uniaxial_rho:
-        return 0.0 if lam < 1.0 else -6.0 / (lam + 1.0) ** 4
+        return 0.0 if lam < 1.0 else K.uniaxial_rho(lam)[2]
     return factor.curvature(lam)
-
-
-def branch_gradient(model, x1: float, z) -> tuple:
-    """(F_visc, dF_visc/dx1, [dF_n/da1, dF_n/da3 of each branch]) at x1 and the branch states z (floats).
-
-    F_n = coef (rho psi_l + rho' psi), psi_l = lambda a1 - a3 lambda^-3, psi_ll = a1 + 3 a3 lambda^-4:
-    dF_n/dx1 = coef (2 rho' psi_l + rho psi_ll + rho'' psi)/L, dF_n/da1 = coef (rho lambda + rho' (lambda^2 -
-    1/a1)/2), dF_n/da3 = coef (-rho lambda^-3 + rho' (lambda^-2 - 1/a3)/2).
-    """
-    lam = x1 / model.p.L
-    l2, il2 = lam * lam, 1.0 / (lam * lam)
-    i3 = il2 / lam
-    rho, drho = model.branch_factor(lam)
-    d2rho = curvature(model.branch_factor, lam)
-    F = dx = 0.0
-    da = []
-    for j, (_, coef, _) in enumerate(model.branches):
-        a1, a3 = z[2 * j], z[2 * j + 1]
-        p = psi(lam, a1, a3)
-        pl = lam * a1 - a3 * i3
-        F += coef * (rho * pl + drho * p)
-        dx += coef * (2.0 * drho * pl + rho * (a1 + 3.0 * a3 * il2 * il2) + d2rho * p) / model.p.L
-        da += [coef * (rho * lam + drho * 0.5 * (l2 - 1.0 / a1)), coef * (-rho * i3 + drho * 0.5 * (il2 - 1.0 / a3))]
-    return F, dx, da

@@ -28,6 +28,8 @@ from typing import Callable
 from tubular_dea import stepping, viscoelastic
 from tubular_dea.params import BRANCHES
 
+from . import codegen
+
 SRC = Path(__file__).resolve().parents[1]  # fmu_src/ (or site-packages, installed)
 COMMAND = "python -m tubular_dea_build.generate"
 
@@ -95,16 +97,16 @@ def integrators_module() -> str:
 
 
 def branch_rates_module() -> str:
-    """tubular_dea/generated/branch_rates.py: viscoelastic.rates_source of every kind and number of branches
+    """tubular_dea/generated/branch_rates.py: codegen.branch_rates_source of every kind and number of branches
     (1 .. len(BRANCHES)), and the table viscoelastic.rates_function looks the factories up in."""
     variants = [(n, kind) for kind in viscoelastic.RATES_KINDS for n in range(1, len(BRANCHES) + 1)]
     out = ['"""The factories of the viscoelastic branches\' rates (:func:`tubular_dea.viscoelastic.rates_function`):\n'
            "``make_rates_<kind>_<n>`` for n branches on and each kind of energy factor (the cylinder's, the tabulated\n"
-           "shapes' cubic inline, any other's), from :func:`tubular_dea.viscoelastic.rates_source`. A factory takes\n"
+           "shapes' cubic inline, any other's), from :func:`tubular_dea_build.codegen.branch_rates_source`. A factory takes\n"
            "the model's constants and returns its ``rates``, whose closure they are. :data:`FACTORIES` maps (n, kind)\n"
            'to them."""\n']
     for n, kind in variants:
-        out.append("\n\n" + viscoelastic.rates_source(n, kind))
+        out.append("\n\n" + codegen.branch_rates_source(n, kind))
     out.append("\n\n#: (number of branches, kind) -> the factory: what tubular_dea.viscoelastic.rates_function looks up\n"
                "FACTORIES = {\n")
     out += [f"    ({n}, {kind!r}): {viscoelastic.rates_factory_name(n, kind)},\n" for n, kind in variants]
@@ -115,7 +117,8 @@ def branch_rates_module() -> str:
 #: Every generated file: its path under fmu_src/ -> its producer.
 FILES = {
     "tubular_dea/generated/integrators.py": Generated("tubular_dea.stepping", integrators_module),
-    "tubular_dea/generated/branch_rates.py": Generated("tubular_dea.viscoelastic", branch_rates_module),
+    "tubular_dea/generated/branch_rates.py": Generated("tubular_dea_build.codegen", branch_rates_module),
+    "tubular_dea/generated/lumped.py": Generated("tubular_dea_build.lumped", lambda: codegen.python_module()),
 }
 
 

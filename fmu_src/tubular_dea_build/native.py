@@ -2,7 +2,9 @@
 
 Generated from ``tubular_dea_fmu.variables.VARIABLES`` (so names, units, descriptions and
 defaults cannot drift from the Python FMUs): ``dea_variables.h`` (value
-references, start values), ``dea_table.h`` (the surrogate's table, the same the
+references, start values), ``dea_lumped.h`` (the lumped model's formulas, from
+tubular_dea_build/lumped.py by codegen.py: the same expressions the Python core's
+generated module holds), ``dea_table.h`` (the surrogate's table, the same the
 Python FMUs ship) and the ``modelDescription.xml`` of FMI 2.0 and FMI 3.0 (with
 FMI 3's ``sources/buildDescription.xml``). Value references are the Python
 FMUs': the table's order from 1, FMI 3's ``time`` at 0. Compiled with the system C
@@ -31,7 +33,7 @@ from tubular_dea_fmu import NATIVE
 from tubular_dea_fmu import calls
 from tubular_dea_fmu import variables as fc
 
-from . import cross
+from . import codegen, cross
 
 MODEL_IDENTIFIER = "TubularDEA_native"
 SOURCES = ("dea_model.c", "dea_surrogate.c", "dea_instance.c", "dea_state.c")  # model, table, shared glue, FMU states
@@ -140,6 +142,7 @@ def _model_lines():
             f"#define DEA_UNIAXIAL_SLACK_START {springs.UNIAXIAL_SLACK_START!r}",
             f"#define DEA_EQUILIBRIUM_RTOL {springs.EQUILIBRIUM_RTOL!r}",
             f"#define DEA_LIMIT_SEARCH_RTOL {springs.LIMIT_SEARCH_RTOL!r}",
+            f"#define DEA_GOLDEN_SECTION {springs.GOLDEN_SECTION!r}",
             f"#define DEA_EQUILIBRIUM_LAM_LOW {springs.EQUILIBRIUM_LAM_LOW!r}",
             f"#define DEA_QUARTIC_ITERATIONS {material.QUARTIC_ITERATIONS}",
             f"#define DEA_QUARTIC_RTOL {material.QUARTIC_RTOL!r}",
@@ -381,6 +384,8 @@ def build(version: int, dest: Path, table_path: Path, floor: bool = False, platf
         digest.update((NATIVE / f).read_bytes())
     digest.update(variables_header().encode())
     digest.update(calls.c_header().encode())
+    lumped_h = codegen.c_header()
+    digest.update(lumped_h.encode())
     digest.update(" ".join(cross.CFLAGS).encode())
     guid = "{" + str(uuid.UUID(digest.hexdigest()[:32])) + "}"
     if platforms is None:
@@ -396,6 +401,7 @@ def build(version: int, dest: Path, table_path: Path, floor: bool = False, platf
         (gen / "dea_variables.h").write_text(variables_header(guid))
         (gen / "dea_table.h").write_text(table_h)
         (gen / "dea_calls.h").write_text(calls.c_header())
+        (gen / "dea_lumped.h").write_text(lumped_h)
         for h in FMI_HEADERS[version]:
             shutil.copy(fmi_headers() / h, gen / h)
         built = cross.compile_all(platforms, [gen / f for f in sources], gen, tmp / "compiled", MODEL_IDENTIFIER,

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 from tubular_dea import SHAPE_MODELS, __version__
 from tubular_dea.dynamics import STATES as BASE_STATES
+from tubular_dea.generated.lumped import DEPENDENCIES as GENERATED_DEPENDENCIES
 from tubular_dea.dynamics import branch_states
 from tubular_dea.params import BRANCHES, LOWER_BOUNDS, NUMERICS_RANGES, TABLE3, UPPER_BOUNDS
 from tubular_dea.params import UNITS as PARAMETER_UNITS
@@ -154,19 +155,13 @@ VARIABLES = (
 
 PHYSICAL = ("R", "H", "L", "mu", "eps", "m", "c", "tau", "g", "R_series", "R_leak", *(n for b in BRANCHES for n in b))
 
-#: Direct dependencies of each output and derivative on the states and inputs (ModelStructure).
-#: electrical_model is a structural parameter: with ``ideal`` phi follows u, so phi, F_el and r_min
-#: list u too (conservative for ``rc``); x1, v and stretch never depend on an input directly, so a
-#: host sees no algebraic loop when it feeds x1 back to u.
-_BRANCH_STATES = tuple(s.name for s in STATE_SPECS[len(BASE_STATES):])
-DEPENDENCIES = {
-    "x1": ("x1",), "v": ("v",), "phi": ("phi", "u"), "F_el": ("x1", "phi", "u"), "stretch": ("x1",),
-    "r_min": ("x1", "phi", "u"), "C_mem": ("x1", "phi", "u"), "Q_mem": ("x1", "phi", "u"),
-    "I_amp": ("x1", "v", "phi", "u"), "n_shape_solves": (), "F_visc": ("x1", *_BRANCH_STATES),
-    "der_x1": ("v",), "der_v": ("x1", "v", "phi", "u", "F_ext", *_BRANCH_STATES), "der_phi": ("x1", "v", "phi", "u"),
-    **{b: (b,) for b in _BRANCH_STATES},
-    **{f"der_{b}": ("x1", b) for b in _BRANCH_STATES},
-}
+#: Direct dependencies of each output and derivative on the states and inputs (ModelStructure): taken from
+#: the lumped model's expressions (tubular_dea_build/lumped.py, their free symbols; the generated module's
+#: DEPENDENCIES), so that the modelDescription cannot drift from the equations. electrical_model is a
+#: structural parameter: with ``ideal`` phi follows u, so phi, F_el and r_min list u too (the union over the
+#: electrical models); x1, v and stretch never depend on an input directly, so a host sees no algebraic loop
+#: when it feeds x1 back to u. n_shape_solves is a counter: no dependency.
+DEPENDENCIES = {**GENERATED_DEPENDENCIES, "n_shape_solves": ()}
 INPUTS = tuple(v.name for v in VARIABLES if v.causality == "input")
 STATES = tuple(s.name for s in STATE_SPECS)
 COMPUTED = ("phi_out", "F_el", "F_visc", "stretch", "r_min", "C_mem", "Q_mem", "I_amp", "n_shape_solves")  # outputs computed when read

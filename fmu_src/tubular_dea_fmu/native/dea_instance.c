@@ -4,6 +4,7 @@
  * nothing, never a crash; a step the physics cannot take gets Discard and keeps the last good state.
  */
 #include "dea_instance.h"
+#include "dea_lumped.h"
 
 #include <math.h>
 #include <stdarg.h>
@@ -158,10 +159,9 @@ static double r_min(DeaInstance *c) {
     DeaModel *m = &c->m;
     if (c->phase != DI_RUNNING || m->shape_model == DEA_CYLINDER) return m->R;
     if (m->shape_model == DEA_UNIAXIAL) {
-        double lam = m->x[DEA_S_x1] * m->inv_L, phi = dea_membrane_voltage(m, m->x[DEA_S_phi], m->u);
-        double e = m->k_e * phi * phi;
-        double a = 1.0 - e * lam * lam;
-        return a > 0.0 ? m->R * fmin(1.0, sqrt(1.0 / sqrt(lam * lam * a))) : m->R;
+        double o[2];  /* the generated kernel: a = 1 - Phi*^2 lambda^2, R l2 */
+        dea_uniaxial_radius(m->x[DEA_S_x1], dea_membrane_voltage(m, m->x[DEA_S_phi], m->u), m->inv_L, m->k_e, m->R, o);
+        return o[0] > 0.0 ? fmin(m->R, o[1]) : m->R;
     }
     if (!c->warned_rmin) {
         c->warned_rmin = 1;

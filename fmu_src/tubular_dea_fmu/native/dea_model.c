@@ -7,12 +7,15 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "dea_lumped.h"
 #include "dea_variables.h"
 
-/* Every number this file shares with the Python core (the Dormand-Prince tableau, step control, tolerances,
+/* Every formula of the lumped model (the closed-form springs, capacitance, eqs 29-31, the circuits, the branch
+ * law, the Jacobian and the outputs' gradients) is a generated kernel of dea_lumped.h (tubular_dea_build/
+ * lumped.py, printed by codegen.py into both languages): this file calls them, checks their domains and loops.
+ * Every number this file shares with the Python core (the Dormand-Prince tableau, step control, tolerances,
  * finite-difference steps, parameter bounds, enumeration codes, the declared states) is generated into
  * dea_variables.h from it (tubular_dea_build/native.py); a test fails if one is typed here. */
-#define PI DEA_PI
 enum { BISECTIONS = 200 };  /* C's own cap on a bisection's halvings (2^-200: far below any tolerance) */
 /* The stepper's loops over stages and states have constant trip counts: unrolled, they cost what the
  * hand-unrolled stages did (0.125 against 0.12 us a cylinder step; 0.17 us as loops). */
@@ -56,31 +59,26 @@ double dea_membrane_voltage(const DeaModel *m, double phi, double u) {
 
 /* -- springs (springs.py) ------------------------------------------------------------------ */
 static DeaResult cylinder_force(const DeaModel *m, double x1, double phi, double *F) {
-    double e = m->k_e * phi * phi;
-    if (e >= 1.0) return fail(m, DEA_DOMAIN,
+    if (dea_lean_cylinder_force(x1, phi, m->inv_L, m->k_e, m->fs, F)) return fail(m, DEA_DOMAIN,
         "phi = %.6g V reaches H sqrt(mu/eps) = %.6g V: A = 1 - Phi*^2 <= 0, eq 24 has no positive root",
         phi, m->voltage_scale);
-    double lam = x1 * m->inv_L;
-    double f = m->fs * ((1.0 - e) * lam - 1.0 / (lam * lam * lam));
-    *F = f > 0.0 ? f : 0.0;
     return DEA_OK;
 }
 
-/* Free uniaxial state (s2 = 0): t = lam - 1/(lam^3 rho2) - e lam rho2, rho2 = 1/sqrt(lam^2 (1 - e lam^2)). */
+/* The free uniaxial state (s2 = 0) dimensionless: t at lam, e (dea_uniaxial_t). */
 static DeaResult uniaxial_t(const DeaModel *m, double lam, double e, double *t) {
-    double a = 1.0 - e * lam * lam;
-    if (a <= 0.0) return fail(m, DEA_DOMAIN,
+    double o[4];
+    dea_uniaxial_t(lam, e, o);
+    if (!(o[0] > 0.0)) return fail(m, DEA_DOMAIN,
         "x1/L = %.6g at Phi*^2 = %.6g: 1 - Phi*^2 lambda^2 <= 0, no free uniaxial state", lam, e);
-    double rho2 = 1.0 / sqrt(lam * lam * a);
-    *t = lam - 1.0 / (pow(lam, 3.0) * rho2) - e * lam * rho2;
+    *t = o[1];
     return DEA_OK;
 }
 
 static DeaResult uniaxial_force(const DeaModel *m, double x1, double phi, double *F) {
-    double t;
-    DeaResult r = uniaxial_t(m, x1 * m->inv_L, m->k_e * phi * phi, &t);
-    if (r != DEA_OK) return r;
-    *F = t > 0.0 ? m->fs * t : 0.0;
+    if (dea_lean_uniaxial_force(x1, phi, m->inv_L, m->k_e, m->fs, F)) return fail(m, DEA_DOMAIN,
+        "x1/L = %.6g at Phi*^2 = %.6g: 1 - Phi*^2 lambda^2 <= 0, no free uniaxial state", x1 * m->inv_L,
+        m->k_e * phi * phi);
     return DEA_OK;
 }
 
@@ -108,13 +106,15 @@ DeaResult dea_force_gradient(const DeaModel *m, double x1, double phi, double *F
     DeaResult r = dea_force(m, x1, phi, F);
     if (r != DEA_OK) return r;
     if (*F == 0.0) { *dF_dx1 = *dF_dphi = 0.0; return DEA_OK; }
-    if (m->shape_model == DEA_CYLINDER) {  /* eq 34 differentiated */
-        double e = m->k_e * phi * phi, lam = x1 * m->inv_L;
-        *dF_dx1 = m->fs * m->inv_L * ((1.0 - e) + 3.0 / pow(lam, 4.0));
-        *dF_dphi = -m->fs * lam * 2.0 * m->k_e * phi;
+    if (m->shape_model != DEA_SURROGATE) {  /* the closed forms' gradients, taken by sympy */
+        double o[3] = {0.0, 0.0, 0.0};
+        if (m->shape_model == DEA_CYLINDER) dea_lean_cylinder_force_gradient(x1, phi, m->inv_L, m->k_e, m->fs, o);
+        else dea_lean_uniaxial_force_gradient(x1, phi, m->inv_L, m->k_e, m->fs, o);
+        *dF_dx1 = o[1];
+        *dF_dphi = o[2];
         return DEA_OK;
     }
-    /* uniaxial: central differences, as springs.central_gradient */
+    /* the surrogate: central differences of its table's force, as springs.central_gradient */
     double dx = DEA_FD_STEP * x1, dp = DEA_FD_STEP * fmax(fabs(phi), m->voltage_scale * DEA_FD_PHI_FLOOR), a, b, c, d;
     if ((r = dea_force(m, x1 + dx, phi, &a)) || (r = dea_force(m, x1 - dx, phi, &b)) ||
         (r = dea_force(m, x1, phi + dp, &c)) || (r = dea_force(m, x1, phi - dp, &d)))
@@ -128,17 +128,18 @@ DeaResult dea_force_gradient(const DeaModel *m, double x1, double phi, double *F
 DeaResult dea_capacitance(const DeaModel *m, double x1, double phi, double *C, double *Cx, double *Cp) {
     const double K = m->k_c;
     if (m->shape_model == DEA_CYLINDER) {  /* K lambda^2, whatever phi */
-        const double lam = x1 * m->inv_L;
-        *C = K * lam * lam; *Cx = 2.0 * K * lam * m->inv_L; *Cp = 0.0;
+        double o[2];
+        dea_cylinder_capacitance(x1, m->inv_L, K, o);
+        *C = o[0]; *Cx = o[1]; *Cp = 0.0;
         return DEA_OK;
     }
     const double e = m->k_e * phi * phi;
     if (m->shape_model == DEA_UNIAXIAL) {  /* capacitance.uniaxial_and_gradient: K lambda/sqrt(1 - e lambda^2) */
-        const double lam = x1 / m->L, a = 1.0 - e * lam * lam;
-        if (a <= 0.0) return fail(m, DEA_DOMAIN,
-            "x1/L = %.6g at Phi*^2 = %.6g: 1 - Phi*^2 lambda^2 <= 0, no free uniaxial state", lam, e);
-        const double s = 1.0 / (a * sqrt(a));
-        *C = K * lam / sqrt(a); *Cx = K * s / m->L; *Cp = K * 0.5 * lam * lam * lam * s * 2.0 * m->k_e * phi;
+        double o[4];
+        dea_uniaxial_capacitance(x1, phi, m->inv_L, m->k_e, K, o);
+        if (!(o[0] > 0.0)) return fail(m, DEA_DOMAIN,
+            "x1/L = %.6g at Phi*^2 = %.6g: 1 - Phi*^2 lambda^2 <= 0, no free uniaxial state", x1 * m->inv_L, e);
+        *C = o[1]; *Cx = o[2]; *Cp = o[3];
         return DEA_OK;
     }
     double c[3];
@@ -156,30 +157,34 @@ static DeaResult charge_rate(const DeaModel *m, double x1, double v, double phi,
     double C, Cx, Cp;
     DeaResult r = dea_capacitance(m, x1, phi, &C, &Cx, &Cp);
     if (r != DEA_OK) return r;
-    const double D = C + phi * Cp;
-    if (!(D > 0.0)) return fail(m, DEA_DOMAIN, "x1 = %.17g m, phi = %.17g V: the membrane's differential "
-                                "capacitance C + phi dC/dphi = %.17g F is not positive", x1, phi, D);
-    *dphi = ((u - phi) * m->inv_rs - phi * m->inv_leak - phi * Cx * v) / D;
+    double o[2];
+    dea_charge_rate(phi, v, u, C, Cx, Cp, m->inv_rs, m->inv_leak, o);
+    if (!(o[0] > 0.0)) return fail(m, DEA_DOMAIN, "x1 = %.17g m, phi = %.17g V: the membrane's differential "
+                                   "capacitance C + phi dC/dphi = %.17g F is not positive", x1, phi, o[0]);
+    *dphi = o[1];
     return DEA_OK;
 }
 
 DeaResult dea_amplifier_current(const DeaModel *m, double x1, double v, double phi, double u, double *I) {
-    if (m->charge) { *I = (u - phi) * m->inv_rs; return DEA_OK; }
+    double o[4];
+    if (m->charge) { dea_series_current(phi, u, m->inv_rs, o); *I = o[0]; return DEA_OK; }
     double C, Cx, Cp;
     DeaResult r = dea_capacitance(m, x1, phi, &C, &Cx, &Cp);
     if (r != DEA_OK) return r;
-    const double rate = m->electrical_model == DEA_IDEAL ? 0.0 : (u - phi) * m->inv_tau;
-    *I = (C + phi * Cp) * rate + phi * Cx * v;
+    double rate = 0.0;  /* the ideal source's u is held over a step */
+    if (m->electrical_model != DEA_IDEAL) { dea_rc_rate(phi, u, m->inv_tau, o); rate = o[0]; }
+    dea_membrane_current(phi, v, rate, C, Cx, Cp, o);
+    *I = o[0];
     return DEA_OK;
 }
 
 /* -- static equilibrium (the force-controlled problem) -------------------------------------- */
 static double quartic_root(double A, double B, double C) {  /* material.positive_quartic_root */
-    double lam = B / A + pow(C / A, 0.25);
+    double lam, o[2];
+    dea_quartic_start(A, B, C, &lam);
     for (int i = 0; i < DEA_QUARTIC_ITERATIONS; i++) {
-        double f = ((A * lam - B) * lam) * lam * lam - C;
-        double df = (4.0 * A * lam - 3.0 * B) * lam * lam;
-        double step = f / df;
+        dea_quartic(A, B, C, lam, o);
+        double step = o[0] / o[1];
         lam = lam - step;
         if (fabs(step) <= DEA_QUARTIC_RTOL * lam) break;
     }
@@ -188,8 +193,9 @@ static double quartic_root(double A, double B, double C) {  /* material.positive
 
 static DeaResult uniaxial_stretch(DeaModel *m, double t_target, double e, double *lam) {
     /* the rising branch: the largest force by golden section, then bisection below it */
-    double lo = 1.0, hi = e > DEA_UNIAXIAL_E_FREE ? DEA_UNIAXIAL_LAM_HI / sqrt(e) : DEA_UNIAXIAL_LAM_FREE, t1, t2;
-    const double gr = 0.5 * (sqrt(5.0) - 1.0);
+    double lo = 1.0, hi = DEA_UNIAXIAL_LAM_FREE, t1, t2;
+    if (e > DEA_UNIAXIAL_E_FREE) { dea_uniaxial_edge(e, &hi); hi *= DEA_UNIAXIAL_LAM_HI; }
+    const double gr = DEA_GOLDEN_SECTION;
     while (hi - lo > DEA_LIMIT_SEARCH_RTOL * hi) {
         double p1 = hi - gr * (hi - lo), p2 = lo + gr * (hi - lo);
         uniaxial_t(m, p1, e, &t1);
@@ -312,19 +318,21 @@ static DeaResult check_parameters(DeaModel *m, int inputs) {
 static DeaResult derive(DeaModel *m, int inputs) {
     DeaResult r = check_parameters(m, inputs);
     if (r != DEA_OK) return r;
-    m->fs = 2.0 * PI * m->R * m->H * m->mu;
-    m->k_e = m->eps / (m->mu * m->H * m->H);
+    double sc[4];
+    dea_scales(m->R, m->H, m->L, m->mu, m->eps, sc);
+    m->fs = sc[0];
+    m->k_e = sc[1];
     m->inv_L = 1.0 / m->L;
     m->inv_m = 1.0 / m->m;
     m->inv_tau = 1.0 / m->tau;
-    m->voltage_scale = m->H * sqrt(m->mu / m->eps);
+    m->voltage_scale = sc[2];
     m->charge = m->electrical_model == DEA_CHARGE;
     m->inv_rs = 1.0 / m->R_series;
     m->inv_leak = 1.0 / m->R_leak;  /* 0 for INF: no leakage */
     if (m->charge && !(isfinite(m->inv_rs) && isfinite(m->inv_leak)))  /* 5e-324 Ohm */
         return fail(m, DEA_INVALID, "initialization failed: R_series = %.17g Ohm, R_leak = %.17g Ohm: a conductance "
                     "1/R is not finite (a denormal resistance)", m->R_series, m->R_leak);
-    m->k_c = 2.0 * PI * m->eps * m->R * m->L / m->H;
+    m->k_c = sc[3];
     /* the branches that are on (DynamicModel.branches) and the states the stepper integrates */
     const double G[DEA_N_BRANCHES] = {
 #define DEA_BRANCH_G(G, tau) m->G,
@@ -343,11 +351,13 @@ static DeaResult derive(DeaModel *m, int inputs) {
     m->br0 = m->n_int;
     for (int b = 0; b < DEA_N_BRANCHES; b++) {
         if (!(G[b] > 0.0)) continue;
-        if (!isfinite(1.0 / tau[b]) || !isfinite(2.0 * PI * m->R * m->H * G[b]))  /* 5e-324 s, 1e308 Pa */
+        double coef;
+        dea_branch_scale(m->R, m->H, G[b], &coef);
+        if (!isfinite(1.0 / tau[b]) || !isfinite(coef))  /* 5e-324 s, 1e308 Pa */
             return fail(m, DEA_INVALID, "initialization failed: visco_tau%d = %.17g s, visco_G%d = %.17g Pa: the "
                         "branch's rate 1/tau or its force scale 2 pi R H G is not finite", b + 1, tau[b], b + 1, G[b]);
         m->br_slot[m->n_branch] = b;
-        m->br_coef[m->n_branch] = 2.0 * PI * m->R * m->H * G[b];
+        m->br_coef[m->n_branch] = coef;
         m->br_inv_tau[m->n_branch] = 1.0 / tau[b];
         m->n_branch++;
         m->int_index[m->n_int++] = DEA_S_BRANCH0 + 2 * b;
@@ -388,10 +398,11 @@ DeaResult dea_initialize(DeaModel *m) {
         m->x[DEA_S_x1] = m->x1_0; m->x[DEA_S_v] = m->v_0; m->x[DEA_S_phi] = dea_membrane_voltage(m, m->phi_0, m->u);
     }
     {  /* every branch relaxed at the initial state (the tube has hung there for ever): C^-1's entries */
-        const double lam = m->x[DEA_S_x1] * m->inv_L;
+        double rel[2];
+        dea_branch_relaxed(m->x[DEA_S_x1], m->inv_L, rel);
         for (int b = 0; b < DEA_N_BRANCHES; b++) {
-            m->x[DEA_S_BRANCH0 + 2 * b] = pow(lam, -2.0);
-            m->x[DEA_S_BRANCH0 + 2 * b + 1] = lam * lam;
+            m->x[DEA_S_BRANCH0 + 2 * b] = rel[0];
+            m->x[DEA_S_BRANCH0 + 2 * b + 1] = rel[1];
         }
     }
     if (!(m->x[DEA_S_x1] <= DEA_STRETCH_MAX * m->L))  /* tubular_dea.params.STRETCH_MAX */
@@ -410,19 +421,18 @@ DeaResult dea_initialize(DeaModel *m) {
 
 /* -- eqs 29-31 (dynamics.py): the right-hand side -------------------------------------------- */
 static double acceleration(const DeaModel *m, double F_el, double v, double F_ext) {
-    return m->g + (F_ext - F_el - m->c * v) * m->inv_m;
+    double dv;
+    dea_lean_acceleration(F_el, v, F_ext, m->g, m->c, m->inv_m, &dv);
+    return dv;
 }
 
 /* The branches' energy factor rho(lambda) = W_s/w_c and its first two derivatives (viscoelastic.py: 1 for the
  * cylinder, the free uniaxial state's closed form; the surrogate's from its table's 0-V shape factor). */
 static DeaResult branch_factor(const DeaModel *m, double lam, double f[3]) {
     if (m->shape_model == DEA_CYLINDER) { f[0] = 1.0; f[1] = f[2] = 0.0; return DEA_OK; }
-    if (m->shape_model == DEA_UNIAXIAL) {  /* viscoelastic.uniaxial_rho: lambda (lambda + 2)/(lambda + 1)^2 */
-        int slack = lam < 1.0;
-        double l = slack ? 1.0 : lam, s = 1.0 / (l + 1.0);
-        f[0] = l * (l + 2.0) * s * s;
-        f[1] = slack ? 0.0 : 2.0 * s * s * s;
-        f[2] = slack ? 0.0 : -3.0 * f[1] * s;
+    if (m->shape_model == DEA_UNIAXIAL) {  /* viscoelastic.uniaxial_rho: W_u/w_c; slack, its value at 1 */
+        if (lam < 1.0) { dea_uniaxial_rho(1.0, f); f[1] = f[2] = 0.0; }
+        else dea_uniaxial_rho(lam, f);
         return DEA_OK;
     }
     if (dea_surrogate_rho(m->sur, lam, f))
@@ -435,19 +445,18 @@ static DeaResult branch_factor(const DeaModel *m, double lam, double f[3]) {
  * state that is not positive is outside the domain (viscoelastic.rates_function). */
 static DeaResult branches(const DeaModel *m, double x1, const double *a, double F_el, double *F_visc,
                           double *F_total) {
-    const double lam = x1 * m->inv_L, l2 = lam * lam, il2 = 1.0 / l2, i3 = il2 / lam;
-    double f[3], F = F_el, Fv = 0.0;
-    DeaResult r = branch_factor(m, lam, f);
+    double f[3], o[3], F = F_el, Fv = 0.0;
+    DeaResult r = branch_factor(m, x1 * m->inv_L, f);
     if (r != DEA_OK) return r;
     for (int b = 0; b < m->n_branch; b++) {
         const double a1 = a[2 * b], a3 = a[2 * b + 1];
         if (!(a1 > 0.0 && a3 > 0.0))
             return fail(m, DEA_DOMAIN, "branch %d: a1 = %.17g, a3 = %.17g: A_n must stay positive definite",
                         m->br_slot[b] + 1, a1, a3);
-        const double term = m->shape_model == DEA_CYLINDER ? m->br_coef[b] * (lam * a1 - a3 * i3)
-            : m->br_coef[b] * (f[0] * (lam * a1 - a3 * i3) + f[1] * 0.5 * (l2 * a1 + a3 * il2 - log(a1 * a3) - 2.0));
-        F += term;
-        Fv += term;
+        if (m->shape_model == DEA_CYLINDER) dea_branch_cylinder(x1, a1, a3, m->inv_L, m->br_coef[b], 0.0, o);
+        else dea_branch(x1, a1, a3, m->inv_L, m->br_coef[b], 0.0, f[0], f[1], o);
+        F += o[0];
+        Fv += o[0];
     }
     *F_visc = Fv;
     *F_total = F > 0.0 ? F : 0.0;  /* a membrane carries no compression */
@@ -468,10 +477,11 @@ static DeaResult rates(const DeaModel *m, const double *y, double ph, double F_e
     if (m->n_branch) {
         double Fv;
         if ((r = branches(m, y[0], y + b0, F, &Fv, &F)) != DEA_OK) return r;
-        const double lam = y[0] * m->inv_L, l2 = lam * lam, il2 = 1.0 / l2;
-        for (int b = 0; b < m->n_branch; b++) {
-            k[b0 + 2 * b] = (il2 - y[b0 + 2 * b]) * m->br_inv_tau[b];
-            k[b0 + 1 + 2 * b] = (l2 - y[b0 + 1 + 2 * b]) * m->br_inv_tau[b];
+        for (int b = 0; b < m->n_branch; b++) {  /* the rates: the cylinder's kinematics on every shape model */
+            double o[3];
+            dea_branch_cylinder(y[0], y[b0 + 2 * b], y[b0 + 1 + 2 * b], m->inv_L, 0.0, m->br_inv_tau[b], o);
+            k[b0 + 2 * b] = o[1];
+            k[b0 + 1 + 2 * b] = o[2];
         }
     }
     k[1] = acceleration(m, F, y[1], F_ext);
@@ -495,81 +505,92 @@ DeaResult dea_derivatives(DeaModel *m, double der[DEA_N_STATES]) {
     if (r != DEA_OK)  /* outside the domain there is no force: the caller answers Discard */
         for (int j = 0; j < N; j++) k[j] = j == 0 ? y[1] : NAN;
     for (int j = 0; j < N; j++) der[m->int_index[j]] = k[j];
-    if (!m->charge) der[DEA_S_phi] = m->electrical_model == DEA_IDEAL ? 0.0 : (m->u - m->x[DEA_S_phi]) * m->inv_tau;
+    if (!m->charge) {
+        der[DEA_S_phi] = 0.0;  /* the ideal source: phi is u */
+        if (m->electrical_model != DEA_IDEAL) dea_rc_rate(m->x[DEA_S_phi], m->u, m->inv_tau, &der[DEA_S_phi]);
+    }
     return r;
 }
 
-/* The branches' force's gradient: d/dx1 and d/d(a1, a3) of each branch on (0 where the total is clipped). */
-static DeaResult branch_gradient(const DeaModel *m, double F_el, double *dFdx, double *dFda) {
-    double a[2 * DEA_N_BRANCHES], f[3], Fv, Ft;
-    const int nb = m->n_branch;
-    *dFdx = 0.0;
-    for (int j = 0; j < 2 * nb; j++) { a[j] = m->x[m->int_index[m->br0 + j]]; dFda[j] = 0.0; }
-    const double x1 = m->x[DEA_S_x1], lam = x1 * m->inv_L, l2 = lam * lam, il2 = 1.0 / l2, i3 = il2 / lam;
-    DeaResult r = branches(m, x1, a, F_el, &Fv, &Ft);
-    if (r != DEA_OK || !(Ft > 0.0)) return r;
-    if ((r = branch_factor(m, lam, f)) != DEA_OK) return r;
-    for (int b = 0; b < nb; b++) {  /* F_n = coef (rho psi_l + rho' psi), psi_l = lam a1 - a3 lam^-3 */
-        const double a1 = a[2 * b], a3 = a[2 * b + 1], c = m->br_coef[b];
-        const double psi = 0.5 * (l2 * a1 + a3 * il2 - log(a1 * a3) - 2.0), psi_l = lam * a1 - a3 * i3;
-        const double psi_ll = a1 + 3.0 * a3 * il2 * il2;
-        *dFdx += c * (2.0 * f[1] * psi_l + f[0] * psi_ll + f[2] * psi) * m->inv_L;
-        dFda[2 * b] = c * (f[0] * lam + f[1] * 0.5 * (l2 - 1.0 / a1));
-        dFda[2 * b + 1] = c * (-f[0] * i3 + f[1] * 0.5 * (il2 - 1.0 / a3));
+/* The arguments of the generated Jacobian and gradient kernels: the spring's gradient at the membrane voltage,
+ * the branches' energy factor, and per branch slot its states, coef and 1/tau (0 when off: no force, no
+ * rate); *total: the force the disk sees before the clip. */
+typedef struct {
+    double F, F_x1, F_phi, rho[3], a[2 * DEA_N_BRANCHES], coef[DEA_N_BRANCHES], inv_tau[DEA_N_BRANCHES], total;
+} KernelArgs;
+
+static DeaResult kernel_args(DeaModel *m, KernelArgs *k) {
+    DeaResult r = dea_force_gradient(m, m->x[DEA_S_x1], dea_membrane_voltage(m, m->x[DEA_S_phi], m->u), &k->F,
+                                     &k->F_x1, &k->F_phi);
+    if (r != DEA_OK) k->F = k->F_x1 = k->F_phi = 0.0;  /* outside the domain: no force, no gradient */
+    k->rho[0] = 1.0; k->rho[1] = k->rho[2] = 0.0;
+    for (int b = 0; b < DEA_N_BRANCHES; b++) {
+        k->a[2 * b] = m->x[DEA_S_BRANCH0 + 2 * b]; k->a[2 * b + 1] = m->x[DEA_S_BRANCH0 + 2 * b + 1];
+        k->coef[b] = k->inv_tau[b] = 0.0;
     }
-    return DEA_OK;
+    k->total = k->F;
+    if (!m->n_branch) return r;
+    DeaResult rb = branch_factor(m, m->x[DEA_S_x1] * m->inv_L, k->rho);
+    double a[2 * DEA_N_BRANCHES], Fv = 0.0, Ft = 0.0;
+    for (int j = 0; j < 2 * m->n_branch; j++) a[j] = m->x[m->int_index[m->br0 + j]];
+    if (rb == DEA_OK) rb = branches(m, m->x[DEA_S_x1], a, k->F, &Fv, &Ft);
+    if (rb != DEA_OK) { k->rho[0] = k->rho[1] = k->rho[2] = 0.0; return rb; }  /* no branch gradient */
+    for (int b = 0; b < m->n_branch; b++) {
+        k->coef[m->br_slot[b]] = m->br_coef[b];
+        k->inv_tau[m->br_slot[b]] = m->br_inv_tau[b];
+    }
+    k->total = k->F + Fv;
+    return r;
 }
 
-/* Columns: the states in their declared order, then u and F_ext (eqs 29-31 differentiated; the
- * spring's gradient). With the ideal source the membrane voltage is u, not the state phi. */
+#define DEA_BRANCH_ARGS(k) (k).inv_tau[0], (k).inv_tau[1], (k).inv_tau[2]
+#define DEA_STATE_ARGS(k) (k).rho[0], (k).a[0], (k).a[2], (k).a[4], (k).a[1], (k).a[3], (k).a[5], m->x[DEA_S_x1]
+
+/* Columns: the states in their declared order, then u and F_ext: the generated kernel's entries (eqs 29-31
+ * differentiated by sympy); the charge circuit's phi row by central differences of its rate. */
 DeaResult dea_jacobian(DeaModel *m, double J[DEA_N_STATES][DEA_N_STATES + 2]) {
-    const int U = DEA_N_STATES, FE = DEA_N_STATES + 1, ideal = m->electrical_model == DEA_IDEAL;
-    double F, Fx, Fp, Bx = 0.0, Ba[2 * DEA_N_BRANCHES];
+    const int U = DEA_N_STATES;
+    KernelArgs k;
     memset(J, 0, sizeof(double) * DEA_N_STATES * (DEA_N_STATES + 2));
-    DeaResult r = dea_force_gradient(m, m->x[DEA_S_x1], dea_membrane_voltage(m, m->x[DEA_S_phi], m->u), &F, &Fx,
-                                     &Fp);
-    if (r != DEA_OK) F = Fx = Fp = 0.0;
-    if (m->n_branch) {
-        DeaResult rb = branch_gradient(m, F, &Bx, Ba);
-        if (rb != DEA_OK) { r = rb; Bx = 0.0; for (int j = 0; j < 2 * m->n_branch; j++) Ba[j] = 0.0; }
-        double a[2 * DEA_N_BRANCHES], Fv, Ft;
-        for (int j = 0; j < 2 * m->n_branch; j++) a[j] = m->x[m->int_index[m->br0 + j]];
-        if (rb == DEA_OK && branches(m, m->x[DEA_S_x1], a, F, &Fv, &Ft) == DEA_OK && !(Ft > 0.0))
-            Fx = Fp = 0.0;  /* clipped: the disk sees no force, and no gradient */
+    DeaResult r = kernel_args(m, &k);
+    const double on = k.total > 0.0 ? 1.0 : 0.0;  /* clipped: the disk sees no force, and no gradient */
+    double e[DEA_JACOBIAN_RC_COUNT > DEA_JACOBIAN_IDEAL_COUNT ? DEA_JACOBIAN_RC_COUNT : DEA_JACOBIAN_IDEAL_COUNT];
+    const int *row, *col;
+    int n;
+    if (m->electrical_model == DEA_IDEAL) {
+        dea_jacobian_ideal(k.F_phi, k.F_x1, m->c, k.coef[0], k.coef[1], k.coef[2], k.rho[2], k.rho[1], m->inv_L,
+                           m->inv_m, DEA_BRANCH_ARGS(k), on, DEA_STATE_ARGS(k), e);
+        row = DEA_JACOBIAN_IDEAL_ROW; col = DEA_JACOBIAN_IDEAL_COL; n = DEA_JACOBIAN_IDEAL_COUNT;
+    } else if (m->charge) {
+        dea_jacobian_charge(k.F_phi, k.F_x1, m->c, k.coef[0], k.coef[1], k.coef[2], k.rho[2], k.rho[1], m->inv_L,
+                            m->inv_m, DEA_BRANCH_ARGS(k), on, DEA_STATE_ARGS(k), e);
+        row = DEA_JACOBIAN_CHARGE_ROW; col = DEA_JACOBIAN_CHARGE_COL; n = DEA_JACOBIAN_CHARGE_COUNT;
+    } else {
+        dea_jacobian_rc(k.F_phi, k.F_x1, m->c, k.coef[0], k.coef[1], k.coef[2], k.rho[2], k.rho[1], m->inv_L,
+                        m->inv_m, m->inv_tau, DEA_BRANCH_ARGS(k), on, DEA_STATE_ARGS(k), e);
+        row = DEA_JACOBIAN_RC_ROW; col = DEA_JACOBIAN_RC_COL; n = DEA_JACOBIAN_RC_COUNT;
     }
-    J[DEA_S_x1][DEA_S_v] = 1.0;
-    J[DEA_S_v][DEA_S_x1] = -(Fx + Bx) * m->inv_m;
-    J[DEA_S_v][DEA_S_v] = -m->c * m->inv_m;
-    J[DEA_S_v][ideal ? U : DEA_S_phi] = -Fp * m->inv_m;
-    J[DEA_S_v][FE] = m->inv_m;
+    for (int i = 0; i < n; i++) J[row[i]][col[i]] = e[i];
+    for (int b = 0; b < DEA_N_BRANCHES; b++)  /* a branch that is off keeps its states: rows of zeros */
+        if (k.inv_tau[b] == 0.0) {
+            const int i1 = DEA_S_BRANCH0 + 2 * b;
+            for (int j = 0; j < DEA_N_STATES + 2; j++) J[i1][j] = J[i1 + 1][j] = 0.0;
+        }
     if (m->charge) {  /* central differences of the charge rate, as DynamicModel._charge_row */
         const double z0[4] = {m->x[DEA_S_x1], m->x[DEA_S_v], m->x[DEA_S_phi], m->u};
-        const int col[4] = {DEA_S_x1, DEA_S_v, DEA_S_phi, U};
-        for (int k = 0; k < 4; k++) {
-            const int i = k < 3 ? col[k] : DEA_S_phi;  /* u's step: phi's nominal */
+        const int cols[4] = {DEA_S_x1, DEA_S_v, DEA_S_phi, U};
+        for (int q = 0; q < 4; q++) {
+            const int i = q < 3 ? cols[q] : DEA_S_phi;  /* u's step: phi's nominal */
             const double dz = DEA_FD_STEP * (DEA_STATE_NOMINAL_IN_L[i] * m->L + DEA_STATE_NOMINAL_ABS[i]);
             double zp[4], zm[4], fp, fm;
             for (int j = 0; j < 4; j++) zp[j] = zm[j] = z0[j];
-            zp[k] += dz;
-            zm[k] -= dz;
+            zp[q] += dz;
+            zm[q] -= dz;
             DeaResult rc = charge_rate(m, zp[0], zp[1], zp[2], zp[3], &fp);
             if (rc == DEA_OK) rc = charge_rate(m, zm[0], zm[1], zm[2], zm[3], &fm);
             if (rc != DEA_OK) { r = rc; continue; }
-            J[DEA_S_phi][col[k]] = (fp - fm) / (2.0 * dz);
+            J[DEA_S_phi][cols[q]] = (fp - fm) / (2.0 * dz);
         }
-    } else if (!ideal) {
-        J[DEA_S_phi][DEA_S_phi] = -m->inv_tau; J[DEA_S_phi][U] = m->inv_tau;
-    }
-    const double lam = m->x[DEA_S_x1] * m->inv_L;
-    for (int b = 0; b < m->n_branch; b++) {  /* a1' = (lam^-2 - a1)/tau, a3' = (lam^2 - a3)/tau */
-        const int i1 = m->int_index[m->br0 + 2 * b], i3 = m->int_index[m->br0 + 1 + 2 * b];
-        const double it = m->br_inv_tau[b];
-        J[DEA_S_v][i1] = -Ba[2 * b] * m->inv_m;
-        J[DEA_S_v][i3] = -Ba[2 * b + 1] * m->inv_m;
-        J[i1][DEA_S_x1] = -2.0 * it * m->inv_L / (lam * lam * lam);
-        J[i1][i1] = -it;
-        J[i3][DEA_S_x1] = 2.0 * it * lam * m->inv_L;
-        J[i3][i3] = -it;
     }
     return r;
 }
@@ -583,30 +604,35 @@ int dea_output_gradient(DeaModel *m, unsigned vr, double row[DEA_N_STATES + 2], 
             row[j == DEA_S_phi && ideal ? U : j] = 1.0;
             return 1;
         }
-    if (vr == VR_stretch) { row[DEA_S_x1] = m->inv_L; return 1; }
-    if (vr == VR_F_el) {
-        double F, Fx, Fp;
-        if ((*r = dea_force_gradient(m, m->x[DEA_S_x1], dea_membrane_voltage(m, m->x[DEA_S_phi], m->u), &F, &Fx,
-                                     &Fp)) != DEA_OK || !(F > 0.0))
-            return 1;  /* outside the domain (*r says) or slack: no force, no gradient */
-        row[DEA_S_x1] = Fx;
-        row[ideal ? U : DEA_S_phi] = Fp;
-        return 1;
-    }
-    if (vr == VR_F_visc) {  /* the branches' own force: its gradient whatever the total (a huge F_el: no clip) */
-        double Bx, Ba[2 * DEA_N_BRANCHES];
-        if (!m->n_branch || (*r = branch_gradient(m, DBL_MAX, &Bx, Ba)) != DEA_OK) return 1;
-        row[DEA_S_x1] = Bx;
-        for (int j = 0; j < 2 * m->n_branch; j++) row[m->int_index[m->br0 + j]] = Ba[j];
-        return 1;
-    }
     const double x1 = m->x[DEA_S_x1], phi = dea_membrane_voltage(m, m->x[DEA_S_phi], m->u);
     const int P = ideal ? U : DEA_S_phi;  /* the membrane voltage's column */
-    if (vr == VR_C_mem || vr == VR_Q_mem) {  /* d(C phi) = phi C_x dx1 + (C + phi C_phi) dphi */
-        double C, Cx, Cp;
-        if ((*r = dea_capacitance(m, x1, phi, &C, &Cx, &Cp)) != DEA_OK) return 1;
-        row[DEA_S_x1] = vr == VR_C_mem ? Cx : phi * Cx;
-        row[P] = vr == VR_C_mem ? Cp : C + phi * Cp;
+    static const unsigned OUTPUTS[] = DEA_GRADIENT_OUTPUTS;
+    int which = -1;
+    for (int i = 0; i < (int)(sizeof OUTPUTS / sizeof OUTPUTS[0]); i++) if (vr == OUTPUTS[i]) which = i;
+    if (which >= 0) {  /* the generated kernel's gradients (the outputs' by sympy) */
+        KernelArgs k;
+        double C = 0.0, Cx = 0.0, Cp = 0.0, f[3], e[DEA_OUTPUT_GRADIENT_RC_COUNT];
+        const DeaResult rf = kernel_args(m, &k);
+        if (vr == VR_F_el && (*r = rf, rf != DEA_OK || !(k.F > 0.0)))
+            return 1;  /* outside the domain (*r says) or slack: no force, no gradient */
+        if (vr == VR_F_visc && (!m->n_branch || (*r = branch_factor(m, x1 * m->inv_L, f)) != DEA_OK))
+            return 1;  /* the branches' own force: its gradient whatever the total (a huge F_el: no clip) */
+        if ((vr == VR_C_mem || vr == VR_Q_mem) && (*r = dea_capacitance(m, x1, phi, &C, &Cx, &Cp)) != DEA_OK)
+            return 1;
+        const int *rows, *cols, n = ideal ? DEA_OUTPUT_GRADIENT_IDEAL_COUNT : DEA_OUTPUT_GRADIENT_RC_COUNT;
+        if (ideal) {  /* one kernel per electrical model: the membrane voltage's column is u's with ideal */
+            dea_output_gradient_ideal(C, Cp, Cx, k.F_phi, k.F_x1, k.coef[0], k.coef[1], k.coef[2], k.rho[2],
+                                      k.rho[1], m->inv_L, k.rho[0], m->u, k.a[0], k.a[2], k.a[4], k.a[1], k.a[3],
+                                      k.a[5], x1, e);
+            rows = DEA_OUTPUT_GRADIENT_IDEAL_ROW; cols = DEA_OUTPUT_GRADIENT_IDEAL_COL;
+        } else {
+            dea_output_gradient_rc(C, Cp, Cx, k.F_phi, k.F_x1, k.coef[0], k.coef[1], k.coef[2], k.rho[2], k.rho[1],
+                                   m->inv_L, m->x[DEA_S_phi], k.rho[0], k.a[0], k.a[2], k.a[4], k.a[1], k.a[3],
+                                   k.a[5], x1, e);
+            rows = DEA_OUTPUT_GRADIENT_RC_ROW; cols = DEA_OUTPUT_GRADIENT_RC_COL;
+        }
+        for (int i = 0; i < n; i++)
+            if (rows[i] == which) row[cols[i]] = e[i];
         return 1;
     }
     if (vr == VR_I_amp) {  /* central differences in x1, v, the membrane voltage and u (u twice with ideal) */
@@ -665,7 +691,8 @@ DeaResult dea_step(DeaModel *m, double h) {
         int last = s + hs >= h * (1.0 - DEA_LAST_SLACK);
         double proposed = hs;
         if (last) hs = h - s;
-        const double ph_end = u + d0 * exp(-(s + hs) * inv_tau);
+        double ph_end;
+        dea_rc_exact(u, d0, s + hs, inv_tau, &ph_end);
         UNROLL
         for (int i = 1; i < STAGES; i++) {  /* stages 2..7 (7: the solution, FSAL), as stepping.py orders them */
             const double *a = DEA_DP_A[i - 1];
@@ -679,7 +706,8 @@ DeaResult dea_step(DeaModel *m, double h) {
                 yn[j] = y[j] + hs * acc;
             }
             const double c = DEA_DP_C[i - 1];
-            const double ph = c == 1.0 ? ph_end : u + d0 * exp(-(s + c * hs) * inv_tau);
+            double ph = ph_end;
+            if (c != 1.0) dea_rc_exact(u, d0, s + c * hs, inv_tau, &ph);
             if ((r = rates(m, yn, ph, F_ext, k[i])) != DEA_OK) goto stage_failed;
         }
         double sum = 0.0;
@@ -716,7 +744,8 @@ DeaResult dea_step(DeaModel *m, double h) {
             return fail(m, DEA_CONVERGENCE, "internal integration: too many rejected sub-steps");
         hs *= DEA_REJECT_SHRINK;
     }
-    double phi = m->charge ? y[2] : u + d0 * exp(-h * inv_tau);
+    double phi = y[2];
+    if (!m->charge) dea_rc_exact(u, d0, h, inv_tau, &phi);
     for (int j = 0; j < N; j++)
         if (!isfinite(y[j])) return fail(m, DEA_CONVERGENCE, "the step by %.3g s gave a non-finite state", h);
     if (y[0] <= 0.0)
