@@ -169,10 +169,11 @@ class TubularDEA(Fmi2Slave):
         if not self._refused("fmi2Terminate"):
             self.model.terminate()
 
-    def get_real(self, vrs):
-        if self._refused("fmi2GetReal"):  # after a refused initialization: no values
-            return [math.nan] * len(vrs)
-        return super().get_real(vrs)
+    def get_real(self, vrs):  # the hot path: the OK path one set lookup (TubularDEAModel.allowed)
+        if "fmi2GetReal" in self.model.allowed:
+            return Fmi2Slave.get_real(self, vrs)
+        self._refused("fmi2GetReal")  # after a refused initialization: no values
+        return [math.nan] * len(vrs)
 
     def get_integer(self, vrs):
         return [0] * len(vrs) if self._refused("fmi2GetInteger") else super().get_integer(vrs)
@@ -184,8 +185,8 @@ class TubularDEA(Fmi2Slave):
         return [""] * len(vrs) if self._refused("fmi2GetString") else super().get_string(vrs)
 
     def set_real(self, vrs, values):
-        if not self._refused("fmi2SetReal"):
-            super().set_real(vrs, values)
+        if "fmi2SetReal" in self.model.allowed or not self._refused("fmi2SetReal"):
+            Fmi2Slave.set_real(self, vrs, values)
 
     def set_integer(self, vrs, values):
         if not self._refused("fmi2SetInteger"):
@@ -214,7 +215,11 @@ class TubularDEA(Fmi2Slave):
             print(f"TubularDEA.fmu ({self.instance_name}): {error}; every doStep is refused", file=sys.stderr)
 
     def do_step(self, current_time, step_size):
-        if self._refused("fmi2DoStep"):
+        why = None if "fmi2DoStep" in self.model.allowed else self.model.check_call("fmi2DoStep")
+        if why is not None:
+            if self.model.error:  # exitInitializationMode answered OK (no fmi2Error here): the reason, again
+                why = f"{why}: {self.model.error}"
+            self.log(why, Fmi2Status.error)
             return False  # fmi2Discard: pythonfmu's only answer short of fmi2Fatal
         try:
             self.model.step(current_time, step_size)

@@ -148,9 +148,10 @@ class TubularDEA(Fmi3Slave, ModelExchange):
         self._check("fmi3Terminate")
         self.model.terminate()
 
-    def get_float64(self, vrs):
-        self._check("fmi3GetFloat64")  # after a refused initialization: Error, the values NaN (patch 7)
-        return super().get_float64(vrs)
+    def get_float64(self, vrs):  # the hot path: the OK path one set lookup (TubularDEAModel.allowed)
+        if "fmi3GetFloat64" not in self.model.allowed:
+            self._check("fmi3GetFloat64")  # after a refused initialization: Error, the values NaN (patch 7)
+        return Fmi3Slave.get_float64(self, vrs)
 
     def get_int32(self, vrs):
         self._check("fmi3GetInt32")
@@ -173,8 +174,9 @@ class TubularDEA(Fmi3Slave, ModelExchange):
         return super().get_string(vrs)
 
     def set_float64(self, vrs, values):
-        self._check("fmi3SetFloat64")
-        super().set_float64(vrs, values)
+        if "fmi3SetFloat64" not in self.model.allowed:
+            self._check("fmi3SetFloat64")
+        Fmi3Slave.set_float64(self, vrs, values)
 
     def set_int32(self, vrs, values):
         self._check("fmi3SetInt32")
@@ -208,7 +210,7 @@ class TubularDEA(Fmi3Slave, ModelExchange):
             self._refuse(error)
 
     def do_step(self, current_time, step_size):
-        why = self.model.check_call("fmi3DoStep")
+        why = None if "fmi3DoStep" in self.model.allowed else self.model.check_call("fmi3DoStep")
         if why is not None:
             self.log(why, Fmi3Status.error)
             return Fmi3StepResult(status=Fmi3Status.error)

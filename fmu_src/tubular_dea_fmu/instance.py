@@ -85,14 +85,15 @@ class TubularDEAModel:
     # -- the call sequence (tubular_dea_fmu/calls.py) ------------------------------
     def _enter(self, phase):
         self.phase = phase
-        self._allowed = ALLOWED[self.interface, phase]  # the calls that answer now
+        #: the calls that answer now (calls.ALLOWED): check_call's lookup, and the adapters' hot paths' own
+        self.allowed = ALLOWED[self.interface, phase]
 
     def check_call(self, name):
         """None when the FMI call ``name`` (``"fmi2DoStep"``, ``"fmi3GetFloat64"``: calls.RULES' keys) is allowed
         on this instance now, else the refusal's message, worded as the native FMUs' di_call words it: the
         call, the interface or the phase, and what is allowed (calls.refusal). A getter after a refused
         initialization is refused too (no values: the adapter answers NaN). The OK path is one set lookup."""
-        if name in self._allowed:
+        if name in self.allowed:
             return None
         return refusal(name, self.interface, self.phase)
 
