@@ -28,6 +28,9 @@ def test_the_checks_catch_what_they_are_for():
     for category, rec in cases.items():
         assert category in [c for c, _ in fuzz.check("native_fmi2", [], [rec])], category
     after_terminate = [{"op": "terminate", "status": 0}, {"op": "step", "status": 0}]
-    assert "call after terminate accepted" in [c for c, _ in fuzz.check("native_fmi3", [], after_terminate)]
+    assert "call the table refuses accepted" in [c for c, _ in fuzz.check("native_fmi3", [], after_terminate)]
+    twice = [{"op": "terminate", "status": 0}, {"op": "terminate", "status": 0}]  # calls.py: running only
+    assert "call the table refuses accepted" in [c for c, _ in fuzz.check("python_fmi3", [], twice)]
+    assert fuzz.check("python_fmi3", [], [{"op": "terminate", "status": 0}, {"op": "get_state", "status": 0}]) == []
     # pythonfmu's FMI 2 wrapper would answer its own misuse checks with Fatal: they are not generated for it
     assert fuzz.MISUSE_BY_KIND["python_fmi2"] == () and fuzz.MISUSE_BY_KIND["python_fmi3"]

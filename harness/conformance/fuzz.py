@@ -21,7 +21,10 @@ records each call's status and the outputs after it; the parent checks:
 * a Discarded step leaves x1, v, phi bit for bit, and the next step gives
   exactly what it gives from a state restored to before the rejected one;
 * a refused call (Error) or a call in the wrong state changes nothing that
-  can be read back.
+  can be read back;
+* a call that ``tubular_dea_fmu/calls.py``'s table refuses in the program's
+  phase (doStep, a set, terminate after terminate) is not answered OK (the
+  table the native FMUs' C is generated from and the Python FMUs ask).
 """
 from __future__ import annotations
 
@@ -34,6 +37,8 @@ import time
 from collections import Counter
 
 from fmpy.fmi1 import FMICallException
+
+from tubular_dea_fmu.calls import CS, allowed
 
 from ..fmus.catalog import FMU_PATHS, FUZZ_NAMES, NATIVE_SHAPES, ROOT
 from ..fmus.runner import CoSimFMU, StepDiscarded
@@ -57,6 +62,12 @@ PARAMETERS = {"m": (0.02004, 0.05, 0.0, -1.0, math.nan), "L": (0.08, 0.12, 0.0, 
               "init_equilibrium": (True, False), "x1_0": (0.0826, 0.0, 0.2)}
 #: The shape models every FMU has (the native ones have no exact solver).
 NATIVE_SHAPES_ONLY = NATIVE_SHAPES
+#: FMI version -> the program's operations -> the FMI call each makes (calls.RULES' names): the table says
+#: whether it may answer OK in the program's phase (a String parameter's set has the Real one's row)
+OP_CALLS = {2: {"step": "fmi2DoStep", "input": "fmi2SetReal", "param": "fmi2SetReal", "terminate": "fmi2Terminate",
+                "get_state": "fmi2GetFMUstate", "set_state": "fmi2SetFMUstate"},
+            3: {"step": "fmi3DoStep", "input": "fmi3SetFloat64", "param": "fmi3SetFloat64", "terminate": "fmi3Terminate",
+                "get_state": "fmi3GetFMUState", "set_state": "fmi3SetFMUState"}}
 
 
 # -- the child: one program against one FMU -------------------------------------------------------
@@ -221,14 +232,16 @@ def _finite(values):
 
 def check(kind, program, log):
     problems = []
-    terminated = False
+    calls = OP_CALLS[3 if kind.endswith("fmi3") else 2]
+    phase = "running"  # after open (a refused initialization leaves no instance: nothing more is called)
     for rec in log:
         op, status = rec["op"], rec.get("status")
-        if terminated and op in ("step", "input", "param") and status == 0 and not (
-                kind == "python_fmi2" and op != "step"):
-            problems.append(("call after terminate accepted", f"{op} answered OK"))
+        call = calls.get(op)
+        # pythonfmu's FMI 2.0 wrapper cannot answer Error: its refusals other than doStep's answer OK (logged)
+        if call and status == 0 and not allowed(call, CS, phase) and not (kind == "python_fmi2" and op != "step"):
+            problems.append(("call the table refuses accepted", f"{op} ({call}) in the {phase} phase answered OK"))
         if op == "terminate" and status == 0:
-            terminated = True
+            phase = "terminated"
         if status == 4:
             problems.append(("fatal", f"{op} answered Fatal"))
         if status == -1:
