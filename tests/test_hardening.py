@@ -167,8 +167,9 @@ CALLS = {
     "fmi2GetFMUstate": lambda f, vr: _fmu_state(f, "fmi2GetFMUstate", "fmi2FreeFMUstate"),
     "fmi2GetDirectionalDerivative": lambda f, vr: _directional(f, vr, 2),
     "fmi2DoStep": lambda f, vr: _raw(f, "fmi2DoStep", c_double(0.0), c_double(1e-3), c_int(1)),
-    "fmi2GetRealStatus": lambda f, vr: _raw(f, "fmi2GetRealStatus", c_int(2), pointer(c_double())),  # LastSuccessfulTime
-    "fmi2GetBooleanStatus": lambda f, vr: _raw(f, "fmi2GetBooleanStatus", c_int(3), pointer(c_int())),  # Terminated
+    # fmi2LastSuccessfulTime (2), fmi2Terminated (3)
+    "fmi2GetRealStatus": lambda f, vr: _raw(f, "fmi2GetRealStatus", c_int(2), pointer(c_double())),
+    "fmi2GetBooleanStatus": lambda f, vr: _raw(f, "fmi2GetBooleanStatus", c_int(3), pointer(c_int())),
     "fmi2SetTime": lambda f, vr: _raw(f, "fmi2SetTime", c_double(0.0)),
     "fmi2SetContinuousStates": lambda f, vr: _raw(f, "fmi2SetContinuousStates", (c_double * N)(*STATE), c_size_t(N)),
     "fmi2GetContinuousStates": lambda f, vr: _raw(f, "fmi2GetContinuousStates", (c_double * N)(), c_size_t(N)),

@@ -144,7 +144,8 @@ PATCHES = [
      "        component->logger.Log(fmi3Error, \"\", e.what());\n        return fmi3Error;\n",
      "        component->slave->GetContinuousStateDerivatives(derivatives, nStates);\n        return fmi3OK;\n"
      "    } catch (const cppfmu::FatalError& e) {\n        component->logger.Log(fmi3Fatal, \"\", e.what());\n"
-     "        return fmi3Fatal;\n    } catch (const std::exception& e) {  // tubular-dea patch: NaN; Discard outside the domain\n"
+     "        return fmi3Fatal;\n    } catch (const std::exception& e) {"
+     "  // tubular-dea patch: NaN; Discard outside the domain\n"
      "        for (size_t i = 0; i < nStates; i++) derivatives[i] = std::numeric_limits<double>::quiet_NaN();\n"
      "        // the domain's message is tubular_dea_fmu/instance.py's derivatives(); anything else is a refusal\n"
      "        const bool domain = std::string(e.what()).find(\"outside the model's domain\") != std::string::npos;\n"
@@ -165,7 +166,8 @@ PATCHES = [
     #    instance keeps it and hands it to the Python constructor (called again by fmi3Reset)
     ("src/cppfmu/fmi_functions.cpp",
      "            fmuResourceLocation,\n            \"application/x-fmu-sharedlibrary\",\n",
-     "            fmuResourceLocation,\n            \"CoSimulation\",  // tubular-dea patch: the interface, for Python\n"),
+     "            fmuResourceLocation,\n"
+     "            \"CoSimulation\",  // tubular-dea patch: the interface, for Python\n"),
     ("src/cppfmu/fmi_functions.cpp",
      "            resourcePath,\n            \"application/x-fmu-sharedlibrary\",\n",
      "            resourcePath,\n            \"ModelExchange\",  // tubular-dea patch: the interface, for Python\n"),

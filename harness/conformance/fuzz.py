@@ -66,8 +66,8 @@ NATIVE_SHAPES_ONLY = NATIVE_SHAPES
 #: whether it may answer OK in the program's phase (a String parameter's set has the Real one's row)
 OP_CALLS = {2: {"step": "fmi2DoStep", "input": "fmi2SetReal", "param": "fmi2SetReal", "terminate": "fmi2Terminate",
                 "get_state": "fmi2GetFMUstate", "set_state": "fmi2SetFMUstate"},
-            3: {"step": "fmi3DoStep", "input": "fmi3SetFloat64", "param": "fmi3SetFloat64", "terminate": "fmi3Terminate",
-                "get_state": "fmi3GetFMUState", "set_state": "fmi3SetFMUState"}}
+            3: {"step": "fmi3DoStep", "input": "fmi3SetFloat64", "param": "fmi3SetFloat64",
+                "terminate": "fmi3Terminate", "get_state": "fmi3GetFMUState", "set_state": "fmi3SetFMUState"}}
 
 
 # -- the child: one program against one FMU -------------------------------------------------------
