@@ -266,6 +266,10 @@ WRAPPER = {"native_fmi2": lambda *case: None, "native_fmi3": lambda *case: None,
            "python_fmi2": _python_fmi2, "python_fmi3": _python_fmi3}
 
 
+#: How the failed phase's instances' refusal (mu = -1) begins: the refusals after it repeat it (each FMU's words).
+FAILED_WHY = "initialization failed: parameter mu"
+
+
 def _phase(fmus, kind, interface, phase):
     """An instance in ``phase`` (the cylinder: a fast initialization; mu = -1 for the refused one)."""
     version = _version(kind)
@@ -314,7 +318,9 @@ def test_the_misuse_table(fmus, kind, interface, phase):
                 continue
             if table != ERROR:
                 continue
-            message = refusal(call, interface, phase)  # a refusal: said in the table's words, nothing changed
+            # a refusal: said in the table's words (after the refused initialization, with its reason), nothing changed
+            why = next((line[line.index(FAILED_WHY):].rstrip("'\")") for line in f.log if FAILED_WHY in line), "")
+            message = refusal(call, interface, phase, why if phase == "failed" else "")
             if (wrapper is None or said) and not any(message in line for line in f.log):
                 wrong.append(f"{call}: refused without the table's message {message!r}; log {f.log}")
             if readable and _get(f, vr, "x1") != before:
@@ -427,6 +433,8 @@ def test_after_a_refused_initialization_every_getter_answers_error_and_nan(fmus,
     assert answers == dict.fromkeys(answers, want), (answers, f.log)
     assert all(math.isnan(v) for v in values)
     assert (integer[0], bool(boolean[0]), string[0] or b"") == (0, False, b"")
-    assert any("after a refused initialization: no values (NaN)" in line for line in f.log), f.log
+    # the refusal names the initialization's reason too (mu = -1 here): a host showing one message sees why
+    assert any("after a refused initialization (" in line and "no values (NaN)" in line and "parameter mu" in line
+               for line in f.log), f.log
     assert _status(f.doStep, 0.0, 1e-3) == (DISCARD if kind == "python_fmi2" else ERROR)
     f.freeInstance()

@@ -216,9 +216,7 @@ class TubularDEA(Fmi2Slave):
 
     def do_step(self, current_time, step_size):
         why = None if "fmi2DoStep" in self.model.allowed else self.model.check_call("fmi2DoStep")
-        if why is not None:
-            if self.model.error:  # exitInitializationMode answered OK (no fmi2Error here): the reason, again
-                why = f"{why}: {self.model.error}"
+        if why is not None:  # after a refused initialization the message carries its reason (calls.refusal)
             self.log(why, Fmi2Status.error)
             return False  # fmi2Discard: pythonfmu's only answer short of fmi2Fatal
         try:

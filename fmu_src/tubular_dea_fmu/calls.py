@@ -89,13 +89,13 @@ RULES = {
 VALUE_GETTERS = frozenset([f"fmi2Get{t}" for t in _VALUES] + [f"fmi3Get{t}" for t in _TYPES3])
 NO_VALUES_PHASE = "failed"
 
-#: The refusals' messages, printf formats (``%s``: the call, then what each names); the C's di_call and
+#: The refusals' messages, printf formats (``%s``: the call, then what each names; after a refused
+#: initialization, its reason: a host that shows a call's message only, or a step's, sees why); the C's di_call and
 #: refused_before print them (dea_calls.h), :func:`refusal` fills them for the Python FMUs.
 REFUSED_INTERFACE = "%s: a %s call, and this instance was instantiated for %s: refused, nothing changed"
-REFUSED_AFTER_FAILURE = ("%s after a refused initialization: only FreeInstance and Reset are allowed (the refusal's "
-                         "message says which parameter)")
+REFUSED_AFTER_FAILURE = "%s after a refused initialization (%s): only FreeInstance and Reset are allowed"
 REFUSED_PHASE = "%s in the %s phase: allowed only in %s; refused, nothing changed"
-NO_VALUES = "%s after a refused initialization: no values (NaN); the refusal's message says which parameter"
+NO_VALUES = "%s after a refused initialization (%s): no values (NaN)"
 #: how the messages name an interface: the call's kind, and the instance's
 CALL_KIND = {ME: "model-exchange", CS: "co-simulation"}
 INSTANCE_KIND = {ME: "model exchange", CS: "co-simulation"}
@@ -124,17 +124,18 @@ def _allowed_sets():
 ALLOWED = _allowed_sets()
 
 
-def refusal(name: str, interface: str | None, phase: str) -> str | None:
+def refusal(name: str, interface: str | None, phase: str, why: str = "") -> str | None:
     """The message of the call ``name`` refused on an instance of ``interface`` (None: unknown, not checked) in
     ``phase``, as the native FMUs' di_call (and refused_before, for a getter without values) word it; None
-    where it is allowed. Built only for a refusal: the OK path is :data:`ALLOWED`'s lookup."""
+    where it is allowed; ``why``: the initialization's refusal, in the failed phase. Built only for a refusal: the
+    OK path is :data:`ALLOWED`'s lookup."""
     interfaces, phases = RULES[name]
     if interface is not None and interface not in interfaces:
         return REFUSED_INTERFACE % (name, CALL_KIND[ME if ME in interfaces else CS], INSTANCE_KIND[interface])
     if phase in phases:
-        return NO_VALUES % name if phase == NO_VALUES_PHASE and name in VALUE_GETTERS else None
+        return NO_VALUES % (name, why) if phase == NO_VALUES_PHASE and name in VALUE_GETTERS else None
     if phase == "failed":
-        return REFUSED_AFTER_FAILURE % name
+        return REFUSED_AFTER_FAILURE % (name, why)
     return REFUSED_PHASE % (name, phase, ", ".join(p for p in PHASES if p in phases))
 
 

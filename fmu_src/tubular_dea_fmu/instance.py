@@ -95,7 +95,7 @@ class TubularDEAModel:
         initialization is refused too (no values: the adapter answers NaN). The OK path is one set lookup."""
         if name in self.allowed:
             return None
-        return refusal(name, self.interface, self.phase)
+        return refusal(name, self.interface, self.phase, self.error or "")
 
     def enter_initialization(self):
         self._enter("initialization")

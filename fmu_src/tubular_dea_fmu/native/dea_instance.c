@@ -93,7 +93,7 @@ DiStatus di_call(DeaInstance *c, int call) {
                                                                                      : "co-simulation",
                         c->interface == DI_ME ? "model exchange" : "co-simulation");
     if (CALLS[call].phases & (1u << c->phase)) return DI_OK;
-    if (c->phase == DI_FAILED) return di_error(c, DEA_REFUSED_AFTER_FAILURE, fn);
+    if (c->phase == DI_FAILED) return di_error(c, DEA_REFUSED_AFTER_FAILURE, fn, c->m.message);  /* kept since */
     char allowed[160] = "";
     for (int k = 0; k <= DI_FAILED; k++)
         if (CALLS[call].phases & (1u << k))
@@ -216,7 +216,7 @@ static int bad_input(DeaInstance *c, const char *fn) {
 /* After a refused initialization nothing the FMU could answer is a value: NaN (0, false, "") and Error, so
  * that a host that ignores statuses shows NaN, not the start values. */
 static DiStatus refused_before(DeaInstance *c, const char *fn) {
-    return di_error(c, DEA_NO_VALUES, fn);
+    return di_error(c, DEA_NO_VALUES, fn, c->m.message);
 }
 
 DiStatus di_get_reals(DeaInstance *c, const unsigned vr[], size_t n, double value[], const char *fn) {

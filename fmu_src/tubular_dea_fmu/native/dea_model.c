@@ -744,8 +744,9 @@ DeaResult dea_step(DeaModel *m, double h) {
             return fail(m, DEA_CONVERGENCE, "internal integration: too many rejected sub-steps");
         hs *= DEA_REJECT_SHRINK;
     }
-    double phi = y[2];
-    if (!m->charge) dea_rc_exact(u, d0, h, inv_tau, &phi);
+    double phi;  /* the charge circuit's phi is integrated (y[2]); the RC circuit's exact */
+    if (m->charge) phi = y[2];
+    else dea_rc_exact(u, d0, h, inv_tau, &phi);
     for (int j = 0; j < N; j++)
         if (!isfinite(y[j])) return fail(m, DEA_CONVERGENCE, "the step by %.3g s gave a non-finite state", h);
     if (y[0] <= 0.0)
