@@ -15,8 +15,8 @@ import pytest
 
 from tubular_dea import TABLE3, DynamicModel
 from tubular_dea.capacitance import exact_and_gradient
+from tubular_dea.generated import lumped as K
 from tubular_dea.params import Parameters
-from tubular_dea.springs import CylinderSpring
 from tubular_dea.stepping import Plant
 
 C0 = 5.0e-10  # F: a capacitance held constant
@@ -24,7 +24,8 @@ C0 = 5.0e-10  # F: a capacitance held constant
 
 @pytest.fixture
 def constant_capacitance(monkeypatch):
-    monkeypatch.setattr(CylinderSpring, "capacitance", lambda self, x1, phi: (C0, 0.0, 0.0))
+    # the cylinder spring takes its capacitance from the generated kernel's closure when it is made
+    monkeypatch.setattr(K, "make_cylinder_capacitance", lambda inv_L, k_c: (lambda x1, phi: (C0, 0.0, 0.0)))
 
 
 def _run(model, u, t_end, h=1e-3, phi0=0.0):

@@ -78,7 +78,7 @@ def test_the_uniaxial_energy_factor_by_quadrature(lam):
 def test_the_capacitance_gradients_are_its_slopes(kernel):
     k = getattr(K, kernel)
     x1, phi = 1.2 * P.L, 2000.0
-    args = (lambda x, p: (x, INV_L, P.capacitance_scale)) if kernel.startswith("cyl") else (
+    args = (lambda x, p: (x, p, INV_L, P.capacitance_scale)) if kernel.startswith("cyl") else (
         lambda x, p: (x, p, INV_L, K_E, P.capacitance_scale))
     i = 0 if kernel.startswith("cyl") else 1
     out = k(*args(x1, phi))

@@ -47,7 +47,7 @@ def uniaxial(params: Parameters, x1: float, phi: float) -> float:
 def cylinder_and_gradient(params: Parameters, x1: float, phi: float = 0.0):
     """(C, dC/dx1, dC/dphi) of the uniform cylinder, F, F/m, F/V: C = K lambda^2, K = 2 pi eps R L/H
     (the generated kernel, :mod:`tubular_dea.generated.lumped`)."""
-    return (*K.cylinder_capacitance(x1, 1.0 / params.L, params.capacitance_scale), 0.0)
+    return K.cylinder_capacitance(x1, phi, 1.0 / params.L, params.capacitance_scale)
 
 
 def uniaxial_and_gradient(params: Parameters, x1: float, phi: float):

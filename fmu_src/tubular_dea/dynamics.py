@@ -157,27 +157,24 @@ class DynamicModel:
         the charge circuit's voltage rate (module docstring)."""
         cap = self.spring.capacitance
         inv_rs, inv_leak = self._inv_rs, self._inv_leak
-        rate = K.charge_rate  # (D, dphi/dt), D = C + phi dC/dphi: the generated kernel
+        def refuse(phi, v, u, C, C_x1, C_phi):
+            raise DomainError(f"phi = {phi!r} V: the membrane's differential capacitance C + phi dC/dphi = "
+                              f"{C!r} + {phi!r} * {C_phi!r} F is not positive")
 
-        def refuse(x1, phi, D):
-            raise DomainError(f"x1 = {x1!r} m, phi = {phi!r} V: the membrane's differential capacitance "
-                              f"C + phi dC/dphi = {D!r} F is not positive")
-
+        # dphi/dt, D = C + phi dC/dphi > 0 checked: the generated kernel's closure
+        rate = K.make_charge_rate(inv_rs, inv_leak, refuse)
         if not self.branches:  # the elastic model: eq 30 inline, no argument packing (called at every stage)
             acc = self.acceleration
 
             def elastic(F_el, x1, v, phi, F_ext, u):
-                D, dphi = rate(phi, v, u, *cap(x1, phi), inv_rs, inv_leak)
-                if not D > 0.0:
-                    refuse(x1, phi, D)
-                return acc(F_el, v, F_ext), dphi
+                C, Cx, Cp = cap(x1, phi)
+                return acc(F_el, v, F_ext), rate(phi, v, u, C, Cx, Cp)
 
             return elastic
 
         def rates(F_el, x1, v, phi, *rest):
-            D, dphi = rate(phi, v, rest[-1], *cap(x1, phi), inv_rs, inv_leak)
-            if not D > 0.0:
-                refuse(x1, phi, D)
+            C, Cx, Cp = cap(x1, phi)
+            dphi = rate(phi, v, rest[-1], C, Cx, Cp)
             k = mech(F_el, x1, v, *rest[:-1])
             return (k[0], dphi, *k[1:])
 

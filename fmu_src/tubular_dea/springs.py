@@ -114,6 +114,9 @@ class CylinderSpring(_ClosedForm):
         consts = (self._inv_L, self._k_e, self._fs, self._refuse)
         self.force = K.make_cylinder_force(*consts)
         self.force_and_gradient = K.make_cylinder_force_gradient(*consts)
+        #: (C, dC/dx1, dC/dphi): C = 2 pi eps R L lambda^2/H, independent of phi (slack too: the wall's area
+        #: and thickness follow lambda alone); the charge circuit calls it at every stage
+        self.capacitance = K.make_cylinder_capacitance(self._inv_L, self._k_c)
 
     def _refuse(self, x1, phi):
         raise NoPositiveRootError(
@@ -129,11 +132,6 @@ class CylinderSpring(_ClosedForm):
 
     def r_min(self, x1: float, phi: float) -> float:
         return self.p.R
-
-    def capacitance(self, x1: float, phi: float):
-        """(C, dC/dx1, dC/dphi): C = 2 pi eps R L lambda^2/H, independent of phi (slack too: the wall's area
-        and thickness follow lambda alone)."""
-        return (*K.cylinder_capacitance(x1, self._inv_L, self._k_c), 0.0)
 
     def shape_factor(self, lam: float) -> float:
         """k_s = 1: at 0 V eq 34 is t = lambda - lambda^-3 itself (every lambda; slack below 1 in force only)."""
@@ -155,6 +153,9 @@ class UniaxialSpring(_ClosedForm):
         consts = (self._inv_L, self._k_e, self._fs, self._refuse)
         self.force = K.make_uniaxial_force(*consts)
         self.force_and_gradient = K.make_uniaxial_force_gradient(*consts)  # exact: sympy's
+        #: (C, dC/dx1, dC/dphi) of the free uniaxial state (C = K lambda/sqrt(1 - Phi*^2 lambda^2));
+        #: NoPositiveRootError where the state does not exist, as the force
+        self.capacitance = K.make_uniaxial_capacitance(self._inv_L, self._k_e, self._k_c, self._refuse)
 
     def _refuse(self, x1, phi):
         raise NoPositiveRootError(
@@ -194,12 +195,6 @@ class UniaxialSpring(_ClosedForm):
         if not a > 0.0:
             self._refuse(x1, phi)
         return min(self.p.R, r)
-
-    def capacitance(self, x1: float, phi: float):
-        """(C, dC/dx1, dC/dphi) of the free uniaxial state (:func:`tubular_dea.capacitance.uniaxial_and_gradient`:
-        C = K lambda/sqrt(1 - Phi*^2 lambda^2)); NoPositiveRootError where the state does not exist."""
-        self._state(x1, phi)  # refuses 1 - Phi*^2 lambda^2 <= 0 as the force does
-        return capacitance.uniaxial_and_gradient(self.p, x1, phi)
 
     def shape_factor(self, lam: float) -> float:
         """k_u = lambda (lambda^2 + lambda + 1)/((lambda + 1)(lambda^2 + 1)), a plain float.

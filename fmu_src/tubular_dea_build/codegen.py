@@ -133,9 +133,27 @@ class Printer:
         raise TypeError(f"power {exp} of {base} is not printed (only integer and half-integer powers)")
 
 
+def _cse(exprs, prefix):
+    """sympy's common subexpressions, with the trivial ones put back (a negated or scaled name, -t or 2 t:
+    one operation where used, and a named one would cost a load and a store), a negated one named without
+    its sign (-a - (-x) would be two negations where -a + x is none)."""
+    subs, reduced = sp.cse(exprs, symbols=sp.numbered_symbols(prefix))
+    kept, back = [], {}
+    for sym, ex in subs:
+        ex = ex.xreplace(back)
+        if ex.is_Mul and len(ex.args) == 2 and ex.args[0].is_Number and ex.args[1].is_Symbol:
+            back[sym] = ex  # -t, 2 t: inlined
+        elif ex.is_Mul and ex.args[0] == -1:  # -X: X named, the sign where it is used
+            kept.append((sym, -ex))
+            back[sym] = -sym
+        else:
+            kept.append((sym, ex))
+    return kept, [ex.xreplace(back) for ex in reduced]
+
+
 def _prepared(kernel):
     """(assignments, outputs) of a kernel: its steps, then common subexpressions (sympy's ``cse``)."""
-    subs, reduced = sp.cse([ex for _, ex in kernel.outputs], symbols=sp.numbered_symbols("t"))
+    subs, reduced = _cse([ex for _, ex in kernel.outputs], "t")
     return list(kernel.steps) + subs, reduced
 
 
@@ -165,7 +183,7 @@ def _guarded(kernel):
     outs = dict(kernel.outputs)
     gsym = sp.Symbol(kernel.guard)
     exprs = [gsym if n == kernel.guard else ex.subs(outs[kernel.guard], gsym) for n, ex in kernel.outputs]
-    subs, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("t"))
+    subs, reduced = _cse(exprs, "t")
     return outs[kernel.guard], subs, reduced
 
 
@@ -176,6 +194,9 @@ def c_function(kernel) -> str:
     names = ", ".join(f"[{i}] {n}" for i, (n, _) in enumerate(kernel.outputs))
     lines = [f"/* {kernel.doc} out: {names}. */",
              f"static inline void dea_{kernel.name}({args}, double out[{len(kernel.outputs)}]) {{"]
+    used = set().union(*(ex.free_symbols for _, ex in kernel.outputs), *(ex.free_symbols for _, ex in kernel.steps))
+    lines += [f"    (void){a.name};  /* the spring's interface: not every kernel needs it */" for a in kernel.args
+              if a not in used]
     lines += [f"    const double {st.name} = {pr(ex)};" for st, ex in kernel.steps]
     if gexpr is not None:
         k = [n for n, _ in kernel.outputs].index(kernel.guard)
@@ -204,7 +225,7 @@ def _closure_body(cl, kernel, pr, lang):
         body += ([f"if not {cl.guard} > 0.0:", f"    return refuse({', '.join(free)})"] if lang == "py" else
                  [f"if (!({cl.guard} > 0.0)) return 1;"])
         exprs = [ex.subs(outs[cl.guard], gsym) for ex in exprs]
-    subs, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("t"))
+    subs, reduced = _cse(exprs, "t")
     body += [f"{decl}{st.name} = {pr(ex)}{end}" for st, ex in subs]
     if cl.clip:
         k = cl.returns.index(cl.clip[0])
@@ -229,6 +250,11 @@ def c_lean(cl, kernel) -> str:
              + (f", clipped at {cl.clip[0]} <= 0 (all 0)" if cl.clip else "")
              + (f"; 1 where {cl.guard} <= 0." if cl.guard else ".") + " */",
              f"static inline int dea_lean_{cl.name}({args}, double out[{len(cl.returns)}]) {{"]
+    outs = dict(kernel.outputs)
+    used = set().union(*(outs[n].free_symbols for n in cl.returns + ((cl.guard,) if cl.guard else ())),
+                       *(ex.free_symbols for _, ex in kernel.steps))
+    lines += [f"    (void){a.name};  /* the spring's interface: not every kernel needs it */" for a in kernel.args
+              if a not in used]
     lines += [f"    {b}" for b in _closure_body(cl, kernel, Printer("c"), "c")]
     lines.append("}")
     return "\n".join(lines) + "\n"
@@ -325,7 +351,7 @@ def branch_rates_source(n_branches: int, kind: str) -> str:
         rename = {lumped.a1: sp.Symbol(f"a1_{j}"), lumped.a3: sp.Symbol(f"a3_{j}"),
                   lumped.coef: sp.Symbol(f"coef{j}"), lumped.inv_tau: sp.Symbol(f"inv_tau{j}")}
         exprs += [outs[n].subs(rename, simultaneous=True) for n in ("F", "da1", "da3")]
-    subs, reduced = sp.cse(exprs, symbols=sp.numbered_symbols("s"))
+    subs, reduced = _cse(exprs, "s")
     pr = Printer("py")
     L += [f"        {st.name} = {pr(ex)}" for st, ex in subs]
     L.append(f"        F = F_el + {' + '.join(pr(reduced[3 * (j - 1)]) for j in J)}")

@@ -135,6 +135,10 @@ CLOSURES = (
     Closure("uniaxial_force", "uniaxial_force_gradient", ("inv_L", "k_e", "fs"), ("F", "F_x1", "F_phi"),
             guard="a", clip=("F",)),
     Closure("acceleration", "acceleration", ("g", "c", "inv_m"), ("dv",)),
+    Closure("charge_rate", "charge_rate", ("inv_rs", "inv_leak"), ("dphi",), guard="D"),
+    Closure("cylinder_capacitance", "cylinder_capacitance", ("inv_L", "k_c"), ("C", "C_x1", "C_phi")),
+    Closure("uniaxial_capacitance", "uniaxial_capacitance", ("inv_L", "k_e", "k_c"), ("C", "C_x1", "C_phi"),
+            guard="a"),
 )
 
 
@@ -193,8 +197,8 @@ def kernels(material=NEO_HOOKEAN) -> tuple:
                (("start", B_ / A_ + (Cq_ / A_) ** sp.Rational(1, 4)),)),
         Kernel("branch_scale", "A branch's force scale 2 pi R H G_n, N.", (R_, H_, G_), (),
                (("coef", 2 * sp.pi * R_ * H_ * G_),)),
-        Kernel("cylinder_capacitance", "C of the uniform cylinder, F, and dC/dx1 (dC/dphi = 0).",
-               (x1, inv_L, k_c), stretch, (("C", C_c), ("C_x1", total(C_c, x1, stretch)))),
+        Kernel("cylinder_capacitance", "C of the uniform cylinder, F, and its gradient (dC/dphi = 0: the wall follows lambda alone).",
+               (x1, phi, inv_L, k_c), stretch, (("C", C_c), ("C_x1", total(C_c, x1, stretch)), ("C_phi", sp.Integer(0)))),
         Kernel("uniaxial_capacitance", "C of the free uniaxial state, F, its gradient; a = 1 - Phi*^2 lambda^2 > 0.",
                (x1, phi, inv_L, k_e, k_c), dims,
                (("a", 1 - e * lam * lam), ("C", C_u), ("C_x1", total(C_u, x1, dims)),

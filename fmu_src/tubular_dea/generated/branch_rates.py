@@ -27,11 +27,10 @@ def make_rates_cylinder_2(inv_L, g, c, inv_m, coef1, inv_tau1, coef2, inv_tau2, 
             refuse((a1_1, a3_1, a1_2, a3_2,))
         s0 = (1.0 / (lam * lam * lam))
         s1 = (lam * lam)
-        s2 = -1.0 / s1
-        s3 = -s1
+        s2 = (1.0 / s1)
         F = F_el + coef1 * (a1_1 * lam - a3_1 * s0) + coef2 * (a1_2 * lam - a3_2 * s0)
         F_on = F if F > 0.0 else 0.0  # a membrane carries no compression
-        return g + inv_m * (-F_on + F_ext - c * v), inv_tau1 * (-a1_1 - s2), inv_tau1 * (-a3_1 - s3), inv_tau2 * (-a1_2 - s2), inv_tau2 * (-a3_2 - s3)
+        return g + inv_m * (-F_on + F_ext - c * v), inv_tau1 * (-a1_1 + s2), inv_tau1 * (-a3_1 + s1), inv_tau2 * (-a1_2 + s2), inv_tau2 * (-a3_2 + s1)
     return rates
 
 
@@ -43,11 +42,10 @@ def make_rates_cylinder_3(inv_L, g, c, inv_m, coef1, inv_tau1, coef2, inv_tau2, 
             refuse((a1_1, a3_1, a1_2, a3_2, a1_3, a3_3,))
         s0 = (1.0 / (lam * lam * lam))
         s1 = (lam * lam)
-        s2 = -1.0 / s1
-        s3 = -s1
+        s2 = (1.0 / s1)
         F = F_el + coef1 * (a1_1 * lam - a3_1 * s0) + coef2 * (a1_2 * lam - a3_2 * s0) + coef3 * (a1_3 * lam - a3_3 * s0)
         F_on = F if F > 0.0 else 0.0  # a membrane carries no compression
-        return g + inv_m * (-F_on + F_ext - c * v), inv_tau1 * (-a1_1 - s2), inv_tau1 * (-a3_1 - s3), inv_tau2 * (-a1_2 - s2), inv_tau2 * (-a3_2 - s3), inv_tau3 * (-a1_3 - s2), inv_tau3 * (-a3_3 - s3)
+        return g + inv_m * (-F_on + F_ext - c * v), inv_tau1 * (-a1_1 + s2), inv_tau1 * (-a3_1 + s1), inv_tau2 * (-a1_2 + s2), inv_tau2 * (-a3_2 + s1), inv_tau3 * (-a1_3 + s2), inv_tau3 * (-a3_3 + s1)
     return rates
 
 
@@ -99,14 +97,10 @@ def make_rates_cubic_2(inv_L, g, c, inv_m, coef1, inv_tau1, coef2, inv_tau2, log
             drho = ((3.0 * c0 * dr + 2.0 * c1) * dr + c2) * scale / xr
         s0 = (1.0 / (lam * lam * lam))
         s1 = (lam * lam)
-        s2 = s1 / 2.0
         s3 = (1.0 / s1)
-        s4 = s3 / 2.0
-        s5 = -s3
-        s6 = -s1
-        F = F_el + coef1 * (drho * (a1_1 * s2 + a3_1 * s4 - log(a1_1 * a3_1) / 2.0 - 1.0) + rho * (a1_1 * lam - a3_1 * s0)) + coef2 * (drho * (a1_2 * s2 + a3_2 * s4 - log(a1_2 * a3_2) / 2.0 - 1.0) + rho * (a1_2 * lam - a3_2 * s0))
+        F = F_el + coef1 * (drho * (a1_1 * s1 / 2.0 + a3_1 * s3 / 2.0 - log(a1_1 * a3_1) / 2.0 - 1.0) + rho * (a1_1 * lam - a3_1 * s0)) + coef2 * (drho * (a1_2 * s1 / 2.0 + a3_2 * s3 / 2.0 - log(a1_2 * a3_2) / 2.0 - 1.0) + rho * (a1_2 * lam - a3_2 * s0))
         F_on = F if F > 0.0 else 0.0  # a membrane carries no compression
-        return g + inv_m * (-F_on + F_ext - c * v), inv_tau1 * (-a1_1 - s5), inv_tau1 * (-a3_1 - s6), inv_tau2 * (-a1_2 - s5), inv_tau2 * (-a3_2 - s6)
+        return g + inv_m * (-F_on + F_ext - c * v), inv_tau1 * (-a1_1 + s3), inv_tau1 * (-a3_1 + s1), inv_tau2 * (-a1_2 + s3), inv_tau2 * (-a3_2 + s1)
     return rates
 
 
@@ -131,14 +125,10 @@ def make_rates_cubic_3(inv_L, g, c, inv_m, coef1, inv_tau1, coef2, inv_tau2, coe
             drho = ((3.0 * c0 * dr + 2.0 * c1) * dr + c2) * scale / xr
         s0 = (1.0 / (lam * lam * lam))
         s1 = (lam * lam)
-        s2 = s1 / 2.0
         s3 = (1.0 / s1)
-        s4 = s3 / 2.0
-        s5 = -s3
-        s6 = -s1
-        F = F_el + coef1 * (drho * (a1_1 * s2 + a3_1 * s4 - log(a1_1 * a3_1) / 2.0 - 1.0) + rho * (a1_1 * lam - a3_1 * s0)) + coef2 * (drho * (a1_2 * s2 + a3_2 * s4 - log(a1_2 * a3_2) / 2.0 - 1.0) + rho * (a1_2 * lam - a3_2 * s0)) + coef3 * (drho * (a1_3 * s2 + a3_3 * s4 - log(a1_3 * a3_3) / 2.0 - 1.0) + rho * (a1_3 * lam - a3_3 * s0))
+        F = F_el + coef1 * (drho * (a1_1 * s1 / 2.0 + a3_1 * s3 / 2.0 - log(a1_1 * a3_1) / 2.0 - 1.0) + rho * (a1_1 * lam - a3_1 * s0)) + coef2 * (drho * (a1_2 * s1 / 2.0 + a3_2 * s3 / 2.0 - log(a1_2 * a3_2) / 2.0 - 1.0) + rho * (a1_2 * lam - a3_2 * s0)) + coef3 * (drho * (a1_3 * s1 / 2.0 + a3_3 * s3 / 2.0 - log(a1_3 * a3_3) / 2.0 - 1.0) + rho * (a1_3 * lam - a3_3 * s0))
         F_on = F if F > 0.0 else 0.0  # a membrane carries no compression
-        return g + inv_m * (-F_on + F_ext - c * v), inv_tau1 * (-a1_1 - s5), inv_tau1 * (-a3_1 - s6), inv_tau2 * (-a1_2 - s5), inv_tau2 * (-a3_2 - s6), inv_tau3 * (-a1_3 - s5), inv_tau3 * (-a3_3 - s6)
+        return g + inv_m * (-F_on + F_ext - c * v), inv_tau1 * (-a1_1 + s3), inv_tau1 * (-a3_1 + s1), inv_tau2 * (-a1_2 + s3), inv_tau2 * (-a3_2 + s1), inv_tau3 * (-a1_3 + s3), inv_tau3 * (-a3_3 + s1)
     return rates
 
 
@@ -166,14 +156,10 @@ def make_rates_factor_2(inv_L, g, c, inv_m, coef1, inv_tau1, coef2, inv_tau2, lo
         rho, drho = factor(lam)
         s0 = (1.0 / (lam * lam * lam))
         s1 = (lam * lam)
-        s2 = s1 / 2.0
         s3 = (1.0 / s1)
-        s4 = s3 / 2.0
-        s5 = -s3
-        s6 = -s1
-        F = F_el + coef1 * (drho * (a1_1 * s2 + a3_1 * s4 - log(a1_1 * a3_1) / 2.0 - 1.0) + rho * (a1_1 * lam - a3_1 * s0)) + coef2 * (drho * (a1_2 * s2 + a3_2 * s4 - log(a1_2 * a3_2) / 2.0 - 1.0) + rho * (a1_2 * lam - a3_2 * s0))
+        F = F_el + coef1 * (drho * (a1_1 * s1 / 2.0 + a3_1 * s3 / 2.0 - log(a1_1 * a3_1) / 2.0 - 1.0) + rho * (a1_1 * lam - a3_1 * s0)) + coef2 * (drho * (a1_2 * s1 / 2.0 + a3_2 * s3 / 2.0 - log(a1_2 * a3_2) / 2.0 - 1.0) + rho * (a1_2 * lam - a3_2 * s0))
         F_on = F if F > 0.0 else 0.0  # a membrane carries no compression
-        return g + inv_m * (-F_on + F_ext - c * v), inv_tau1 * (-a1_1 - s5), inv_tau1 * (-a3_1 - s6), inv_tau2 * (-a1_2 - s5), inv_tau2 * (-a3_2 - s6)
+        return g + inv_m * (-F_on + F_ext - c * v), inv_tau1 * (-a1_1 + s3), inv_tau1 * (-a3_1 + s1), inv_tau2 * (-a1_2 + s3), inv_tau2 * (-a3_2 + s1)
     return rates
 
 
@@ -186,14 +172,10 @@ def make_rates_factor_3(inv_L, g, c, inv_m, coef1, inv_tau1, coef2, inv_tau2, co
         rho, drho = factor(lam)
         s0 = (1.0 / (lam * lam * lam))
         s1 = (lam * lam)
-        s2 = s1 / 2.0
         s3 = (1.0 / s1)
-        s4 = s3 / 2.0
-        s5 = -s3
-        s6 = -s1
-        F = F_el + coef1 * (drho * (a1_1 * s2 + a3_1 * s4 - log(a1_1 * a3_1) / 2.0 - 1.0) + rho * (a1_1 * lam - a3_1 * s0)) + coef2 * (drho * (a1_2 * s2 + a3_2 * s4 - log(a1_2 * a3_2) / 2.0 - 1.0) + rho * (a1_2 * lam - a3_2 * s0)) + coef3 * (drho * (a1_3 * s2 + a3_3 * s4 - log(a1_3 * a3_3) / 2.0 - 1.0) + rho * (a1_3 * lam - a3_3 * s0))
+        F = F_el + coef1 * (drho * (a1_1 * s1 / 2.0 + a3_1 * s3 / 2.0 - log(a1_1 * a3_1) / 2.0 - 1.0) + rho * (a1_1 * lam - a3_1 * s0)) + coef2 * (drho * (a1_2 * s1 / 2.0 + a3_2 * s3 / 2.0 - log(a1_2 * a3_2) / 2.0 - 1.0) + rho * (a1_2 * lam - a3_2 * s0)) + coef3 * (drho * (a1_3 * s1 / 2.0 + a3_3 * s3 / 2.0 - log(a1_3 * a3_3) / 2.0 - 1.0) + rho * (a1_3 * lam - a3_3 * s0))
         F_on = F if F > 0.0 else 0.0  # a membrane carries no compression
-        return g + inv_m * (-F_on + F_ext - c * v), inv_tau1 * (-a1_1 - s5), inv_tau1 * (-a3_1 - s6), inv_tau2 * (-a1_2 - s5), inv_tau2 * (-a3_2 - s6), inv_tau3 * (-a1_3 - s5), inv_tau3 * (-a3_3 - s6)
+        return g + inv_m * (-F_on + F_ext - c * v), inv_tau1 * (-a1_1 + s3), inv_tau1 * (-a3_1 + s1), inv_tau2 * (-a1_2 + s3), inv_tau2 * (-a3_2 + s1), inv_tau3 * (-a1_3 + s3), inv_tau3 * (-a3_3 + s1)
     return rates
 
 

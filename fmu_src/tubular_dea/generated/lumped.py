@@ -10,7 +10,7 @@ _NAN = float("nan")
 
 
 
-__all__ = ["cylinder_force", "uniaxial_force", "cylinder_t", "uniaxial_t", "uniaxial_radius", "uniaxial_edge", "scales", "quartic", "quartic_start", "branch_scale", "cylinder_capacitance", "uniaxial_capacitance", "uniaxial_rho", "branch", "branch_cylinder", "acceleration", "charge_rate", "rc_rate", "rc_exact", "membrane_current", "series_current", "uniaxial_shape_factor", "branch_energy", "branch_relaxed", "jacobian_rc", "jacobian_ideal", "jacobian_charge", "output_gradient_rc", "output_gradient_ideal", "output_gradient_charge", "make_cylinder_force", "make_uniaxial_force", "make_cylinder_force_gradient", "make_uniaxial_force_gradient", "make_acceleration"]
+__all__ = ["cylinder_force", "uniaxial_force", "cylinder_t", "uniaxial_t", "uniaxial_radius", "uniaxial_edge", "scales", "quartic", "quartic_start", "branch_scale", "cylinder_capacitance", "uniaxial_capacitance", "uniaxial_rho", "branch", "branch_cylinder", "acceleration", "charge_rate", "rc_rate", "rc_exact", "membrane_current", "series_current", "uniaxial_shape_factor", "branch_energy", "branch_relaxed", "jacobian_rc", "jacobian_ideal", "jacobian_charge", "output_gradient_rc", "output_gradient_ideal", "output_gradient_charge", "make_cylinder_force", "make_uniaxial_force", "make_cylinder_force_gradient", "make_uniaxial_force_gradient", "make_acceleration", "make_charge_rate", "make_cylinder_capacitance", "make_uniaxial_capacitance"]
 
 def cylinder_force(x1, phi, inv_L, k_e, fs):
     """Eq 34: the uniform cylinder's axial force (unclipped), N, and its gradient; A = 1 - Phi*^2 must be > 0 (eq 24's positive root).
@@ -120,13 +120,13 @@ def branch_scale(R, H, G):
     return 2.0 * 3.141592653589793 * G * H * R,
 
 
-def cylinder_capacitance(x1, inv_L, k_c):
-    """C of the uniform cylinder, F, and dC/dx1 (dC/dphi = 0).
+def cylinder_capacitance(x1, phi, inv_L, k_c):
+    """C of the uniform cylinder, F, and its gradient (dC/dphi = 0: the wall follows lambda alone).
 
-    Returns (C, C_x1).
+    Returns (C, C_x1, C_phi).
     """
     lam = inv_L * x1
-    return k_c * (lam * lam), 2.0 * inv_L * k_c * lam
+    return k_c * (lam * lam), 2.0 * inv_L * k_c * lam, 0.0
 
 
 def uniaxial_capacitance(x1, phi, inv_L, k_e, k_c):
@@ -274,23 +274,16 @@ def jacobian_rc(F_phi, F_x1, c, coef1, coef2, coef3, d2rho, drho, inv_L, inv_m, 
     t5 = inv_L * t0
     t6 = (lam * lam)
     t7 = (1.0 / t6)
-    t8 = t7 / 2.0
-    t9 = t6 / 2.0
     t10 = 3.0 / (lam * lam * lam * lam)
     t11 = lam * rho
     t12 = coef1 * t0
-    t13 = -(rho * t1)
-    t14 = -(t7 / 2.0)
+    t13 = rho * t1
     t15 = coef2 * t0
     t16 = coef3 * t0
-    t17 = 2.0 * inv_L
-    t18 = inv_tau1 * t17
-    t19 = -inv_tau1
-    t20 = inv_tau2 * t17
-    t21 = -inv_tau2
-    t22 = inv_tau3 * t17
-    t23 = -inv_tau3
-    return 1.0, -(F_x1 * t0) - t5 * (coef1 * (drho * t2 + rho * (visco_a1_1 + t10 * visco_a3_1)) + coef2 * (drho * t3 + rho * (visco_a1_2 + t10 * visco_a3_2)) + coef3 * (drho * t4 + rho * (visco_a1_3 + t10 * visco_a3_3))) - d2rho * t5 * (coef1 * (t8 * visco_a3_1 + t9 * visco_a1_1 - log(visco_a1_1 * visco_a3_1) / 2.0 - 1.0) + coef2 * (t8 * visco_a3_2 + t9 * visco_a1_2 - log(visco_a1_2 * visco_a3_2) / 2.0 - 1.0) + coef3 * (t8 * visco_a3_3 + t9 * visco_a1_3 - log(visco_a1_3 * visco_a3_3) / 2.0 - 1.0)) - drho * t5 * (coef1 * t2 + coef2 * t3 + coef3 * t4), -(c * inv_m), -(F_phi * t0), -(t12 * (t11 + drho * (t9 - 1.0 / (2.0 * visco_a1_1)))), -(t12 * (t13 + drho * (-t14 - 1.0 / (2.0 * visco_a3_1)))), -(t15 * (t11 + drho * (t9 - 1.0 / (2.0 * visco_a1_2)))), -(t15 * (t13 + drho * (-t14 - 1.0 / (2.0 * visco_a3_2)))), -(t16 * (t11 + drho * (t9 - 1.0 / (2.0 * visco_a1_3)))), -(t16 * (t13 + drho * (-t14 - 1.0 / (2.0 * visco_a3_3)))), inv_m, -inv_tau, inv_tau, -(t1 * t18), t19, lam * t18, t19, -(t1 * t20), t21, lam * t20, t21, -(t1 * t22), t23, lam * t22, t23
+    t18 = 2.0 * inv_L * inv_tau1
+    t20 = 2.0 * inv_L * inv_tau2
+    t22 = 2.0 * inv_L * inv_tau3
+    return 1.0, -(F_x1 * t0) - t5 * (coef1 * (drho * t2 + rho * (visco_a1_1 + t10 * visco_a3_1)) + coef2 * (drho * t3 + rho * (visco_a1_2 + t10 * visco_a3_2)) + coef3 * (drho * t4 + rho * (visco_a1_3 + t10 * visco_a3_3))) - d2rho * t5 * (coef1 * (t6 * visco_a1_1 / 2.0 + t7 * visco_a3_1 / 2.0 - log(visco_a1_1 * visco_a3_1) / 2.0 - 1.0) + coef2 * (t6 * visco_a1_2 / 2.0 + t7 * visco_a3_2 / 2.0 - log(visco_a1_2 * visco_a3_2) / 2.0 - 1.0) + coef3 * (t6 * visco_a1_3 / 2.0 + t7 * visco_a3_3 / 2.0 - log(visco_a1_3 * visco_a3_3) / 2.0 - 1.0)) - drho * t5 * (coef1 * t2 + coef2 * t3 + coef3 * t4), -(c * inv_m), -(F_phi * t0), -(t12 * (t11 + drho * (t6 / 2.0 - 1.0 / (2.0 * visco_a1_1)))), -(t12 * (-t13 + drho * (t7 / 2.0 - 1.0 / (2.0 * visco_a3_1)))), -(t15 * (t11 + drho * (t6 / 2.0 - 1.0 / (2.0 * visco_a1_2)))), -(t15 * (-t13 + drho * (t7 / 2.0 - 1.0 / (2.0 * visco_a3_2)))), -(t16 * (t11 + drho * (t6 / 2.0 - 1.0 / (2.0 * visco_a1_3)))), -(t16 * (-t13 + drho * (t7 / 2.0 - 1.0 / (2.0 * visco_a3_3)))), inv_m, -inv_tau, inv_tau, -(t1 * t18), -inv_tau1, lam * t18, -inv_tau1, -(t1 * t20), -inv_tau2, lam * t20, -inv_tau2, -(t1 * t22), -inv_tau3, lam * t22, -inv_tau3
 
 
 def jacobian_ideal(F_phi, F_x1, c, coef1, coef2, coef3, d2rho, drho, inv_L, inv_m, inv_tau1, inv_tau2, inv_tau3, on, rho, visco_a1_1, visco_a1_2, visco_a1_3, visco_a3_1, visco_a3_2, visco_a3_3, x1):
@@ -307,23 +300,16 @@ def jacobian_ideal(F_phi, F_x1, c, coef1, coef2, coef3, d2rho, drho, inv_L, inv_
     t5 = inv_L * t0
     t6 = (lam * lam)
     t7 = (1.0 / t6)
-    t8 = t7 / 2.0
-    t9 = t6 / 2.0
     t10 = 3.0 / (lam * lam * lam * lam)
     t11 = lam * rho
     t12 = coef1 * t0
-    t13 = -(rho * t1)
-    t14 = -(t7 / 2.0)
+    t13 = rho * t1
     t15 = coef2 * t0
     t16 = coef3 * t0
-    t17 = 2.0 * inv_L
-    t18 = inv_tau1 * t17
-    t19 = -inv_tau1
-    t20 = inv_tau2 * t17
-    t21 = -inv_tau2
-    t22 = inv_tau3 * t17
-    t23 = -inv_tau3
-    return 1.0, -(F_x1 * t0) - t5 * (coef1 * (drho * t2 + rho * (visco_a1_1 + t10 * visco_a3_1)) + coef2 * (drho * t3 + rho * (visco_a1_2 + t10 * visco_a3_2)) + coef3 * (drho * t4 + rho * (visco_a1_3 + t10 * visco_a3_3))) - d2rho * t5 * (coef1 * (t8 * visco_a3_1 + t9 * visco_a1_1 - log(visco_a1_1 * visco_a3_1) / 2.0 - 1.0) + coef2 * (t8 * visco_a3_2 + t9 * visco_a1_2 - log(visco_a1_2 * visco_a3_2) / 2.0 - 1.0) + coef3 * (t8 * visco_a3_3 + t9 * visco_a1_3 - log(visco_a1_3 * visco_a3_3) / 2.0 - 1.0)) - drho * t5 * (coef1 * t2 + coef2 * t3 + coef3 * t4), -(c * inv_m), -(t12 * (t11 + drho * (t9 - 1.0 / (2.0 * visco_a1_1)))), -(t12 * (t13 + drho * (-t14 - 1.0 / (2.0 * visco_a3_1)))), -(t15 * (t11 + drho * (t9 - 1.0 / (2.0 * visco_a1_2)))), -(t15 * (t13 + drho * (-t14 - 1.0 / (2.0 * visco_a3_2)))), -(t16 * (t11 + drho * (t9 - 1.0 / (2.0 * visco_a1_3)))), -(t16 * (t13 + drho * (-t14 - 1.0 / (2.0 * visco_a3_3)))), -(F_phi * t0), inv_m, -(t1 * t18), t19, lam * t18, t19, -(t1 * t20), t21, lam * t20, t21, -(t1 * t22), t23, lam * t22, t23
+    t18 = 2.0 * inv_L * inv_tau1
+    t20 = 2.0 * inv_L * inv_tau2
+    t22 = 2.0 * inv_L * inv_tau3
+    return 1.0, -(F_x1 * t0) - t5 * (coef1 * (drho * t2 + rho * (visco_a1_1 + t10 * visco_a3_1)) + coef2 * (drho * t3 + rho * (visco_a1_2 + t10 * visco_a3_2)) + coef3 * (drho * t4 + rho * (visco_a1_3 + t10 * visco_a3_3))) - d2rho * t5 * (coef1 * (t6 * visco_a1_1 / 2.0 + t7 * visco_a3_1 / 2.0 - log(visco_a1_1 * visco_a3_1) / 2.0 - 1.0) + coef2 * (t6 * visco_a1_2 / 2.0 + t7 * visco_a3_2 / 2.0 - log(visco_a1_2 * visco_a3_2) / 2.0 - 1.0) + coef3 * (t6 * visco_a1_3 / 2.0 + t7 * visco_a3_3 / 2.0 - log(visco_a1_3 * visco_a3_3) / 2.0 - 1.0)) - drho * t5 * (coef1 * t2 + coef2 * t3 + coef3 * t4), -(c * inv_m), -(t12 * (t11 + drho * (t6 / 2.0 - 1.0 / (2.0 * visco_a1_1)))), -(t12 * (-t13 + drho * (t7 / 2.0 - 1.0 / (2.0 * visco_a3_1)))), -(t15 * (t11 + drho * (t6 / 2.0 - 1.0 / (2.0 * visco_a1_2)))), -(t15 * (-t13 + drho * (t7 / 2.0 - 1.0 / (2.0 * visco_a3_2)))), -(t16 * (t11 + drho * (t6 / 2.0 - 1.0 / (2.0 * visco_a1_3)))), -(t16 * (-t13 + drho * (t7 / 2.0 - 1.0 / (2.0 * visco_a3_3)))), -(F_phi * t0), inv_m, -(t1 * t18), -inv_tau1, lam * t18, -inv_tau1, -(t1 * t20), -inv_tau2, lam * t20, -inv_tau2, -(t1 * t22), -inv_tau3, lam * t22, -inv_tau3
 
 
 def jacobian_charge(F_phi, F_x1, c, coef1, coef2, coef3, d2rho, drho, inv_L, inv_m, inv_tau1, inv_tau2, inv_tau3, on, rho, visco_a1_1, visco_a1_2, visco_a1_3, visco_a3_1, visco_a3_2, visco_a3_3, x1):
@@ -340,23 +326,16 @@ def jacobian_charge(F_phi, F_x1, c, coef1, coef2, coef3, d2rho, drho, inv_L, inv
     t5 = inv_L * t0
     t6 = (lam * lam)
     t7 = (1.0 / t6)
-    t8 = t7 / 2.0
-    t9 = t6 / 2.0
     t10 = 3.0 / (lam * lam * lam * lam)
     t11 = lam * rho
     t12 = coef1 * t0
-    t13 = -(rho * t1)
-    t14 = -(t7 / 2.0)
+    t13 = rho * t1
     t15 = coef2 * t0
     t16 = coef3 * t0
-    t17 = 2.0 * inv_L
-    t18 = inv_tau1 * t17
-    t19 = -inv_tau1
-    t20 = inv_tau2 * t17
-    t21 = -inv_tau2
-    t22 = inv_tau3 * t17
-    t23 = -inv_tau3
-    return 1.0, -(F_x1 * t0) - t5 * (coef1 * (drho * t2 + rho * (visco_a1_1 + t10 * visco_a3_1)) + coef2 * (drho * t3 + rho * (visco_a1_2 + t10 * visco_a3_2)) + coef3 * (drho * t4 + rho * (visco_a1_3 + t10 * visco_a3_3))) - d2rho * t5 * (coef1 * (t8 * visco_a3_1 + t9 * visco_a1_1 - log(visco_a1_1 * visco_a3_1) / 2.0 - 1.0) + coef2 * (t8 * visco_a3_2 + t9 * visco_a1_2 - log(visco_a1_2 * visco_a3_2) / 2.0 - 1.0) + coef3 * (t8 * visco_a3_3 + t9 * visco_a1_3 - log(visco_a1_3 * visco_a3_3) / 2.0 - 1.0)) - drho * t5 * (coef1 * t2 + coef2 * t3 + coef3 * t4), -(c * inv_m), -(F_phi * t0), -(t12 * (t11 + drho * (t9 - 1.0 / (2.0 * visco_a1_1)))), -(t12 * (t13 + drho * (-t14 - 1.0 / (2.0 * visco_a3_1)))), -(t15 * (t11 + drho * (t9 - 1.0 / (2.0 * visco_a1_2)))), -(t15 * (t13 + drho * (-t14 - 1.0 / (2.0 * visco_a3_2)))), -(t16 * (t11 + drho * (t9 - 1.0 / (2.0 * visco_a1_3)))), -(t16 * (t13 + drho * (-t14 - 1.0 / (2.0 * visco_a3_3)))), inv_m, -(t1 * t18), t19, lam * t18, t19, -(t1 * t20), t21, lam * t20, t21, -(t1 * t22), t23, lam * t22, t23
+    t18 = 2.0 * inv_L * inv_tau1
+    t20 = 2.0 * inv_L * inv_tau2
+    t22 = 2.0 * inv_L * inv_tau3
+    return 1.0, -(F_x1 * t0) - t5 * (coef1 * (drho * t2 + rho * (visco_a1_1 + t10 * visco_a3_1)) + coef2 * (drho * t3 + rho * (visco_a1_2 + t10 * visco_a3_2)) + coef3 * (drho * t4 + rho * (visco_a1_3 + t10 * visco_a3_3))) - d2rho * t5 * (coef1 * (t6 * visco_a1_1 / 2.0 + t7 * visco_a3_1 / 2.0 - log(visco_a1_1 * visco_a3_1) / 2.0 - 1.0) + coef2 * (t6 * visco_a1_2 / 2.0 + t7 * visco_a3_2 / 2.0 - log(visco_a1_2 * visco_a3_2) / 2.0 - 1.0) + coef3 * (t6 * visco_a1_3 / 2.0 + t7 * visco_a3_3 / 2.0 - log(visco_a1_3 * visco_a3_3) / 2.0 - 1.0)) - drho * t5 * (coef1 * t2 + coef2 * t3 + coef3 * t4), -(c * inv_m), -(F_phi * t0), -(t12 * (t11 + drho * (t6 / 2.0 - 1.0 / (2.0 * visco_a1_1)))), -(t12 * (-t13 + drho * (t7 / 2.0 - 1.0 / (2.0 * visco_a3_1)))), -(t15 * (t11 + drho * (t6 / 2.0 - 1.0 / (2.0 * visco_a1_2)))), -(t15 * (-t13 + drho * (t7 / 2.0 - 1.0 / (2.0 * visco_a3_2)))), -(t16 * (t11 + drho * (t6 / 2.0 - 1.0 / (2.0 * visco_a1_3)))), -(t16 * (-t13 + drho * (t7 / 2.0 - 1.0 / (2.0 * visco_a3_3)))), inv_m, -(t1 * t18), -inv_tau1, lam * t18, -inv_tau1, -(t1 * t20), -inv_tau2, lam * t20, -inv_tau2, -(t1 * t22), -inv_tau3, lam * t22, -inv_tau3
 
 
 def output_gradient_rc(C, C_phi, C_x1, F_phi, F_x1, coef1, coef2, coef3, d2rho, drho, inv_L, phi, rho, visco_a1_1, visco_a1_2, visco_a1_3, visco_a3_1, visco_a3_2, visco_a3_3, x1):
@@ -371,13 +350,10 @@ def output_gradient_rc(C, C_phi, C_x1, F_phi, F_x1, coef1, coef2, coef3, d2rho, 
     t3 = lam * visco_a1_3 - t0 * visco_a3_3
     t4 = (lam * lam)
     t5 = (1.0 / t4)
-    t6 = t5 / 2.0
-    t7 = t4 / 2.0
     t8 = 3.0 / (lam * lam * lam * lam)
     t9 = lam * rho
-    t10 = -(rho * t0)
-    t11 = -(t5 / 2.0)
-    return F_x1, F_phi, inv_L * (coef1 * (drho * t1 + rho * (visco_a1_1 + t8 * visco_a3_1)) + coef2 * (drho * t2 + rho * (visco_a1_2 + t8 * visco_a3_2)) + coef3 * (drho * t3 + rho * (visco_a1_3 + t8 * visco_a3_3))) + d2rho * inv_L * (coef1 * (t6 * visco_a3_1 + t7 * visco_a1_1 - log(visco_a1_1 * visco_a3_1) / 2.0 - 1.0) + coef2 * (t6 * visco_a3_2 + t7 * visco_a1_2 - log(visco_a1_2 * visco_a3_2) / 2.0 - 1.0) + coef3 * (t6 * visco_a3_3 + t7 * visco_a1_3 - log(visco_a1_3 * visco_a3_3) / 2.0 - 1.0)) + drho * inv_L * (coef1 * t1 + coef2 * t2 + coef3 * t3), coef1 * (t9 + drho * (t7 - 1.0 / (2.0 * visco_a1_1))), coef1 * (t10 + drho * (-t11 - 1.0 / (2.0 * visco_a3_1))), coef2 * (t9 + drho * (t7 - 1.0 / (2.0 * visco_a1_2))), coef2 * (t10 + drho * (-t11 - 1.0 / (2.0 * visco_a3_2))), coef3 * (t9 + drho * (t7 - 1.0 / (2.0 * visco_a1_3))), coef3 * (t10 + drho * (-t11 - 1.0 / (2.0 * visco_a3_3))), inv_L, C_x1, C_phi, C_x1 * phi, C + C_phi * phi
+    t10 = rho * t0
+    return F_x1, F_phi, inv_L * (coef1 * (drho * t1 + rho * (visco_a1_1 + t8 * visco_a3_1)) + coef2 * (drho * t2 + rho * (visco_a1_2 + t8 * visco_a3_2)) + coef3 * (drho * t3 + rho * (visco_a1_3 + t8 * visco_a3_3))) + d2rho * inv_L * (coef1 * (t4 * visco_a1_1 / 2.0 + t5 * visco_a3_1 / 2.0 - log(visco_a1_1 * visco_a3_1) / 2.0 - 1.0) + coef2 * (t4 * visco_a1_2 / 2.0 + t5 * visco_a3_2 / 2.0 - log(visco_a1_2 * visco_a3_2) / 2.0 - 1.0) + coef3 * (t4 * visco_a1_3 / 2.0 + t5 * visco_a3_3 / 2.0 - log(visco_a1_3 * visco_a3_3) / 2.0 - 1.0)) + drho * inv_L * (coef1 * t1 + coef2 * t2 + coef3 * t3), coef1 * (t9 + drho * (t4 / 2.0 - 1.0 / (2.0 * visco_a1_1))), coef1 * (-t10 + drho * (t5 / 2.0 - 1.0 / (2.0 * visco_a3_1))), coef2 * (t9 + drho * (t4 / 2.0 - 1.0 / (2.0 * visco_a1_2))), coef2 * (-t10 + drho * (t5 / 2.0 - 1.0 / (2.0 * visco_a3_2))), coef3 * (t9 + drho * (t4 / 2.0 - 1.0 / (2.0 * visco_a1_3))), coef3 * (-t10 + drho * (t5 / 2.0 - 1.0 / (2.0 * visco_a3_3))), inv_L, C_x1, C_phi, C_x1 * phi, C + C_phi * phi
 
 
 def output_gradient_ideal(C, C_phi, C_x1, F_phi, F_x1, coef1, coef2, coef3, d2rho, drho, inv_L, rho, u, visco_a1_1, visco_a1_2, visco_a1_3, visco_a3_1, visco_a3_2, visco_a3_3, x1):
@@ -392,13 +368,10 @@ def output_gradient_ideal(C, C_phi, C_x1, F_phi, F_x1, coef1, coef2, coef3, d2rh
     t3 = lam * visco_a1_3 - t0 * visco_a3_3
     t4 = (lam * lam)
     t5 = (1.0 / t4)
-    t6 = t5 / 2.0
-    t7 = t4 / 2.0
     t8 = 3.0 / (lam * lam * lam * lam)
     t9 = lam * rho
-    t10 = -(rho * t0)
-    t11 = -(t5 / 2.0)
-    return F_x1, F_phi, inv_L * (coef1 * (drho * t1 + rho * (visco_a1_1 + t8 * visco_a3_1)) + coef2 * (drho * t2 + rho * (visco_a1_2 + t8 * visco_a3_2)) + coef3 * (drho * t3 + rho * (visco_a1_3 + t8 * visco_a3_3))) + d2rho * inv_L * (coef1 * (t6 * visco_a3_1 + t7 * visco_a1_1 - log(visco_a1_1 * visco_a3_1) / 2.0 - 1.0) + coef2 * (t6 * visco_a3_2 + t7 * visco_a1_2 - log(visco_a1_2 * visco_a3_2) / 2.0 - 1.0) + coef3 * (t6 * visco_a3_3 + t7 * visco_a1_3 - log(visco_a1_3 * visco_a3_3) / 2.0 - 1.0)) + drho * inv_L * (coef1 * t1 + coef2 * t2 + coef3 * t3), coef1 * (t9 + drho * (t7 - 1.0 / (2.0 * visco_a1_1))), coef1 * (t10 + drho * (-t11 - 1.0 / (2.0 * visco_a3_1))), coef2 * (t9 + drho * (t7 - 1.0 / (2.0 * visco_a1_2))), coef2 * (t10 + drho * (-t11 - 1.0 / (2.0 * visco_a3_2))), coef3 * (t9 + drho * (t7 - 1.0 / (2.0 * visco_a1_3))), coef3 * (t10 + drho * (-t11 - 1.0 / (2.0 * visco_a3_3))), inv_L, C_x1, C_phi, C_x1 * u, C + C_phi * u
+    t10 = rho * t0
+    return F_x1, F_phi, inv_L * (coef1 * (drho * t1 + rho * (visco_a1_1 + t8 * visco_a3_1)) + coef2 * (drho * t2 + rho * (visco_a1_2 + t8 * visco_a3_2)) + coef3 * (drho * t3 + rho * (visco_a1_3 + t8 * visco_a3_3))) + d2rho * inv_L * (coef1 * (t4 * visco_a1_1 / 2.0 + t5 * visco_a3_1 / 2.0 - log(visco_a1_1 * visco_a3_1) / 2.0 - 1.0) + coef2 * (t4 * visco_a1_2 / 2.0 + t5 * visco_a3_2 / 2.0 - log(visco_a1_2 * visco_a3_2) / 2.0 - 1.0) + coef3 * (t4 * visco_a1_3 / 2.0 + t5 * visco_a3_3 / 2.0 - log(visco_a1_3 * visco_a3_3) / 2.0 - 1.0)) + drho * inv_L * (coef1 * t1 + coef2 * t2 + coef3 * t3), coef1 * (t9 + drho * (t4 / 2.0 - 1.0 / (2.0 * visco_a1_1))), coef1 * (-t10 + drho * (t5 / 2.0 - 1.0 / (2.0 * visco_a3_1))), coef2 * (t9 + drho * (t4 / 2.0 - 1.0 / (2.0 * visco_a1_2))), coef2 * (-t10 + drho * (t5 / 2.0 - 1.0 / (2.0 * visco_a3_2))), coef3 * (t9 + drho * (t4 / 2.0 - 1.0 / (2.0 * visco_a1_3))), coef3 * (-t10 + drho * (t5 / 2.0 - 1.0 / (2.0 * visco_a3_3))), inv_L, C_x1, C_phi, C_x1 * u, C + C_phi * u
 
 
 def output_gradient_charge(C, C_phi, C_x1, F_phi, F_x1, coef1, coef2, coef3, d2rho, drho, inv_L, phi, rho, visco_a1_1, visco_a1_2, visco_a1_3, visco_a3_1, visco_a3_2, visco_a3_3, x1):
@@ -413,13 +386,10 @@ def output_gradient_charge(C, C_phi, C_x1, F_phi, F_x1, coef1, coef2, coef3, d2r
     t3 = lam * visco_a1_3 - t0 * visco_a3_3
     t4 = (lam * lam)
     t5 = (1.0 / t4)
-    t6 = t5 / 2.0
-    t7 = t4 / 2.0
     t8 = 3.0 / (lam * lam * lam * lam)
     t9 = lam * rho
-    t10 = -(rho * t0)
-    t11 = -(t5 / 2.0)
-    return F_x1, F_phi, inv_L * (coef1 * (drho * t1 + rho * (visco_a1_1 + t8 * visco_a3_1)) + coef2 * (drho * t2 + rho * (visco_a1_2 + t8 * visco_a3_2)) + coef3 * (drho * t3 + rho * (visco_a1_3 + t8 * visco_a3_3))) + d2rho * inv_L * (coef1 * (t6 * visco_a3_1 + t7 * visco_a1_1 - log(visco_a1_1 * visco_a3_1) / 2.0 - 1.0) + coef2 * (t6 * visco_a3_2 + t7 * visco_a1_2 - log(visco_a1_2 * visco_a3_2) / 2.0 - 1.0) + coef3 * (t6 * visco_a3_3 + t7 * visco_a1_3 - log(visco_a1_3 * visco_a3_3) / 2.0 - 1.0)) + drho * inv_L * (coef1 * t1 + coef2 * t2 + coef3 * t3), coef1 * (t9 + drho * (t7 - 1.0 / (2.0 * visco_a1_1))), coef1 * (t10 + drho * (-t11 - 1.0 / (2.0 * visco_a3_1))), coef2 * (t9 + drho * (t7 - 1.0 / (2.0 * visco_a1_2))), coef2 * (t10 + drho * (-t11 - 1.0 / (2.0 * visco_a3_2))), coef3 * (t9 + drho * (t7 - 1.0 / (2.0 * visco_a1_3))), coef3 * (t10 + drho * (-t11 - 1.0 / (2.0 * visco_a3_3))), inv_L, C_x1, C_phi, C_x1 * phi, C + C_phi * phi
+    t10 = rho * t0
+    return F_x1, F_phi, inv_L * (coef1 * (drho * t1 + rho * (visco_a1_1 + t8 * visco_a3_1)) + coef2 * (drho * t2 + rho * (visco_a1_2 + t8 * visco_a3_2)) + coef3 * (drho * t3 + rho * (visco_a1_3 + t8 * visco_a3_3))) + d2rho * inv_L * (coef1 * (t4 * visco_a1_1 / 2.0 + t5 * visco_a3_1 / 2.0 - log(visco_a1_1 * visco_a3_1) / 2.0 - 1.0) + coef2 * (t4 * visco_a1_2 / 2.0 + t5 * visco_a3_2 / 2.0 - log(visco_a1_2 * visco_a3_2) / 2.0 - 1.0) + coef3 * (t4 * visco_a1_3 / 2.0 + t5 * visco_a3_3 / 2.0 - log(visco_a1_3 * visco_a3_3) / 2.0 - 1.0)) + drho * inv_L * (coef1 * t1 + coef2 * t2 + coef3 * t3), coef1 * (t9 + drho * (t4 / 2.0 - 1.0 / (2.0 * visco_a1_1))), coef1 * (-t10 + drho * (t5 / 2.0 - 1.0 / (2.0 * visco_a3_1))), coef2 * (t9 + drho * (t4 / 2.0 - 1.0 / (2.0 * visco_a1_2))), coef2 * (-t10 + drho * (t5 / 2.0 - 1.0 / (2.0 * visco_a3_2))), coef3 * (t9 + drho * (t4 / 2.0 - 1.0 / (2.0 * visco_a1_3))), coef3 * (-t10 + drho * (t5 / 2.0 - 1.0 / (2.0 * visco_a3_3))), inv_L, C_x1, C_phi, C_x1 * phi, C + C_phi * phi
 
 
 #: Each output's and derivative's direct dependencies on the states and inputs (the ModelStructure),
@@ -561,3 +531,44 @@ def make_acceleration(g, c, inv_m):
     def acceleration(F_el, v, F_ext):
         return g + inv_m * (-F_el + F_ext - c * v)
     return acceleration
+
+
+def make_charge_rate(inv_rs, inv_leak, refuse):
+    """The charge circuit's dphi/dt: [(u - phi)/R_s - phi/R_leak - phi C_x1 v]/D, D = C + phi dC/dphi (> 0).
+
+    The function of (phi, v, u, C, C_x1, C_phi) returns dphi; where D <= 0, refuse(phi, v, u, C, C_x1, C_phi).
+    """
+    def charge_rate(phi, v, u, C, C_x1, C_phi):
+        D = C + C_phi * phi
+        if not D > 0.0:
+            return refuse(phi, v, u, C, C_x1, C_phi)
+        return (-(inv_leak * phi) + inv_rs * (-phi + u) - C_x1 * phi * v) / D
+    return charge_rate
+
+
+def make_cylinder_capacitance(inv_L, k_c):
+    """C of the uniform cylinder, F, and its gradient (dC/dphi = 0: the wall follows lambda alone).
+
+    The function of (x1, phi) returns C, C_x1, C_phi.
+    """
+    def cylinder_capacitance(x1, phi):
+        lam = inv_L * x1
+        return k_c * (lam * lam), 2.0 * inv_L * k_c * lam, 0.0
+    return cylinder_capacitance
+
+
+def make_uniaxial_capacitance(inv_L, k_e, k_c, refuse):
+    """C of the free uniaxial state, F, its gradient; a = 1 - Phi*^2 lambda^2 > 0.
+
+    The function of (x1, phi) returns C, C_x1, C_phi; where a <= 0, refuse(x1, phi).
+    """
+    def uniaxial_capacitance(x1, phi):
+        lam = inv_L * x1
+        e = k_e * (phi * phi)
+        a = -(e * (lam * lam)) + 1.0
+        if not a > 0.0:
+            return refuse(x1, phi)
+        t0 = k_c / sqrt(a)
+        t1 = k_c / (a * sqrt(a))
+        return lam * t0, inv_L * (t0 + e * (lam * lam) * t1), k_e * (lam * lam * lam) * phi * t1
+    return uniaxial_capacitance

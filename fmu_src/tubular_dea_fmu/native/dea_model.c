@@ -128,9 +128,9 @@ DeaResult dea_force_gradient(const DeaModel *m, double x1, double phi, double *F
 DeaResult dea_capacitance(const DeaModel *m, double x1, double phi, double *C, double *Cx, double *Cp) {
     const double K = m->k_c;
     if (m->shape_model == DEA_CYLINDER) {  /* K lambda^2, whatever phi */
-        double o[2];
-        dea_cylinder_capacitance(x1, m->inv_L, K, o);
-        *C = o[0]; *Cx = o[1]; *Cp = 0.0;
+        double o[3];
+        dea_cylinder_capacitance(x1, phi, m->inv_L, K, o);
+        *C = o[0]; *Cx = o[1]; *Cp = o[2];
         return DEA_OK;
     }
     const double e = m->k_e * phi * phi;
