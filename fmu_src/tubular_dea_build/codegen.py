@@ -396,6 +396,37 @@ def python_module() -> str:
     return "\n\n".join(out)
 
 
+def _c_member(name: str) -> str:
+    """A Jacobian kernel's argument as a member of DeaKernelArgs: the branches' per slot in arrays."""
+    import re
+
+    for pattern, fmt in ((r"coef(\d)$", "coef[{}]"), (r"inv_tau(\d)$", "inv_tau_n[{}]")):
+        m = re.match(pattern, name)
+        if m:
+            return fmt.format(int(m.group(1)) - 1)
+    m = re.match(r"visco_a([13])_(\d)$", name)
+    if m:
+        return f"a[{2 * (int(m.group(2)) - 1) + (m.group(1) == '3')}]"
+    return name
+
+
+def _c_args_struct(kernels) -> str:
+    """DeaKernelArgs, the Jacobian and gradient kernels' arguments by name, and ``dea_<kernel>_at(args, out)``:
+    the C fills the arguments by name (23 positional ones invite a swap no compiler sees)."""
+    names = sorted({_c_member(a.name) for k in kernels for a in k.args})
+    scalars = [n for n in names if "[" not in n]
+    lines = ["/* The Jacobian and gradient kernels' arguments by name (per branch slot in arrays: coef, inv_tau_n and",
+             " * a = (a1, a3) of each slot; 0 for a branch that is off: no force, no rate). */",
+             "typedef struct {", f"    double {', '.join(scalars)};",
+             f"    double coef[{lumped.N_BRANCHES}], inv_tau_n[{lumped.N_BRANCHES}], a[{2 * lumped.N_BRANCHES}];",
+             "} DeaKernelArgs;", ""]
+    for k in kernels:
+        call = ", ".join(f"k->{_c_member(a.name)}" for a in k.args)
+        lines += [f"static inline void dea_{k.name}_at(const DeaKernelArgs *k, double *out) {{",
+                  f"    dea_{k.name}({call}, out);", "}"]
+    return "\n".join(lines) + "\n"
+
+
 @functools.lru_cache(maxsize=None)
 def c_header() -> str:
     """dea_lumped.h: the kernels as static inline C99 functions (the native FMUs' dea_model.c includes it)."""
@@ -405,6 +436,7 @@ def c_header() -> str:
     out.append("\n".join(c_function(k) for k in ks))
     byname = {k.name: k for k in ks}
     out.append("\n".join(c_lean(cl, byname[cl.kernel]) for cl in lumped.CLOSURES))
+    out.append(_c_args_struct([k for k in ks if k.entries]))
     cols = [s.name for s in lumped.STATE_SYMBOLS + lumped.INPUT_SYMBOLS]
     out.append("/* (row, column) of each entry a Jacobian or gradient kernel writes: rows the states' indices (the\n"
                " * gradients': the outputs' in DEA_GRADIENT_OUTPUTS' order), columns the states' then u and F_ext\n"

@@ -512,70 +512,53 @@ DeaResult dea_derivatives(DeaModel *m, double der[DEA_N_STATES]) {
     return r;
 }
 
-/* The arguments of the generated Jacobian and gradient kernels: the spring's gradient at the membrane voltage,
- * the branches' energy factor, and per branch slot its states, coef and 1/tau (0 when off: no force, no
- * rate); *total: the force the disk sees before the clip. */
-typedef struct {
-    double F, F_x1, F_phi, rho[3], a[2 * DEA_N_BRANCHES], coef[DEA_N_BRANCHES], inv_tau[DEA_N_BRANCHES], total;
-} KernelArgs;
-
-static DeaResult kernel_args(DeaModel *m, KernelArgs *k) {
-    DeaResult r = dea_force_gradient(m, m->x[DEA_S_x1], dea_membrane_voltage(m, m->x[DEA_S_phi], m->u), &k->F,
-                                     &k->F_x1, &k->F_phi);
-    if (r != DEA_OK) k->F = k->F_x1 = k->F_phi = 0.0;  /* outside the domain: no force, no gradient */
-    k->rho[0] = 1.0; k->rho[1] = k->rho[2] = 0.0;
-    for (int b = 0; b < DEA_N_BRANCHES; b++) {
-        k->a[2 * b] = m->x[DEA_S_BRANCH0 + 2 * b]; k->a[2 * b + 1] = m->x[DEA_S_BRANCH0 + 2 * b + 1];
-        k->coef[b] = k->inv_tau[b] = 0.0;
-    }
-    k->total = k->F;
+/* The generated Jacobian and gradient kernels' arguments (DeaKernelArgs, by name): the spring's gradient at
+ * the membrane voltage, the branches' energy factor, each branch slot's states, coef and 1/tau (0 when off:
+ * no force, no rate), the capacitance where the shape has it; *F_el: the spring's force, *total: the force
+ * the disk sees before the clip. The result: why the spring or the branches have no gradient here (then 0). */
+static DeaResult kernel_args(DeaModel *m, DeaKernelArgs *k, double *F_el, double *total) {
+    const double x1 = m->x[DEA_S_x1], phi = dea_membrane_voltage(m, m->x[DEA_S_phi], m->u);
+    double F;
+    memset(k, 0, sizeof *k);
+    k->x1 = x1; k->phi = m->x[DEA_S_phi]; k->u = m->u; k->c = m->c; k->inv_m = m->inv_m; k->inv_L = m->inv_L;
+    k->inv_tau = m->inv_tau; k->rho = 1.0;
+    for (int j = 0; j < 2 * DEA_N_BRANCHES; j++) k->a[j] = m->x[DEA_S_BRANCH0 + j];
+    DeaResult r = dea_force_gradient(m, x1, phi, &F, &k->F_x1, &k->F_phi);
+    if (r != DEA_OK) F = k->F_x1 = k->F_phi = 0.0;  /* outside the domain: no force, no gradient */
+    if (dea_capacitance(m, x1, phi, &k->C, &k->C_x1, &k->C_phi) != DEA_OK) k->C = k->C_x1 = k->C_phi = 0.0;
+    *F_el = *total = F;
     if (!m->n_branch) return r;
-    DeaResult rb = branch_factor(m, m->x[DEA_S_x1] * m->inv_L, k->rho);
-    double a[2 * DEA_N_BRANCHES], Fv = 0.0, Ft = 0.0;
+    double f[3], a[2 * DEA_N_BRANCHES], Fv = 0.0, Ft = 0.0;
+    DeaResult rb = branch_factor(m, x1 * m->inv_L, f);
     for (int j = 0; j < 2 * m->n_branch; j++) a[j] = m->x[m->int_index[m->br0 + j]];
-    if (rb == DEA_OK) rb = branches(m, m->x[DEA_S_x1], a, k->F, &Fv, &Ft);
-    if (rb != DEA_OK) { k->rho[0] = k->rho[1] = k->rho[2] = 0.0; return rb; }  /* no branch gradient */
+    if (rb == DEA_OK) rb = branches(m, x1, a, F, &Fv, &Ft);
+    if (rb != DEA_OK) { k->rho = 0.0; return rb; }  /* no branch gradient */
+    k->rho = f[0]; k->drho = f[1]; k->d2rho = f[2];
     for (int b = 0; b < m->n_branch; b++) {
         k->coef[m->br_slot[b]] = m->br_coef[b];
-        k->inv_tau[m->br_slot[b]] = m->br_inv_tau[b];
+        k->inv_tau_n[m->br_slot[b]] = m->br_inv_tau[b];
     }
-    k->total = k->F + Fv;
+    *total = F + Fv;
     return r;
 }
-
-#define DEA_BRANCH_ARGS(k) (k).inv_tau[0], (k).inv_tau[1], (k).inv_tau[2]
-#define DEA_STATE_ARGS(k) (k).rho[0], (k).a[0], (k).a[2], (k).a[4], (k).a[1], (k).a[3], (k).a[5], m->x[DEA_S_x1]
 
 /* Columns: the states in their declared order, then u and F_ext: the generated kernel's entries (eqs 29-31
  * differentiated by sympy); the charge circuit's phi row by central differences of its rate. */
 DeaResult dea_jacobian(DeaModel *m, double J[DEA_N_STATES][DEA_N_STATES + 2]) {
     const int U = DEA_N_STATES;
-    KernelArgs k;
+    DeaKernelArgs k;
+    double F, total, e[DEA_JACOBIAN_RC_COUNT > DEA_JACOBIAN_IDEAL_COUNT ? DEA_JACOBIAN_RC_COUNT : DEA_JACOBIAN_IDEAL_COUNT];
     memset(J, 0, sizeof(double) * DEA_N_STATES * (DEA_N_STATES + 2));
-    DeaResult r = kernel_args(m, &k);
-    const double on = k.total > 0.0 ? 1.0 : 0.0;  /* clipped: the disk sees no force, and no gradient */
-    double e[DEA_JACOBIAN_RC_COUNT > DEA_JACOBIAN_IDEAL_COUNT ? DEA_JACOBIAN_RC_COUNT : DEA_JACOBIAN_IDEAL_COUNT];
-    const int *row, *col;
-    int n;
-    if (m->electrical_model == DEA_IDEAL) {
-        dea_jacobian_ideal(k.F_phi, k.F_x1, m->c, k.coef[0], k.coef[1], k.coef[2], k.rho[2], k.rho[1], m->inv_L,
-                           m->inv_m, DEA_BRANCH_ARGS(k), on, DEA_STATE_ARGS(k), e);
-        row = DEA_JACOBIAN_IDEAL_ROW; col = DEA_JACOBIAN_IDEAL_COL; n = DEA_JACOBIAN_IDEAL_COUNT;
-    } else if (m->charge) {
-        dea_jacobian_charge(k.F_phi, k.F_x1, m->c, k.coef[0], k.coef[1], k.coef[2], k.rho[2], k.rho[1], m->inv_L,
-                            m->inv_m, DEA_BRANCH_ARGS(k), on, DEA_STATE_ARGS(k), e);
-        row = DEA_JACOBIAN_CHARGE_ROW; col = DEA_JACOBIAN_CHARGE_COL; n = DEA_JACOBIAN_CHARGE_COUNT;
-    } else {
-        dea_jacobian_rc(k.F_phi, k.F_x1, m->c, k.coef[0], k.coef[1], k.coef[2], k.rho[2], k.rho[1], m->inv_L,
-                        m->inv_m, m->inv_tau, DEA_BRANCH_ARGS(k), on, DEA_STATE_ARGS(k), e);
-        row = DEA_JACOBIAN_RC_ROW; col = DEA_JACOBIAN_RC_COL; n = DEA_JACOBIAN_RC_COUNT;
-    }
+    DeaResult r = kernel_args(m, &k, &F, &total);
+    k.on = total > 0.0 ? 1.0 : 0.0;  /* clipped: the disk sees no force, and no gradient */
+    const int ideal = m->electrical_model == DEA_IDEAL;
+    if (ideal) dea_jacobian_ideal_at(&k, e);
+    else if (m->charge) dea_jacobian_charge_at(&k, e);
+    else dea_jacobian_rc_at(&k, e);
+    const int *row = ideal ? DEA_JACOBIAN_IDEAL_ROW : m->charge ? DEA_JACOBIAN_CHARGE_ROW : DEA_JACOBIAN_RC_ROW;
+    const int *col = ideal ? DEA_JACOBIAN_IDEAL_COL : m->charge ? DEA_JACOBIAN_CHARGE_COL : DEA_JACOBIAN_RC_COL;
+    const int n = ideal ? DEA_JACOBIAN_IDEAL_COUNT : m->charge ? DEA_JACOBIAN_CHARGE_COUNT : DEA_JACOBIAN_RC_COUNT;
     for (int i = 0; i < n; i++) J[row[i]][col[i]] = e[i];
-    for (int b = 0; b < DEA_N_BRANCHES; b++)  /* a branch that is off keeps its states: rows of zeros */
-        if (k.inv_tau[b] == 0.0) {
-            const int i1 = DEA_S_BRANCH0 + 2 * b;
-            for (int j = 0; j < DEA_N_STATES + 2; j++) J[i1][j] = J[i1 + 1][j] = 0.0;
-        }
     if (m->charge) {  /* central differences of the charge rate, as DynamicModel._charge_row */
         const double z0[4] = {m->x[DEA_S_x1], m->x[DEA_S_v], m->x[DEA_S_phi], m->u};
         const int cols[4] = {DEA_S_x1, DEA_S_v, DEA_S_phi, U};
@@ -605,39 +588,31 @@ int dea_output_gradient(DeaModel *m, unsigned vr, double row[DEA_N_STATES + 2], 
             return 1;
         }
     const double x1 = m->x[DEA_S_x1], phi = dea_membrane_voltage(m, m->x[DEA_S_phi], m->u);
-    const int P = ideal ? U : DEA_S_phi;  /* the membrane voltage's column */
     static const unsigned OUTPUTS[] = DEA_GRADIENT_OUTPUTS;
     int which = -1;
     for (int i = 0; i < (int)(sizeof OUTPUTS / sizeof OUTPUTS[0]); i++) if (vr == OUTPUTS[i]) which = i;
     if (which >= 0) {  /* the generated kernel's gradients (the outputs' by sympy) */
-        KernelArgs k;
-        double C = 0.0, Cx = 0.0, Cp = 0.0, f[3], e[DEA_OUTPUT_GRADIENT_RC_COUNT];
-        const DeaResult rf = kernel_args(m, &k);
-        if (vr == VR_F_el && (*r = rf, rf != DEA_OK || !(k.F > 0.0)))
+        DeaKernelArgs k;
+        double F, total, f[3], C, Cx, Cp, e[DEA_OUTPUT_GRADIENT_RC_COUNT];
+        const DeaResult rf = kernel_args(m, &k, &F, &total);
+        if (vr == VR_F_el && (*r = rf, rf != DEA_OK || !(F > 0.0)))
             return 1;  /* outside the domain (*r says) or slack: no force, no gradient */
         if (vr == VR_F_visc && (!m->n_branch || (*r = branch_factor(m, x1 * m->inv_L, f)) != DEA_OK))
             return 1;  /* the branches' own force: its gradient whatever the total (a huge F_el: no clip) */
         if ((vr == VR_C_mem || vr == VR_Q_mem) && (*r = dea_capacitance(m, x1, phi, &C, &Cx, &Cp)) != DEA_OK)
             return 1;
-        const int *rows, *cols, n = ideal ? DEA_OUTPUT_GRADIENT_IDEAL_COUNT : DEA_OUTPUT_GRADIENT_RC_COUNT;
-        if (ideal) {  /* one kernel per electrical model: the membrane voltage's column is u's with ideal */
-            dea_output_gradient_ideal(C, Cp, Cx, k.F_phi, k.F_x1, k.coef[0], k.coef[1], k.coef[2], k.rho[2],
-                                      k.rho[1], m->inv_L, k.rho[0], m->u, k.a[0], k.a[2], k.a[4], k.a[1], k.a[3],
-                                      k.a[5], x1, e);
-            rows = DEA_OUTPUT_GRADIENT_IDEAL_ROW; cols = DEA_OUTPUT_GRADIENT_IDEAL_COL;
-        } else {
-            dea_output_gradient_rc(C, Cp, Cx, k.F_phi, k.F_x1, k.coef[0], k.coef[1], k.coef[2], k.rho[2], k.rho[1],
-                                   m->inv_L, m->x[DEA_S_phi], k.rho[0], k.a[0], k.a[2], k.a[4], k.a[1], k.a[3],
-                                   k.a[5], x1, e);
-            rows = DEA_OUTPUT_GRADIENT_RC_ROW; cols = DEA_OUTPUT_GRADIENT_RC_COL;
-        }
+        if (ideal) dea_output_gradient_ideal_at(&k, e);  /* the membrane voltage's column: u's with ideal */
+        else dea_output_gradient_rc_at(&k, e);
+        const int *rows = ideal ? DEA_OUTPUT_GRADIENT_IDEAL_ROW : DEA_OUTPUT_GRADIENT_RC_ROW;
+        const int *cols = ideal ? DEA_OUTPUT_GRADIENT_IDEAL_COL : DEA_OUTPUT_GRADIENT_RC_COL;
+        const int n = ideal ? DEA_OUTPUT_GRADIENT_IDEAL_COUNT : DEA_OUTPUT_GRADIENT_RC_COUNT;
         for (int i = 0; i < n; i++)
             if (rows[i] == which) row[cols[i]] = e[i];
         return 1;
     }
     if (vr == VR_I_amp) {  /* central differences in x1, v, the membrane voltage and u (u twice with ideal) */
         const double z0[4] = {x1, m->x[DEA_S_v], phi, m->u};
-        const int col[4] = {DEA_S_x1, DEA_S_v, P, U};
+        const int col[4] = {DEA_S_x1, DEA_S_v, ideal ? U : DEA_S_phi, U};  /* the membrane voltage: u with ideal */
         for (int k = 0; k < 4; k++) {
             const int i = k < 3 ? (k == 2 ? DEA_S_phi : col[k]) : DEA_S_phi;
             const double dz = DEA_FD_STEP * (DEA_STATE_NOMINAL_IN_L[i] * m->L + DEA_STATE_NOMINAL_ABS[i]);
