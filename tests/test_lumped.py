@@ -177,3 +177,12 @@ def test_the_c_kernels_give_the_python_kernels_bits(c_kernels, name, n_args, n_o
         f(*args, out)
         py = getattr(K, name)(*args)
         assert [float(x).hex() for x in out] == [float(x).hex() for x in py], (name, args)
+
+
+def test_the_expressions_states_are_the_declared_ones():
+    # the rates of lumped.py are by name: the same names, in the same order, as the FMUs' declared states
+    from tubular_dea_build import lumped
+    from tubular_dea_fmu.variables import STATES
+
+    assert tuple(s.name for s in lumped.STATE_SYMBOLS) == STATES == K.COLUMNS[:-2]
+    assert K.COLUMNS[-2:] == ("u", "F_ext")
