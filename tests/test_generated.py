@@ -51,7 +51,21 @@ def test_every_generated_file_starts_with_the_header_naming_its_source():
                                 "regenerate with python -m tubular_dea_build.generate")
 
 
-def test_write_all_writes_only_what_changed_and_stale_names_it(tmp_path):
+@pytest.fixture(scope="module")
+def _producers_texts():
+    return generate.texts()
+
+
+@pytest.fixture
+def texts_once(_producers_texts, monkeypatch):
+    """generate.texts() (sympy, about 1.5 s a call) computed once for the module: the two tests below check
+    what stale, write_all and --check do with the producers' texts, and call them 5-8 times each. That the
+    producers' texts are the files in the tree is checked unmemoized by test_the_command_checks_the_tree (a
+    subprocess of its own) and by every build (build_fmu.py regenerates)."""
+    monkeypatch.setattr(generate, "texts", lambda: dict(_producers_texts))
+
+
+def test_write_all_writes_only_what_changed_and_stale_names_it(tmp_path, texts_once):
     assert sorted(generate.stale(tmp_path)) == sorted(generate.FILES)  # nothing there: all missing
     assert sorted(generate.write_all(tmp_path)) == sorted(generate.FILES)
     assert generate.stale(tmp_path) == [] and generate.write_all(tmp_path) == []
@@ -66,7 +80,7 @@ def test_write_all_writes_only_what_changed_and_stale_names_it(tmp_path):
     assert not list(tmp_path.rglob("*.part"))  # the atomic write's temporary file is gone
 
 
-def test_check_exits_1_naming_the_stale_file_and_the_command(tmp_path, monkeypatch, capsys):
+def test_check_exits_1_naming_the_stale_file_and_the_command(tmp_path, monkeypatch, capsys, texts_once):
     generate.write_all(tmp_path)
     monkeypatch.setattr(generate, "SRC", tmp_path)
     assert generate.main(["--check"]) == 0

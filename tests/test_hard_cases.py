@@ -77,9 +77,12 @@ def test_step_past_pull_in_and_rollback_after_discard(fmu2):
         good = f.get_state()
         x_good = f.get("x1", "v")
         f.set(u=14000.0)
-        with pytest.raises(StepDiscarded):  # within 2000 steps (a hang: pytest-timeout's, pyproject.toml)
-            for _ in range(2000):
-                f.step(1e-3)
+        # communication steps of 10 ms (the runaway reaches the limit point at about 37 ms with either 1 ms or
+        # 10 ms: the same Discard, "no symmetric shape ... beyond the limit point", state kept): the FMU's own
+        # sub-steps do the work, the host's step count only adds calls (about 13 s against 22 s idle)
+        with pytest.raises(StepDiscarded, match="beyond the limit point"):  # within 2 s (a hang: pytest-timeout)
+            for _ in range(200):
+                f.step(1e-2)
         assert all(math.isfinite(v) for v in f.get("x1", "v"))
         f.set_state(good)  # back to the last good state, carry on
         assert f.get("x1", "v") == x_good
