@@ -45,6 +45,10 @@ LONG_GENERATED_FILES = {
         "generated: 15 unrolled integrators of 100-180 lines each (one per count of states, with and without the "
         "charge circuit, stepping.INTEGRATOR_SHAPES), straight-line code by design; split, the parts would be "
         "as long",
+    "fmu_src/tubular_dea/generated/lumped.py":
+        "generated: every kernel of the lumped model (tubular_dea_build/lumped.py) with its documented arguments, "
+        "the Jacobians and gradients of three electrical models and the hot paths' closures; one module, as C "
+        "has one dea_lumped.h",
 }
 #: The project's own top-level packages: an import of one of these inside a function is a layout defect.
 PROJECT = ("harness", "tubular_dea", "tubular_dea_fmu", "tubular_dea_build")

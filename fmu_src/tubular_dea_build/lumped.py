@@ -49,6 +49,37 @@ R_, H_, L_, mu_, eps_, G_ = sp.symbols("R H L mu eps G", positive=True)
 A_, B_, Cq_ = sp.symbols("A B C", positive=True)
 
 
+#: What each kernel argument is, in SI units (printed into every generated kernel's docstring).
+ARGUMENT_DOCS = {
+    "x1": "x1 (m): the bottom disk below the top disk", "phi": "phi (V): the membrane voltage",
+    "u": "u (V): the amplifier's voltage", "v": "v (m/s): the disk's velocity", "F_ext": "F_ext (N): the external force",
+    "lam": "lam: the stretch x1/L", "e": "e = Phi*^2 = k_e phi^2", "inv_L": "inv_L (1/m): 1/L",
+    "k_e": "k_e (1/V^2): eps/(mu H^2)", "fs": "fs (N): 2 pi R H mu", "k_c": "k_c (F): 2 pi eps R L/H",
+    "g": "g (m/s^2)", "c": "c (kg/s): damping", "inv_m": "inv_m (1/kg): 1/m", "inv_tau": "inv_tau (1/s): 1/tau",
+    "inv_rs": "inv_rs (1/Ohm): 1/R_series", "inv_leak": "inv_leak (1/Ohm): 1/R_leak (0: none)",
+    "coef": "coef (N): a branch's 2 pi R H G_n", "a1": "a1, a3: a branch's internal variables",
+    "rho": "rho, drho, d2rho: the shape model's energy factor and its derivatives in lam",
+    "F_el": "F_el (N): the force the disk sees", "C": "C (F), C_x1 (F/m), C_phi (F/V): the capacitance and gradient",
+    "F_x1": "F_x1 (N/m), F_phi (N/V): the spring's gradient", "on": "on: 1 where the disk sees a force, else 0",
+    "d0": "d0 (V): phi - u at the start", "t": "t (s)", "dphi": "dphi (V/s): dphi/dt",
+    "R": "R, H, L (m), mu, G (Pa), eps (F/m): the tube's parameters", "A": "A, B, C: eq 24's coefficients",
+    "visco_a1_1": "visco_a<1|3>_<n>, coef<n> (N), inv_tau<n> (1/s): branch n's states and constants (0: off)",
+}
+
+
+def argument_doc(names) -> str:
+    """The docs of these argument names, each said once (the first of a group stands for it)."""
+    out = []
+    for n in names:
+        key = n if n in ARGUMENT_DOCS else {"a3": "a1", "drho": "rho", "d2rho": "rho", "C_x1": "C", "C_phi": "C",
+                                            "F_phi": "F_x1", "H": "R", "mu": "R", "eps": "R", "G": "R", "B": "A"}.get(
+            n, "visco_a1_1" if n.startswith(("visco_", "coef", "inv_tau")) else n)
+        doc = ARGUMENT_DOCS.get(key)
+        if doc and doc not in out:
+            out.append(doc)
+    return "; ".join(out)
+
+
 @dataclass(frozen=True)
 class Kernel:
     """One generated function: its name, arguments, intermediate steps and named outputs.
@@ -122,6 +153,36 @@ def uniaxial_rho_expr(material=NEO_HOOKEAN):
     return sp.factor(sp.simplify(W / ((lam - 1 / lam) ** 2 / 2)))
 
 
+def acceleration_expr(F):
+    """Eq 30 made consistent: dv/dt = g + (F_ext - F - c v)/m, F the force the disk sees (the kernels' and the
+    model's one expression)."""
+    return g + (F_ext - F - c * v) * inv_m
+
+
+def branch_rates_expr(a_1, a_3, it):
+    """A branch's rates: dA_n/dt = (C^-1 - A_n)/tau_n on the cylinder kinematics (Wang et al. 2016)."""
+    r1, r3 = branch_kinematics()
+    return (r1 - a_1) * it, (r3 - a_3) * it
+
+
+def charge_expr(voltage, table):
+    """The charge circuit's dphi/dt: dQ/dt = (u - phi)/R_s - phi/R_leak, Q = C(x1, phi) phi, solved for
+    dphi/dt with dx1/dt = v (tubular_dea.dynamics); ``table``: the chain rule's (C's partials)."""
+    Q = C_m * voltage
+    dQ = series_expr() - phi * inv_leak
+    return (dQ - derivative(Q, x1, table) * v) / derivative(Q, phi, table)
+
+
+def series_expr():
+    """The current through the series resistance (the amplifier's), A: (u - phi)/R_s."""
+    return (u - phi) * inv_rs
+
+
+def rc_expr():
+    """Eq 31: tau dphi/dt = u - phi."""
+    return (u - phi) * inv_tau
+
+
 def psi_expr():
     """The branch's free energy per unit volume and G_n (dimensionless)."""
     return (lam * lam * a1 + a3 / (lam * lam) - sp.log(a1 * a3) - 2) / 2
@@ -155,17 +216,16 @@ def kernels(material=NEO_HOOKEAN) -> tuple:
     sub_rho = {sp.Derivative(rho_f, (lam, 2)): d2rho, sp.Derivative(rho_f, lam): drho, rho_f: rho}
     Fn = coef * Fn_lam.subs(sub_rho)
     Fn_cyl = coef * sp.diff(psi, lam)
-    r1, r3 = branch_kinematics()
-    da1, da3 = (r1 - a1) * inv_tau, (r3 - a3) * inv_tau
+    da1, da3 = branch_rates_expr(a1, a3, inv_tau)
 
     def branch_outputs(F, _):  # the force and the rates (their derivatives: jacobian_kernel)
         return (("F", F), ("da1", da1), ("da3", da3))
 
     F_c, F_u = fs * t_c, fs * t_u
     C_c, C_u = k_c * lam * lam, k_c * lam * lam * r2
-    acc = g + (F_ext - F_el - c * v) * inv_m
+    acc = acceleration_expr(F_el)
     D = C_m + phi * C_phi
-    charge = ((u - phi) * inv_rs - phi * inv_leak - phi * C_x1 * v) / D
+    charge = charge_expr(phi, rules("charge"))
     return (
         Kernel("cylinder_force", "Eq 34: the uniform cylinder's axial force (unclipped), N, and its gradient; "
                "A = 1 - Phi*^2 must be > 0 (eq 24's positive root).",
@@ -216,7 +276,7 @@ def kernels(material=NEO_HOOKEAN) -> tuple:
         Kernel("charge_rate", "The charge circuit's dphi/dt: [(u - phi)/R_s - phi/R_leak - phi C_x1 v]/D, "
                "D = C + phi dC/dphi (> 0).",
                (phi, v, u, C_m, C_x1, C_phi, inv_rs, inv_leak), (), (("D", D), ("dphi", charge)), guard="D"),
-        Kernel("rc_rate", "Eq 31: dphi/dt = (u - phi)/tau.", (phi, u, inv_tau), (), (("dphi", (u - phi) * inv_tau),)),
+        Kernel("rc_rate", "Eq 31: dphi/dt = (u - phi)/tau.", (phi, u, inv_tau), (), (("dphi", rc_expr()),)),
         Kernel("rc_exact", "Eq 31 integrated exactly over t from phi = u + d0 at a held u: u + d0 exp(-t/tau).",
                (u, d0, t_, inv_tau), (), (("phi", u + d0 * sp.exp(-t_ * inv_tau)),)),
         Kernel("membrane_current", "The membrane's charging current dQ/dt, A, Q = C phi: (C + phi dC/dphi) dphi/dt + "
@@ -225,7 +285,7 @@ def kernels(material=NEO_HOOKEAN) -> tuple:
                (("I", (C_m + phi * C_phi) * dphi_ + phi * C_x1 * v), ("Q", C_m * phi), ("Q_x1", phi * C_x1),
                 ("Q_phi", C_m + phi * C_phi))),
         Kernel("series_current", "The current through the series resistance, A: (u - phi)/R_series.",
-               (phi, u, inv_rs), (), (("I", (u - phi) * inv_rs),)),
+               (phi, u, inv_rs), (), (("I", series_expr()),)),
         Kernel("uniaxial_shape_factor", "The free uniaxial state's 0-V shape factor k_u = t_u(lam, 0)/(lam - lam^-3) "
                "(lam > 1; the factor lam - 1 cancelled).", (lam,), (),
                (("k", sp.factor(sp.cancel(t_u.subs(e, 0) / (lam - 1 / lam ** 3)))),)),
@@ -289,27 +349,24 @@ def model(electrical):
     lam (= x1/L), the parameters and the shape model's symbols, for one electrical model."""
     P = _voltage(electrical)
     table = rules(electrical)
-    r1, r3 = branch_kinematics()
     rates = {"x1": v}
     F_n = []
     for a, b, cf, it in BRANCH:  # the branch force: coef d(rho psi)/dlambda at the branch's own states
         F_n.append(cf * derivative(rho * psi_expr().subs({a1: a, a3: b}), lam, table))
-        rates[a.name] = (r1 - a) * it
-        rates[b.name] = (r3 - b) * it
+        rates[a.name], rates[b.name] = branch_rates_expr(a, b, it)
     F_visc = sum(F_n, sp.Integer(0))
-    rates["v"] = g + (F_ext - on * (F_el + F_visc) - c * v) * inv_m
+    rates["v"] = acceleration_expr(on * (F_el + F_visc))
     Q = C_m * P
-    dQ = (u - phi) * inv_rs - phi * inv_leak
     if electrical == "rc":
-        rates["phi"] = (u - phi) * inv_tau
+        rates["phi"] = rc_expr()
     elif electrical == "ideal":
         rates["phi"] = sp.Integer(0)  # phi is u: no state of its own
     else:  # dQ/dt = (u - phi)/R_s - phi/R_leak solved for dphi/dt (tubular_dea.dynamics)
-        rates["phi"] = (dQ - derivative(Q, x1, table) * v) / derivative(Q, phi, table)
+        rates["phi"] = charge_expr(phi, table)
     dP = sp.Integer(0) if electrical == "ideal" else rates["phi"]  # the ideal source's u is held over a step
     outputs = {"phi": P, "F_el": F_el, "F_visc": F_visc, "stretch": lam, "C_mem": C_m, "Q_mem": Q,
                "r_min": r_min,
-               "I_amp": dQ if electrical == "charge" else derivative(Q, x1, table) * v + derivative(Q, P, table) * dP}
+               "I_amp": series_expr() if electrical == "charge" else derivative(Q, x1, table) * v + derivative(Q, P, table) * dP}
     return {n: rates[n] for n in [s.name for s in STATE_SYMBOLS]}, outputs
 
 

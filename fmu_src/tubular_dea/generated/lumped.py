@@ -15,6 +15,8 @@ __all__ = ["cylinder_force", "uniaxial_force", "cylinder_t", "uniaxial_t", "unia
 def cylinder_force(x1, phi, inv_L, k_e, fs):
     """Eq 34: the uniform cylinder's axial force (unclipped), N, and its gradient; A = 1 - Phi*^2 must be > 0 (eq 24's positive root).
 
+    Arguments: x1 (m): the bottom disk below the top disk; phi (V): the membrane voltage; inv_L (1/m): 1/L;
+    k_e (1/V^2): eps/(mu H^2); fs (N): 2 pi R H mu.
     Returns (A, F, F_x1, F_phi).
     """
     lam = inv_L * x1
@@ -28,6 +30,8 @@ def cylinder_force(x1, phi, inv_L, k_e, fs):
 def uniaxial_force(x1, phi, inv_L, k_e, fs):
     """The free uniaxial state's axial force (unclipped), N, its gradient and l2^2; a = 1 - Phi*^2 lambda^2 must be > 0.
 
+    Arguments: x1 (m): the bottom disk below the top disk; phi (V): the membrane voltage; inv_L (1/m): 1/L;
+    k_e (1/V^2): eps/(mu H^2); fs (N): 2 pi R H mu.
     Returns (a, F, F_x1, F_phi, l2sq).
     """
     lam = inv_L * x1
@@ -47,6 +51,7 @@ def uniaxial_force(x1, phi, inv_L, k_e, fs):
 def cylinder_t(lam, e):
     """Eq 34 dimensionless: t = F/(2 pi R H mu) at stretch lam and e = Phi*^2.
 
+    Arguments: lam: the stretch x1/L; e = Phi*^2 = k_e phi^2.
     Returns (t).
     """
     return -(1.0 / (lam * lam * lam)) + lam - e * lam,
@@ -55,6 +60,7 @@ def cylinder_t(lam, e):
 def uniaxial_t(lam, e):
     """The free uniaxial state dimensionless: a = 1 - e lam^2 (> 0), t, l2^2 and l2 = r/R.
 
+    Arguments: lam: the stretch x1/L; e = Phi*^2 = k_e phi^2.
     Returns (a, t, l2sq, l2).
     """
     a = -(e * (lam * lam)) + 1.0
@@ -68,6 +74,8 @@ def uniaxial_t(lam, e):
 def uniaxial_radius(x1, phi, inv_L, k_e, R):
     """The free uniaxial state's radius R l2, m (the tube's r_min below R); a > 0.
 
+    Arguments: x1 (m): the bottom disk below the top disk; phi (V): the membrane voltage; inv_L (1/m): 1/L;
+    k_e (1/V^2): eps/(mu H^2); R, H, L (m), mu, G (Pa), eps (F/m): the tube's parameters.
     Returns (a, r).
     """
     lam = inv_L * x1
@@ -81,6 +89,7 @@ def uniaxial_radius(x1, phi, inv_L, k_e, R):
 def uniaxial_edge(e):
     """The stretch where the free uniaxial state ends at e = Phi*^2 > 0: 1 - e lam^2 = 0.
 
+    Arguments: e = Phi*^2 = k_e phi^2.
     Returns (lam).
     """
     return (1.0 / sqrt(e)),
@@ -89,6 +98,7 @@ def uniaxial_edge(e):
 def scales(R, H, L, mu, eps):
     """The scales the lumped model is written in: the force scale 2 pi R H mu (N), k_e = eps/(mu H^2) (1/V^2: e = k_e phi^2), the voltage scale H sqrt(mu/eps) (V: e = 1) and the undeformed tube's capacitance 2 pi eps R L/H (F).
 
+    Arguments: R, H, L (m), mu, G (Pa), eps (F/m): the tube's parameters.
     Returns (fs, k_e, voltage_scale, k_c).
     """
     t0 = 2.0 * 3.141592653589793 * R
@@ -98,6 +108,8 @@ def scales(R, H, L, mu, eps):
 def quartic(A, B, C, lam):
     """Eq 24's quartic A l^4 - B l^3 - C and its derivative in l: Newton's step (tubular_dea.material.positive_quartic_root; arithmetic only, so numpy arrays pass too).
 
+    Arguments: A, B, C: eq 24's coefficients; C (F), C_x1 (F/m), C_phi (F/V): the capacitance and gradient;
+    lam: the stretch x1/L.
     Returns (f, df).
     """
     t0 = (lam * lam * lam)
@@ -107,6 +119,7 @@ def quartic(A, B, C, lam):
 def quartic_start(A, B, C):
     """Newton's start on eq 24's quartic from above: B/A + (C/A)^(1/4).
 
+    Arguments: A, B, C: eq 24's coefficients; C (F), C_x1 (F/m), C_phi (F/V): the capacitance and gradient.
     Returns (start).
     """
     return B / A + sqrt(sqrt(C)) / sqrt(sqrt(A)),
@@ -115,6 +128,7 @@ def quartic_start(A, B, C):
 def branch_scale(R, H, G):
     """A branch's force scale 2 pi R H G_n, N.
 
+    Arguments: R, H, L (m), mu, G (Pa), eps (F/m): the tube's parameters.
     Returns (coef).
     """
     return 2.0 * 3.141592653589793 * G * H * R,
@@ -123,6 +137,8 @@ def branch_scale(R, H, G):
 def cylinder_capacitance(x1, phi, inv_L, k_c):
     """C of the uniform cylinder, F, and its gradient (dC/dphi = 0: the wall follows lambda alone).
 
+    Arguments: x1 (m): the bottom disk below the top disk; phi (V): the membrane voltage; inv_L (1/m): 1/L;
+    k_c (F): 2 pi eps R L/H.
     Returns (C, C_x1, C_phi).
     """
     lam = inv_L * x1
@@ -132,6 +148,8 @@ def cylinder_capacitance(x1, phi, inv_L, k_c):
 def uniaxial_capacitance(x1, phi, inv_L, k_e, k_c):
     """C of the free uniaxial state, F, its gradient; a = 1 - Phi*^2 lambda^2 > 0.
 
+    Arguments: x1 (m): the bottom disk below the top disk; phi (V): the membrane voltage; inv_L (1/m): 1/L;
+    k_e (1/V^2): eps/(mu H^2); k_c (F): 2 pi eps R L/H.
     Returns (a, C, C_x1, C_phi).
     """
     lam = inv_L * x1
@@ -147,6 +165,7 @@ def uniaxial_capacitance(x1, phi, inv_L, k_e, k_c):
 def uniaxial_rho(lam):
     """The free uniaxial state's energy factor W_u/w_c and its first two derivatives (lam >= 1).
 
+    Arguments: lam: the stretch x1/L.
     Returns (rho, drho, d2rho).
     """
     t0 = lam + 2.0
@@ -160,6 +179,9 @@ def uniaxial_rho(lam):
 def branch(x1, a1, a3, inv_L, coef, inv_tau, rho, drho):
     """One Maxwell branch on a shape model with energy factor (rho, rho'): its force F_n, N, and the rates of a1, a3 (their derivatives: the Jacobian kernels).
 
+    Arguments: x1 (m): the bottom disk below the top disk; a1, a3: a branch's internal variables; inv_L (1/m):
+    1/L; coef (N): a branch's 2 pi R H G_n; inv_tau (1/s): 1/tau; rho, drho, d2rho: the shape model's energy
+    factor and its derivatives in lam.
     Returns (F, da1, da3).
     """
     lam = inv_L * x1
@@ -171,6 +193,8 @@ def branch(x1, a1, a3, inv_L, coef, inv_tau, rho, drho):
 def branch_cylinder(x1, a1, a3, inv_L, coef, inv_tau):
     """One Maxwell branch on the cylinder (rho = 1): Wang et al.'s law itself.
 
+    Arguments: x1 (m): the bottom disk below the top disk; a1, a3: a branch's internal variables; inv_L (1/m):
+    1/L; coef (N): a branch's 2 pi R H G_n; inv_tau (1/s): 1/tau.
     Returns (F, da1, da3).
     """
     lam = inv_L * x1
@@ -181,6 +205,8 @@ def branch_cylinder(x1, a1, a3, inv_L, coef, inv_tau):
 def acceleration(F_el, v, F_ext, g, c, inv_m):
     """Eq 30 made consistent: dv/dt = g + (F_ext - F - c v)/m, F the force the disk sees.
 
+    Arguments: F_el (N): the force the disk sees; v (m/s): the disk's velocity; F_ext (N): the external force;
+    g (m/s^2); c (kg/s): damping; inv_m (1/kg): 1/m.
     Returns (dv).
     """
     return g + inv_m * (-F_el + F_ext - c * v),
@@ -189,6 +215,9 @@ def acceleration(F_el, v, F_ext, g, c, inv_m):
 def charge_rate(phi, v, u, C, C_x1, C_phi, inv_rs, inv_leak):
     """The charge circuit's dphi/dt: [(u - phi)/R_s - phi/R_leak - phi C_x1 v]/D, D = C + phi dC/dphi (> 0).
 
+    Arguments: phi (V): the membrane voltage; v (m/s): the disk's velocity; u (V): the amplifier's voltage; C
+    (F), C_x1 (F/m), C_phi (F/V): the capacitance and gradient; inv_rs (1/Ohm): 1/R_series; inv_leak (1/Ohm):
+    1/R_leak (0: none).
     Returns (D, dphi).
     """
     D = C + C_phi * phi
@@ -200,6 +229,7 @@ def charge_rate(phi, v, u, C, C_x1, C_phi, inv_rs, inv_leak):
 def rc_rate(phi, u, inv_tau):
     """Eq 31: dphi/dt = (u - phi)/tau.
 
+    Arguments: phi (V): the membrane voltage; u (V): the amplifier's voltage; inv_tau (1/s): 1/tau.
     Returns (dphi).
     """
     return inv_tau * (-phi + u),
@@ -208,6 +238,7 @@ def rc_rate(phi, u, inv_tau):
 def rc_exact(u, d0, t, inv_tau):
     """Eq 31 integrated exactly over t from phi = u + d0 at a held u: u + d0 exp(-t/tau).
 
+    Arguments: u (V): the amplifier's voltage; d0 (V): phi - u at the start; t (s); inv_tau (1/s): 1/tau.
     Returns (phi).
     """
     return u + d0 * exp(-(inv_tau * t)),
@@ -216,6 +247,8 @@ def rc_exact(u, d0, t, inv_tau):
 def membrane_current(phi, v, dphi, C, C_x1, C_phi):
     """The membrane's charging current dQ/dt, A, Q = C phi: (C + phi dC/dphi) dphi/dt + phi (dC/dx1) v (the motional current), and Q's gradient.
 
+    Arguments: phi (V): the membrane voltage; v (m/s): the disk's velocity; dphi (V/s): dphi/dt; C (F), C_x1
+    (F/m), C_phi (F/V): the capacitance and gradient.
     Returns (I, Q, Q_x1, Q_phi).
     """
     t0 = C_x1 * phi
@@ -226,6 +259,7 @@ def membrane_current(phi, v, dphi, C, C_x1, C_phi):
 def series_current(phi, u, inv_rs):
     """The current through the series resistance, A: (u - phi)/R_series.
 
+    Arguments: phi (V): the membrane voltage; u (V): the amplifier's voltage; inv_rs (1/Ohm): 1/R_series.
     Returns (I).
     """
     return inv_rs * (-phi + u),
@@ -234,6 +268,7 @@ def series_current(phi, u, inv_rs):
 def uniaxial_shape_factor(lam):
     """The free uniaxial state's 0-V shape factor k_u = t_u(lam, 0)/(lam - lam^-3) (lam > 1; the factor lam - 1 cancelled).
 
+    Arguments: lam: the stretch x1/L.
     Returns (k).
     """
     t0 = lam + 1.0
@@ -244,6 +279,7 @@ def uniaxial_shape_factor(lam):
 def branch_energy(lam, a1, a3):
     """psi: the branch's free energy per unit volume and G_n (0 relaxed, w_c unstrained).
 
+    Arguments: lam: the stretch x1/L; a1, a3: a branch's internal variables.
     Returns (psi).
     """
     t0 = (lam * lam)
@@ -253,6 +289,7 @@ def branch_energy(lam, a1, a3):
 def branch_relaxed(x1, inv_L):
     """(a1, a3) of a branch relaxed at x1: C^-1's axial and thickness entries.
 
+    Arguments: x1 (m): the bottom disk below the top disk; inv_L (1/m): 1/L.
     Returns (a1, a3).
     """
     lam = inv_L * x1
@@ -263,7 +300,11 @@ def branch_relaxed(x1, inv_L):
 def jacobian_rc(F_phi, F_x1, c, coef1, coef2, coef3, d2rho, drho, inv_L, inv_m, inv_tau, inv_tau1, inv_tau2, inv_tau3, on, rho, visco_a1_1, visco_a1_2, visco_a1_3, visco_a3_1, visco_a3_2, visco_a3_3, x1):
     """The Jacobian's non-zero entries, electrical model rc (eqs 29-31 and the branches differentiated; on: 1 where the disk sees a force).
 
-    Returns (J_x1_v, J_v_x1, J_v_v, J_v_phi, J_v_visco_a1_1, J_v_visco_a3_1, J_v_visco_a1_2, J_v_visco_a3_2, J_v_visco_a1_3, J_v_visco_a3_3, J_v_F_ext, J_phi_phi, J_phi_u, J_visco_a1_1_x1, J_visco_a1_1_visco_a1_1, J_visco_a3_1_x1, J_visco_a3_1_visco_a3_1, J_visco_a1_2_x1, J_visco_a1_2_visco_a1_2, J_visco_a3_2_x1, J_visco_a3_2_visco_a3_2, J_visco_a1_3_x1, J_visco_a1_3_visco_a1_3, J_visco_a3_3_x1, J_visco_a3_3_visco_a3_3).
+    Arguments: F_x1 (N/m), F_phi (N/V): the spring's gradient; c (kg/s): damping; visco_a<1|3>_<n>, coef<n>
+    (N), inv_tau<n> (1/s): branch n's states and constants (0: off); rho, drho, d2rho: the shape model's
+    energy factor and its derivatives in lam; inv_L (1/m): 1/L; inv_m (1/kg): 1/m; inv_tau (1/s): 1/tau; on: 1
+    where the disk sees a force, else 0; x1 (m): the bottom disk below the top disk.
+    Returns (J_x1_v, J_v_x1, J_v_v, J_v_phi, J_v_visco_a1_1, J_v_visco_a3_1, J_v_visco_a1_2, J_v_visco_a3_2, J_v_visco_a1_3, J_v_visco_a3_3, J_v_F_ext, J_phi_phi, J_phi_u, J_visco_a1_1_x1, J_visco_a1_1_visco_a1_1, J_visco_a3_1_x1, J_visco_a3_1_visco_a3_1, J_visco_a1_2_x1, J_visco_a1_2_visco_a1_2, J_visco_a3_2_x1, J_visco_a3_2_visco_a3_2, J_visco_a1_3_x1, J_visco_a1_3_visco_a1_3, J_visco_a3_3_x1, J_visco_a3_3_visco_a3_3) (ENTRIES gives each one's row and column, ARGUMENTS the arguments' order).
     """
     lam = inv_L * x1
     t0 = inv_m * on
@@ -289,7 +330,11 @@ def jacobian_rc(F_phi, F_x1, c, coef1, coef2, coef3, d2rho, drho, inv_L, inv_m, 
 def jacobian_ideal(F_phi, F_x1, c, coef1, coef2, coef3, d2rho, drho, inv_L, inv_m, inv_tau1, inv_tau2, inv_tau3, on, rho, visco_a1_1, visco_a1_2, visco_a1_3, visco_a3_1, visco_a3_2, visco_a3_3, x1):
     """The Jacobian's non-zero entries, electrical model ideal (eqs 29-31 and the branches differentiated; on: 1 where the disk sees a force).
 
-    Returns (J_x1_v, J_v_x1, J_v_v, J_v_visco_a1_1, J_v_visco_a3_1, J_v_visco_a1_2, J_v_visco_a3_2, J_v_visco_a1_3, J_v_visco_a3_3, J_v_u, J_v_F_ext, J_visco_a1_1_x1, J_visco_a1_1_visco_a1_1, J_visco_a3_1_x1, J_visco_a3_1_visco_a3_1, J_visco_a1_2_x1, J_visco_a1_2_visco_a1_2, J_visco_a3_2_x1, J_visco_a3_2_visco_a3_2, J_visco_a1_3_x1, J_visco_a1_3_visco_a1_3, J_visco_a3_3_x1, J_visco_a3_3_visco_a3_3).
+    Arguments: F_x1 (N/m), F_phi (N/V): the spring's gradient; c (kg/s): damping; visco_a<1|3>_<n>, coef<n>
+    (N), inv_tau<n> (1/s): branch n's states and constants (0: off); rho, drho, d2rho: the shape model's
+    energy factor and its derivatives in lam; inv_L (1/m): 1/L; inv_m (1/kg): 1/m; on: 1 where the disk sees a
+    force, else 0; x1 (m): the bottom disk below the top disk.
+    Returns (J_x1_v, J_v_x1, J_v_v, J_v_visco_a1_1, J_v_visco_a3_1, J_v_visco_a1_2, J_v_visco_a3_2, J_v_visco_a1_3, J_v_visco_a3_3, J_v_u, J_v_F_ext, J_visco_a1_1_x1, J_visco_a1_1_visco_a1_1, J_visco_a3_1_x1, J_visco_a3_1_visco_a3_1, J_visco_a1_2_x1, J_visco_a1_2_visco_a1_2, J_visco_a3_2_x1, J_visco_a3_2_visco_a3_2, J_visco_a1_3_x1, J_visco_a1_3_visco_a1_3, J_visco_a3_3_x1, J_visco_a3_3_visco_a3_3) (ENTRIES gives each one's row and column, ARGUMENTS the arguments' order).
     """
     lam = inv_L * x1
     t0 = inv_m * on
@@ -315,7 +360,11 @@ def jacobian_ideal(F_phi, F_x1, c, coef1, coef2, coef3, d2rho, drho, inv_L, inv_
 def jacobian_charge(F_phi, F_x1, c, coef1, coef2, coef3, d2rho, drho, inv_L, inv_m, inv_tau1, inv_tau2, inv_tau3, on, rho, visco_a1_1, visco_a1_2, visco_a1_3, visco_a3_1, visco_a3_2, visco_a3_3, x1):
     """The Jacobian's non-zero entries, electrical model charge (eqs 29-31 and the branches differentiated; on: 1 where the disk sees a force).
 
-    Returns (J_x1_v, J_v_x1, J_v_v, J_v_phi, J_v_visco_a1_1, J_v_visco_a3_1, J_v_visco_a1_2, J_v_visco_a3_2, J_v_visco_a1_3, J_v_visco_a3_3, J_v_F_ext, J_visco_a1_1_x1, J_visco_a1_1_visco_a1_1, J_visco_a3_1_x1, J_visco_a3_1_visco_a3_1, J_visco_a1_2_x1, J_visco_a1_2_visco_a1_2, J_visco_a3_2_x1, J_visco_a3_2_visco_a3_2, J_visco_a1_3_x1, J_visco_a1_3_visco_a1_3, J_visco_a3_3_x1, J_visco_a3_3_visco_a3_3).
+    Arguments: F_x1 (N/m), F_phi (N/V): the spring's gradient; c (kg/s): damping; visco_a<1|3>_<n>, coef<n>
+    (N), inv_tau<n> (1/s): branch n's states and constants (0: off); rho, drho, d2rho: the shape model's
+    energy factor and its derivatives in lam; inv_L (1/m): 1/L; inv_m (1/kg): 1/m; on: 1 where the disk sees a
+    force, else 0; x1 (m): the bottom disk below the top disk.
+    Returns (J_x1_v, J_v_x1, J_v_v, J_v_phi, J_v_visco_a1_1, J_v_visco_a3_1, J_v_visco_a1_2, J_v_visco_a3_2, J_v_visco_a1_3, J_v_visco_a3_3, J_v_F_ext, J_visco_a1_1_x1, J_visco_a1_1_visco_a1_1, J_visco_a3_1_x1, J_visco_a3_1_visco_a3_1, J_visco_a1_2_x1, J_visco_a1_2_visco_a1_2, J_visco_a3_2_x1, J_visco_a3_2_visco_a3_2, J_visco_a1_3_x1, J_visco_a1_3_visco_a1_3, J_visco_a3_3_x1, J_visco_a3_3_visco_a3_3) (ENTRIES gives each one's row and column, ARGUMENTS the arguments' order).
     """
     lam = inv_L * x1
     t0 = inv_m * on
@@ -341,7 +390,11 @@ def jacobian_charge(F_phi, F_x1, c, coef1, coef2, coef3, d2rho, drho, inv_L, inv
 def output_gradient_rc(C, C_phi, C_x1, F_phi, F_x1, coef1, coef2, coef3, d2rho, drho, inv_L, phi, rho, visco_a1_1, visco_a1_2, visco_a1_3, visco_a3_1, visco_a3_2, visco_a3_3, x1):
     """The outputs' gradients, electrical model rc.
 
-    Returns (G_F_el_x1, G_F_el_phi, G_F_visc_x1, G_F_visc_visco_a1_1, G_F_visc_visco_a3_1, G_F_visc_visco_a1_2, G_F_visc_visco_a3_2, G_F_visc_visco_a1_3, G_F_visc_visco_a3_3, G_stretch_x1, G_C_mem_x1, G_C_mem_phi, G_Q_mem_x1, G_Q_mem_phi).
+    Arguments: C (F), C_x1 (F/m), C_phi (F/V): the capacitance and gradient; F_x1 (N/m), F_phi (N/V): the
+    spring's gradient; visco_a<1|3>_<n>, coef<n> (N), inv_tau<n> (1/s): branch n's states and constants (0:
+    off); rho, drho, d2rho: the shape model's energy factor and its derivatives in lam; inv_L (1/m): 1/L; phi
+    (V): the membrane voltage; x1 (m): the bottom disk below the top disk.
+    Returns (G_F_el_x1, G_F_el_phi, G_F_visc_x1, G_F_visc_visco_a1_1, G_F_visc_visco_a3_1, G_F_visc_visco_a1_2, G_F_visc_visco_a3_2, G_F_visc_visco_a1_3, G_F_visc_visco_a3_3, G_stretch_x1, G_C_mem_x1, G_C_mem_phi, G_Q_mem_x1, G_Q_mem_phi) (ENTRIES gives each one's row and column, ARGUMENTS the arguments' order).
     """
     lam = inv_L * x1
     t0 = (1.0 / (lam * lam * lam))
@@ -359,7 +412,11 @@ def output_gradient_rc(C, C_phi, C_x1, F_phi, F_x1, coef1, coef2, coef3, d2rho, 
 def output_gradient_ideal(C, C_phi, C_x1, F_phi, F_x1, coef1, coef2, coef3, d2rho, drho, inv_L, rho, u, visco_a1_1, visco_a1_2, visco_a1_3, visco_a3_1, visco_a3_2, visco_a3_3, x1):
     """The outputs' gradients, electrical model ideal.
 
-    Returns (G_F_el_x1, G_F_el_u, G_F_visc_x1, G_F_visc_visco_a1_1, G_F_visc_visco_a3_1, G_F_visc_visco_a1_2, G_F_visc_visco_a3_2, G_F_visc_visco_a1_3, G_F_visc_visco_a3_3, G_stretch_x1, G_C_mem_x1, G_C_mem_u, G_Q_mem_x1, G_Q_mem_u).
+    Arguments: C (F), C_x1 (F/m), C_phi (F/V): the capacitance and gradient; F_x1 (N/m), F_phi (N/V): the
+    spring's gradient; visco_a<1|3>_<n>, coef<n> (N), inv_tau<n> (1/s): branch n's states and constants (0:
+    off); rho, drho, d2rho: the shape model's energy factor and its derivatives in lam; inv_L (1/m): 1/L; u
+    (V): the amplifier's voltage; x1 (m): the bottom disk below the top disk.
+    Returns (G_F_el_x1, G_F_el_u, G_F_visc_x1, G_F_visc_visco_a1_1, G_F_visc_visco_a3_1, G_F_visc_visco_a1_2, G_F_visc_visco_a3_2, G_F_visc_visco_a1_3, G_F_visc_visco_a3_3, G_stretch_x1, G_C_mem_x1, G_C_mem_u, G_Q_mem_x1, G_Q_mem_u) (ENTRIES gives each one's row and column, ARGUMENTS the arguments' order).
     """
     lam = inv_L * x1
     t0 = (1.0 / (lam * lam * lam))
@@ -377,7 +434,11 @@ def output_gradient_ideal(C, C_phi, C_x1, F_phi, F_x1, coef1, coef2, coef3, d2rh
 def output_gradient_charge(C, C_phi, C_x1, F_phi, F_x1, coef1, coef2, coef3, d2rho, drho, inv_L, phi, rho, visco_a1_1, visco_a1_2, visco_a1_3, visco_a3_1, visco_a3_2, visco_a3_3, x1):
     """The outputs' gradients, electrical model charge.
 
-    Returns (G_F_el_x1, G_F_el_phi, G_F_visc_x1, G_F_visc_visco_a1_1, G_F_visc_visco_a3_1, G_F_visc_visco_a1_2, G_F_visc_visco_a3_2, G_F_visc_visco_a1_3, G_F_visc_visco_a3_3, G_stretch_x1, G_C_mem_x1, G_C_mem_phi, G_Q_mem_x1, G_Q_mem_phi).
+    Arguments: C (F), C_x1 (F/m), C_phi (F/V): the capacitance and gradient; F_x1 (N/m), F_phi (N/V): the
+    spring's gradient; visco_a<1|3>_<n>, coef<n> (N), inv_tau<n> (1/s): branch n's states and constants (0:
+    off); rho, drho, d2rho: the shape model's energy factor and its derivatives in lam; inv_L (1/m): 1/L; phi
+    (V): the membrane voltage; x1 (m): the bottom disk below the top disk.
+    Returns (G_F_el_x1, G_F_el_phi, G_F_visc_x1, G_F_visc_visco_a1_1, G_F_visc_visco_a3_1, G_F_visc_visco_a1_2, G_F_visc_visco_a3_2, G_F_visc_visco_a1_3, G_F_visc_visco_a3_3, G_stretch_x1, G_C_mem_x1, G_C_mem_phi, G_Q_mem_x1, G_Q_mem_phi) (ENTRIES gives each one's row and column, ARGUMENTS the arguments' order).
     """
     lam = inv_L * x1
     t0 = (1.0 / (lam * lam * lam))

@@ -159,7 +159,7 @@ static double r_min(DeaInstance *c) {
     DeaModel *m = &c->m;
     if (c->phase != DI_RUNNING || m->shape_model == DEA_CYLINDER) return m->R;
     if (m->shape_model == DEA_UNIAXIAL) {
-        double o[2];  /* the generated kernel: a = 1 - Phi*^2 lambda^2, R l2 */
+        double o[DEA_UNIAXIAL_RADIUS_N];  /* the generated kernel: a = 1 - Phi*^2 lambda^2, R l2 */
         dea_uniaxial_radius(m->x[DEA_S_x1], dea_membrane_voltage(m, m->x[DEA_S_phi], m->u), m->inv_L, m->k_e, m->R, o);
         return o[0] > 0.0 ? fmin(m->R, o[1]) : m->R;
     }

@@ -67,7 +67,7 @@ static DeaResult cylinder_force(const DeaModel *m, double x1, double phi, double
 
 /* The free uniaxial state (s2 = 0) dimensionless: t at lam, e (dea_uniaxial_t). */
 static DeaResult uniaxial_t(const DeaModel *m, double lam, double e, double *t) {
-    double o[4];
+    double o[DEA_UNIAXIAL_T_N];
     dea_uniaxial_t(lam, e, o);
     if (!(o[0] > 0.0)) return fail(m, DEA_DOMAIN,
         "x1/L = %.6g at Phi*^2 = %.6g: 1 - Phi*^2 lambda^2 <= 0, no free uniaxial state", lam, e);
@@ -107,7 +107,7 @@ DeaResult dea_force_gradient(const DeaModel *m, double x1, double phi, double *F
     if (r != DEA_OK) return r;
     if (*F == 0.0) { *dF_dx1 = *dF_dphi = 0.0; return DEA_OK; }
     if (m->shape_model != DEA_SURROGATE) {  /* the closed forms' gradients, taken by sympy */
-        double o[3] = {0.0, 0.0, 0.0};
+        double o[DEA_LEAN_CYLINDER_FORCE_GRADIENT_N] = {0.0};
         if (m->shape_model == DEA_CYLINDER) dea_lean_cylinder_force_gradient(x1, phi, m->inv_L, m->k_e, m->fs, o);
         else dea_lean_uniaxial_force_gradient(x1, phi, m->inv_L, m->k_e, m->fs, o);
         *dF_dx1 = o[1];
@@ -128,14 +128,14 @@ DeaResult dea_force_gradient(const DeaModel *m, double x1, double phi, double *F
 DeaResult dea_capacitance(const DeaModel *m, double x1, double phi, double *C, double *Cx, double *Cp) {
     const double K = m->k_c;
     if (m->shape_model == DEA_CYLINDER) {  /* K lambda^2, whatever phi */
-        double o[3];
+        double o[DEA_CYLINDER_CAPACITANCE_N];
         dea_cylinder_capacitance(x1, phi, m->inv_L, K, o);
         *C = o[0]; *Cx = o[1]; *Cp = o[2];
         return DEA_OK;
     }
     const double e = m->k_e * phi * phi;
     if (m->shape_model == DEA_UNIAXIAL) {  /* capacitance.uniaxial_and_gradient: K lambda/sqrt(1 - e lambda^2) */
-        double o[4];
+        double o[DEA_UNIAXIAL_CAPACITANCE_N];
         dea_uniaxial_capacitance(x1, phi, m->inv_L, m->k_e, K, o);
         if (!(o[0] > 0.0)) return fail(m, DEA_DOMAIN,
             "x1/L = %.6g at Phi*^2 = %.6g: 1 - Phi*^2 lambda^2 <= 0, no free uniaxial state", x1 * m->inv_L, e);
@@ -157,7 +157,7 @@ static DeaResult charge_rate(const DeaModel *m, double x1, double v, double phi,
     double C, Cx, Cp;
     DeaResult r = dea_capacitance(m, x1, phi, &C, &Cx, &Cp);
     if (r != DEA_OK) return r;
-    double o[2];
+    double o[DEA_CHARGE_RATE_N];
     dea_charge_rate(phi, v, u, C, Cx, Cp, m->inv_rs, m->inv_leak, o);
     if (!(o[0] > 0.0)) return fail(m, DEA_DOMAIN, "x1 = %.17g m, phi = %.17g V: the membrane's differential "
                                    "capacitance C + phi dC/dphi = %.17g F is not positive", x1, phi, o[0]);
@@ -166,7 +166,7 @@ static DeaResult charge_rate(const DeaModel *m, double x1, double v, double phi,
 }
 
 DeaResult dea_amplifier_current(const DeaModel *m, double x1, double v, double phi, double u, double *I) {
-    double o[4];
+    double o[DEA_MEMBRANE_CURRENT_N];
     if (m->charge) { dea_series_current(phi, u, m->inv_rs, o); *I = o[0]; return DEA_OK; }
     double C, Cx, Cp;
     DeaResult r = dea_capacitance(m, x1, phi, &C, &Cx, &Cp);
@@ -180,7 +180,7 @@ DeaResult dea_amplifier_current(const DeaModel *m, double x1, double v, double p
 
 /* -- static equilibrium (the force-controlled problem) -------------------------------------- */
 static double quartic_root(double A, double B, double C) {  /* material.positive_quartic_root */
-    double lam, o[2];
+    double lam, o[DEA_QUARTIC_N];
     dea_quartic_start(A, B, C, &lam);
     for (int i = 0; i < DEA_QUARTIC_ITERATIONS; i++) {
         dea_quartic(A, B, C, lam, o);
@@ -318,7 +318,7 @@ static DeaResult check_parameters(DeaModel *m, int inputs) {
 static DeaResult derive(DeaModel *m, int inputs) {
     DeaResult r = check_parameters(m, inputs);
     if (r != DEA_OK) return r;
-    double sc[4];
+    double sc[DEA_SCALES_N];
     dea_scales(m->R, m->H, m->L, m->mu, m->eps, sc);
     m->fs = sc[0];
     m->k_e = sc[1];
@@ -398,7 +398,7 @@ DeaResult dea_initialize(DeaModel *m) {
         m->x[DEA_S_x1] = m->x1_0; m->x[DEA_S_v] = m->v_0; m->x[DEA_S_phi] = dea_membrane_voltage(m, m->phi_0, m->u);
     }
     {  /* every branch relaxed at the initial state (the tube has hung there for ever): C^-1's entries */
-        double rel[2];
+        double rel[DEA_BRANCH_RELAXED_N];
         dea_branch_relaxed(m->x[DEA_S_x1], m->inv_L, rel);
         for (int b = 0; b < DEA_N_BRANCHES; b++) {
             m->x[DEA_S_BRANCH0 + 2 * b] = rel[0];
@@ -445,7 +445,7 @@ static DeaResult branch_factor(const DeaModel *m, double lam, double f[3]) {
  * state that is not positive is outside the domain (viscoelastic.rates_function). */
 static DeaResult branches(const DeaModel *m, double x1, const double *a, double F_el, double *F_visc,
                           double *F_total) {
-    double f[3], o[3], F = F_el, Fv = 0.0;
+    double f[DEA_UNIAXIAL_RHO_N], o[DEA_BRANCH_N > DEA_BRANCH_CYLINDER_N ? DEA_BRANCH_N : DEA_BRANCH_CYLINDER_N], F = F_el, Fv = 0.0;
     DeaResult r = branch_factor(m, x1 * m->inv_L, f);
     if (r != DEA_OK) return r;
     for (int b = 0; b < m->n_branch; b++) {
@@ -478,7 +478,7 @@ static DeaResult rates(const DeaModel *m, const double *y, double ph, double F_e
         double Fv;
         if ((r = branches(m, y[0], y + b0, F, &Fv, &F)) != DEA_OK) return r;
         for (int b = 0; b < m->n_branch; b++) {  /* the rates: the cylinder's kinematics on every shape model */
-            double o[3];
+            double o[DEA_BRANCH_CYLINDER_N];
             dea_branch_cylinder(y[0], y[b0 + 2 * b], y[b0 + 1 + 2 * b], m->inv_L, 0.0, m->br_inv_tau[b], o);
             k[b0 + 2 * b] = o[1];
             k[b0 + 1 + 2 * b] = o[2];
