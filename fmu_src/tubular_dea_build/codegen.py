@@ -66,6 +66,8 @@ class Printer:
     def _add(self, ex) -> str:
         terms = list(sp.Add.make_args(ex))
         terms.sort(key=lambda t: (t.is_Number, sp.default_sort_key(t)))  # numbers last, a fixed order
+        if len(terms) > 1 and terms[0].could_extract_minus_sign() and not terms[1].could_extract_minus_sign():
+            terms[0], terms[1] = terms[1], terms[0]  # b - a, not -a + b: the same bits, one negation fewer
         out = ""
         for i, t in enumerate(terms):
             neg = t.could_extract_minus_sign()

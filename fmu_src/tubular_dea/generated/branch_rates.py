@@ -15,7 +15,7 @@ def make_rates_cylinder_1(inv_L, g, c, inv_m, coef1, inv_tau1, log, factor, refu
         s0 = (lam * lam)
         F = F_el + coef1 * (a1_1 * lam - a3_1 / (lam * lam * lam))
         F_on = F if F > 0.0 else 0.0  # a membrane carries no compression
-        return g + inv_m * (-F_on + F_ext - c * v), inv_tau1 * (-a1_1 + (1.0 / s0)), inv_tau1 * (-a3_1 + s0)
+        return g + inv_m * (F_ext - F_on - c * v), inv_tau1 * ((1.0 / s0) - a1_1), inv_tau1 * (s0 - a3_1)
     return rates
 
 
@@ -30,7 +30,7 @@ def make_rates_cylinder_2(inv_L, g, c, inv_m, coef1, inv_tau1, coef2, inv_tau2, 
         s2 = (1.0 / s1)
         F = F_el + coef1 * (a1_1 * lam - a3_1 * s0) + coef2 * (a1_2 * lam - a3_2 * s0)
         F_on = F if F > 0.0 else 0.0  # a membrane carries no compression
-        return g + inv_m * (-F_on + F_ext - c * v), inv_tau1 * (-a1_1 + s2), inv_tau1 * (-a3_1 + s1), inv_tau2 * (-a1_2 + s2), inv_tau2 * (-a3_2 + s1)
+        return g + inv_m * (F_ext - F_on - c * v), inv_tau1 * (s2 - a1_1), inv_tau1 * (s1 - a3_1), inv_tau2 * (s2 - a1_2), inv_tau2 * (s1 - a3_2)
     return rates
 
 
@@ -45,7 +45,7 @@ def make_rates_cylinder_3(inv_L, g, c, inv_m, coef1, inv_tau1, coef2, inv_tau2, 
         s2 = (1.0 / s1)
         F = F_el + coef1 * (a1_1 * lam - a3_1 * s0) + coef2 * (a1_2 * lam - a3_2 * s0) + coef3 * (a1_3 * lam - a3_3 * s0)
         F_on = F if F > 0.0 else 0.0  # a membrane carries no compression
-        return g + inv_m * (-F_on + F_ext - c * v), inv_tau1 * (-a1_1 + s2), inv_tau1 * (-a3_1 + s1), inv_tau2 * (-a1_2 + s2), inv_tau2 * (-a3_2 + s1), inv_tau3 * (-a1_3 + s2), inv_tau3 * (-a3_3 + s1)
+        return g + inv_m * (F_ext - F_on - c * v), inv_tau1 * (s2 - a1_1), inv_tau1 * (s1 - a3_1), inv_tau2 * (s2 - a1_2), inv_tau2 * (s1 - a3_2), inv_tau3 * (s2 - a1_3), inv_tau3 * (s1 - a3_3)
     return rates
 
 
@@ -72,7 +72,7 @@ def make_rates_cubic_1(inv_L, g, c, inv_m, coef1, inv_tau1, log, factor, refuse,
         s1 = (1.0 / s0)
         F = F_el + coef1 * (drho * (a1_1 * s0 / 2.0 + a3_1 * s1 / 2.0 - log(a1_1 * a3_1) / 2.0 - 1.0) + rho * (a1_1 * lam - a3_1 / (lam * lam * lam)))
         F_on = F if F > 0.0 else 0.0  # a membrane carries no compression
-        return g + inv_m * (-F_on + F_ext - c * v), inv_tau1 * (-a1_1 + s1), inv_tau1 * (-a3_1 + s0)
+        return g + inv_m * (F_ext - F_on - c * v), inv_tau1 * (s1 - a1_1), inv_tau1 * (s0 - a3_1)
     return rates
 
 
@@ -100,7 +100,7 @@ def make_rates_cubic_2(inv_L, g, c, inv_m, coef1, inv_tau1, coef2, inv_tau2, log
         s3 = (1.0 / s1)
         F = F_el + coef1 * (drho * (a1_1 * s1 / 2.0 + a3_1 * s3 / 2.0 - log(a1_1 * a3_1) / 2.0 - 1.0) + rho * (a1_1 * lam - a3_1 * s0)) + coef2 * (drho * (a1_2 * s1 / 2.0 + a3_2 * s3 / 2.0 - log(a1_2 * a3_2) / 2.0 - 1.0) + rho * (a1_2 * lam - a3_2 * s0))
         F_on = F if F > 0.0 else 0.0  # a membrane carries no compression
-        return g + inv_m * (-F_on + F_ext - c * v), inv_tau1 * (-a1_1 + s3), inv_tau1 * (-a3_1 + s1), inv_tau2 * (-a1_2 + s3), inv_tau2 * (-a3_2 + s1)
+        return g + inv_m * (F_ext - F_on - c * v), inv_tau1 * (s3 - a1_1), inv_tau1 * (s1 - a3_1), inv_tau2 * (s3 - a1_2), inv_tau2 * (s1 - a3_2)
     return rates
 
 
@@ -128,7 +128,7 @@ def make_rates_cubic_3(inv_L, g, c, inv_m, coef1, inv_tau1, coef2, inv_tau2, coe
         s3 = (1.0 / s1)
         F = F_el + coef1 * (drho * (a1_1 * s1 / 2.0 + a3_1 * s3 / 2.0 - log(a1_1 * a3_1) / 2.0 - 1.0) + rho * (a1_1 * lam - a3_1 * s0)) + coef2 * (drho * (a1_2 * s1 / 2.0 + a3_2 * s3 / 2.0 - log(a1_2 * a3_2) / 2.0 - 1.0) + rho * (a1_2 * lam - a3_2 * s0)) + coef3 * (drho * (a1_3 * s1 / 2.0 + a3_3 * s3 / 2.0 - log(a1_3 * a3_3) / 2.0 - 1.0) + rho * (a1_3 * lam - a3_3 * s0))
         F_on = F if F > 0.0 else 0.0  # a membrane carries no compression
-        return g + inv_m * (-F_on + F_ext - c * v), inv_tau1 * (-a1_1 + s3), inv_tau1 * (-a3_1 + s1), inv_tau2 * (-a1_2 + s3), inv_tau2 * (-a3_2 + s1), inv_tau3 * (-a1_3 + s3), inv_tau3 * (-a3_3 + s1)
+        return g + inv_m * (F_ext - F_on - c * v), inv_tau1 * (s3 - a1_1), inv_tau1 * (s1 - a3_1), inv_tau2 * (s3 - a1_2), inv_tau2 * (s1 - a3_2), inv_tau3 * (s3 - a1_3), inv_tau3 * (s1 - a3_3)
     return rates
 
 
@@ -143,7 +143,7 @@ def make_rates_factor_1(inv_L, g, c, inv_m, coef1, inv_tau1, log, factor, refuse
         s1 = (1.0 / s0)
         F = F_el + coef1 * (drho * (a1_1 * s0 / 2.0 + a3_1 * s1 / 2.0 - log(a1_1 * a3_1) / 2.0 - 1.0) + rho * (a1_1 * lam - a3_1 / (lam * lam * lam)))
         F_on = F if F > 0.0 else 0.0  # a membrane carries no compression
-        return g + inv_m * (-F_on + F_ext - c * v), inv_tau1 * (-a1_1 + s1), inv_tau1 * (-a3_1 + s0)
+        return g + inv_m * (F_ext - F_on - c * v), inv_tau1 * (s1 - a1_1), inv_tau1 * (s0 - a3_1)
     return rates
 
 
@@ -159,7 +159,7 @@ def make_rates_factor_2(inv_L, g, c, inv_m, coef1, inv_tau1, coef2, inv_tau2, lo
         s3 = (1.0 / s1)
         F = F_el + coef1 * (drho * (a1_1 * s1 / 2.0 + a3_1 * s3 / 2.0 - log(a1_1 * a3_1) / 2.0 - 1.0) + rho * (a1_1 * lam - a3_1 * s0)) + coef2 * (drho * (a1_2 * s1 / 2.0 + a3_2 * s3 / 2.0 - log(a1_2 * a3_2) / 2.0 - 1.0) + rho * (a1_2 * lam - a3_2 * s0))
         F_on = F if F > 0.0 else 0.0  # a membrane carries no compression
-        return g + inv_m * (-F_on + F_ext - c * v), inv_tau1 * (-a1_1 + s3), inv_tau1 * (-a3_1 + s1), inv_tau2 * (-a1_2 + s3), inv_tau2 * (-a3_2 + s1)
+        return g + inv_m * (F_ext - F_on - c * v), inv_tau1 * (s3 - a1_1), inv_tau1 * (s1 - a3_1), inv_tau2 * (s3 - a1_2), inv_tau2 * (s1 - a3_2)
     return rates
 
 
@@ -175,7 +175,7 @@ def make_rates_factor_3(inv_L, g, c, inv_m, coef1, inv_tau1, coef2, inv_tau2, co
         s3 = (1.0 / s1)
         F = F_el + coef1 * (drho * (a1_1 * s1 / 2.0 + a3_1 * s3 / 2.0 - log(a1_1 * a3_1) / 2.0 - 1.0) + rho * (a1_1 * lam - a3_1 * s0)) + coef2 * (drho * (a1_2 * s1 / 2.0 + a3_2 * s3 / 2.0 - log(a1_2 * a3_2) / 2.0 - 1.0) + rho * (a1_2 * lam - a3_2 * s0)) + coef3 * (drho * (a1_3 * s1 / 2.0 + a3_3 * s3 / 2.0 - log(a1_3 * a3_3) / 2.0 - 1.0) + rho * (a1_3 * lam - a3_3 * s0))
         F_on = F if F > 0.0 else 0.0  # a membrane carries no compression
-        return g + inv_m * (-F_on + F_ext - c * v), inv_tau1 * (-a1_1 + s3), inv_tau1 * (-a3_1 + s1), inv_tau2 * (-a1_2 + s3), inv_tau2 * (-a3_2 + s1), inv_tau3 * (-a1_3 + s3), inv_tau3 * (-a3_3 + s1)
+        return g + inv_m * (F_ext - F_on - c * v), inv_tau1 * (s3 - a1_1), inv_tau1 * (s1 - a3_1), inv_tau2 * (s3 - a1_2), inv_tau2 * (s1 - a3_2), inv_tau3 * (s3 - a1_3), inv_tau3 * (s1 - a3_3)
     return rates
 
 

@@ -21,10 +21,10 @@ def cylinder_force(x1, phi, inv_L, k_e, fs):
     """
     lam = inv_L * x1
     e = k_e * (phi * phi)
-    A = -e + 1.0
+    A = 1.0 - e
     if not A > 0.0:
         return A, _NAN, _NAN, _NAN
-    return A, fs * (-(1.0 / (lam * lam * lam)) + lam - e * lam), fs * inv_L * (A + 3.0 / (lam * lam * lam * lam)), -(2.0 * fs * k_e * lam * phi)
+    return A, fs * (lam - 1.0 / (lam * lam * lam) - e * lam), fs * inv_L * (A + 3.0 / (lam * lam * lam * lam)), -(2.0 * fs * k_e * lam * phi)
 
 
 def uniaxial_force(x1, phi, inv_L, k_e, fs):
@@ -36,7 +36,7 @@ def uniaxial_force(x1, phi, inv_L, k_e, fs):
     """
     lam = inv_L * x1
     e = k_e * (phi * phi)
-    a = -(e * (lam * lam)) + 1.0
+    a = 1.0 - e * (lam * lam)
     if not a > 0.0:
         return a, _NAN, _NAN, _NAN, _NAN
     t0 = sqrt(a)
@@ -54,7 +54,7 @@ def cylinder_t(lam, e):
     Arguments: lam: the stretch x1/L; e = Phi*^2 = k_e phi^2.
     Returns (t).
     """
-    return -(1.0 / (lam * lam * lam)) + lam - e * lam,
+    return lam - 1.0 / (lam * lam * lam) - e * lam,
 
 
 def uniaxial_t(lam, e):
@@ -63,7 +63,7 @@ def uniaxial_t(lam, e):
     Arguments: lam: the stretch x1/L; e = Phi*^2 = k_e phi^2.
     Returns (a, t, l2sq, l2).
     """
-    a = -(e * (lam * lam)) + 1.0
+    a = 1.0 - e * (lam * lam)
     if not a > 0.0:
         return a, _NAN, _NAN, _NAN
     t0 = sqrt(a)
@@ -80,7 +80,7 @@ def uniaxial_radius(x1, phi, inv_L, k_e, R):
     """
     lam = inv_L * x1
     e = k_e * (phi * phi)
-    a = -(e * (lam * lam)) + 1.0
+    a = 1.0 - e * (lam * lam)
     if not a > 0.0:
         return a, _NAN
     return a, R / (sqrt(sqrt(a)) * sqrt(lam))
@@ -113,7 +113,7 @@ def quartic(A, B, C, lam):
     Returns (f, df).
     """
     t0 = (lam * lam * lam)
-    return -C + A * (lam * lam * lam * lam) - B * t0, 4.0 * A * t0 - 3.0 * B * (lam * lam)
+    return A * (lam * lam * lam * lam) - C - B * t0, 4.0 * A * t0 - 3.0 * B * (lam * lam)
 
 
 def quartic_start(A, B, C):
@@ -154,7 +154,7 @@ def uniaxial_capacitance(x1, phi, inv_L, k_e, k_c):
     """
     lam = inv_L * x1
     e = k_e * (phi * phi)
-    a = -(e * (lam * lam)) + 1.0
+    a = 1.0 - e * (lam * lam)
     if not a > 0.0:
         return a, _NAN, _NAN, _NAN
     t0 = k_c / sqrt(a)
@@ -187,7 +187,7 @@ def branch(x1, a1, a3, inv_L, coef, inv_tau, rho, drho):
     lam = inv_L * x1
     t0 = (lam * lam)
     t1 = (1.0 / t0)
-    return coef * (drho * (a1 * t0 / 2.0 + a3 * t1 / 2.0 - log(a1 * a3) / 2.0 - 1.0) + rho * (a1 * lam - a3 / (lam * lam * lam))), inv_tau * (-a1 + t1), inv_tau * (-a3 + t0)
+    return coef * (drho * (a1 * t0 / 2.0 + a3 * t1 / 2.0 - log(a1 * a3) / 2.0 - 1.0) + rho * (a1 * lam - a3 / (lam * lam * lam))), inv_tau * (t1 - a1), inv_tau * (t0 - a3)
 
 
 def branch_cylinder(x1, a1, a3, inv_L, coef, inv_tau):
@@ -199,7 +199,7 @@ def branch_cylinder(x1, a1, a3, inv_L, coef, inv_tau):
     """
     lam = inv_L * x1
     t0 = (lam * lam)
-    return coef * (a1 * lam - a3 / (lam * lam * lam)), inv_tau * (-a1 + (1.0 / t0)), inv_tau * (-a3 + t0)
+    return coef * (a1 * lam - a3 / (lam * lam * lam)), inv_tau * ((1.0 / t0) - a1), inv_tau * (t0 - a3)
 
 
 def acceleration(F_el, v, F_ext, g, c, inv_m):
@@ -209,7 +209,7 @@ def acceleration(F_el, v, F_ext, g, c, inv_m):
     g (m/s^2); c (kg/s): damping; inv_m (1/kg): 1/m.
     Returns (dv).
     """
-    return g + inv_m * (-F_el + F_ext - c * v),
+    return g + inv_m * (F_ext - F_el - c * v),
 
 
 def charge_rate(phi, v, u, C, C_x1, C_phi, inv_rs, inv_leak):
@@ -223,7 +223,7 @@ def charge_rate(phi, v, u, C, C_x1, C_phi, inv_rs, inv_leak):
     D = C + C_phi * phi
     if not D > 0.0:
         return D, _NAN
-    return D, (-(inv_leak * phi) + inv_rs * (-phi + u) - C_x1 * phi * v) / D
+    return D, (inv_rs * (u - phi) - inv_leak * phi - C_x1 * phi * v) / D
 
 
 def rc_rate(phi, u, inv_tau):
@@ -232,7 +232,7 @@ def rc_rate(phi, u, inv_tau):
     Arguments: phi (V): the membrane voltage; u (V): the amplifier's voltage; inv_tau (1/s): 1/tau.
     Returns (dphi).
     """
-    return inv_tau * (-phi + u),
+    return inv_tau * (u - phi),
 
 
 def rc_exact(u, d0, t, inv_tau):
@@ -262,7 +262,7 @@ def series_current(phi, u, inv_rs):
     Arguments: phi (V): the membrane voltage; u (V): the amplifier's voltage; inv_rs (1/Ohm): 1/R_series.
     Returns (I).
     """
-    return inv_rs * (-phi + u),
+    return inv_rs * (u - phi),
 
 
 def uniaxial_shape_factor(lam):
@@ -324,7 +324,7 @@ def jacobian_rc(F_phi, F_x1, c, coef1, coef2, coef3, d2rho, drho, inv_L, inv_m, 
     t18 = 2.0 * inv_L * inv_tau1
     t20 = 2.0 * inv_L * inv_tau2
     t22 = 2.0 * inv_L * inv_tau3
-    return 1.0, -(F_x1 * t0) - t5 * (coef1 * (drho * t2 + rho * (visco_a1_1 + t10 * visco_a3_1)) + coef2 * (drho * t3 + rho * (visco_a1_2 + t10 * visco_a3_2)) + coef3 * (drho * t4 + rho * (visco_a1_3 + t10 * visco_a3_3))) - d2rho * t5 * (coef1 * (t6 * visco_a1_1 / 2.0 + t7 * visco_a3_1 / 2.0 - log(visco_a1_1 * visco_a3_1) / 2.0 - 1.0) + coef2 * (t6 * visco_a1_2 / 2.0 + t7 * visco_a3_2 / 2.0 - log(visco_a1_2 * visco_a3_2) / 2.0 - 1.0) + coef3 * (t6 * visco_a1_3 / 2.0 + t7 * visco_a3_3 / 2.0 - log(visco_a1_3 * visco_a3_3) / 2.0 - 1.0)) - drho * t5 * (coef1 * t2 + coef2 * t3 + coef3 * t4), -(c * inv_m), -(F_phi * t0), -(t12 * (t11 + drho * (t6 / 2.0 - 1.0 / (2.0 * visco_a1_1)))), -(t12 * (-t13 + drho * (t7 / 2.0 - 1.0 / (2.0 * visco_a3_1)))), -(t15 * (t11 + drho * (t6 / 2.0 - 1.0 / (2.0 * visco_a1_2)))), -(t15 * (-t13 + drho * (t7 / 2.0 - 1.0 / (2.0 * visco_a3_2)))), -(t16 * (t11 + drho * (t6 / 2.0 - 1.0 / (2.0 * visco_a1_3)))), -(t16 * (-t13 + drho * (t7 / 2.0 - 1.0 / (2.0 * visco_a3_3)))), inv_m, -inv_tau, inv_tau, -(t1 * t18), -inv_tau1, lam * t18, -inv_tau1, -(t1 * t20), -inv_tau2, lam * t20, -inv_tau2, -(t1 * t22), -inv_tau3, lam * t22, -inv_tau3
+    return 1.0, -(F_x1 * t0) - t5 * (coef1 * (drho * t2 + rho * (visco_a1_1 + t10 * visco_a3_1)) + coef2 * (drho * t3 + rho * (visco_a1_2 + t10 * visco_a3_2)) + coef3 * (drho * t4 + rho * (visco_a1_3 + t10 * visco_a3_3))) - d2rho * t5 * (coef1 * (t6 * visco_a1_1 / 2.0 + t7 * visco_a3_1 / 2.0 - log(visco_a1_1 * visco_a3_1) / 2.0 - 1.0) + coef2 * (t6 * visco_a1_2 / 2.0 + t7 * visco_a3_2 / 2.0 - log(visco_a1_2 * visco_a3_2) / 2.0 - 1.0) + coef3 * (t6 * visco_a1_3 / 2.0 + t7 * visco_a3_3 / 2.0 - log(visco_a1_3 * visco_a3_3) / 2.0 - 1.0)) - drho * t5 * (coef1 * t2 + coef2 * t3 + coef3 * t4), -(c * inv_m), -(F_phi * t0), -(t12 * (t11 + drho * (t6 / 2.0 - 1.0 / (2.0 * visco_a1_1)))), -(t12 * (drho * (t7 / 2.0 - 1.0 / (2.0 * visco_a3_1)) - t13)), -(t15 * (t11 + drho * (t6 / 2.0 - 1.0 / (2.0 * visco_a1_2)))), -(t15 * (drho * (t7 / 2.0 - 1.0 / (2.0 * visco_a3_2)) - t13)), -(t16 * (t11 + drho * (t6 / 2.0 - 1.0 / (2.0 * visco_a1_3)))), -(t16 * (drho * (t7 / 2.0 - 1.0 / (2.0 * visco_a3_3)) - t13)), inv_m, -inv_tau, inv_tau, -(t1 * t18), -inv_tau1, lam * t18, -inv_tau1, -(t1 * t20), -inv_tau2, lam * t20, -inv_tau2, -(t1 * t22), -inv_tau3, lam * t22, -inv_tau3
 
 
 def jacobian_ideal(F_phi, F_x1, c, coef1, coef2, coef3, d2rho, drho, inv_L, inv_m, inv_tau1, inv_tau2, inv_tau3, on, rho, visco_a1_1, visco_a1_2, visco_a1_3, visco_a3_1, visco_a3_2, visco_a3_3, x1):
@@ -354,7 +354,7 @@ def jacobian_ideal(F_phi, F_x1, c, coef1, coef2, coef3, d2rho, drho, inv_L, inv_
     t18 = 2.0 * inv_L * inv_tau1
     t20 = 2.0 * inv_L * inv_tau2
     t22 = 2.0 * inv_L * inv_tau3
-    return 1.0, -(F_x1 * t0) - t5 * (coef1 * (drho * t2 + rho * (visco_a1_1 + t10 * visco_a3_1)) + coef2 * (drho * t3 + rho * (visco_a1_2 + t10 * visco_a3_2)) + coef3 * (drho * t4 + rho * (visco_a1_3 + t10 * visco_a3_3))) - d2rho * t5 * (coef1 * (t6 * visco_a1_1 / 2.0 + t7 * visco_a3_1 / 2.0 - log(visco_a1_1 * visco_a3_1) / 2.0 - 1.0) + coef2 * (t6 * visco_a1_2 / 2.0 + t7 * visco_a3_2 / 2.0 - log(visco_a1_2 * visco_a3_2) / 2.0 - 1.0) + coef3 * (t6 * visco_a1_3 / 2.0 + t7 * visco_a3_3 / 2.0 - log(visco_a1_3 * visco_a3_3) / 2.0 - 1.0)) - drho * t5 * (coef1 * t2 + coef2 * t3 + coef3 * t4), -(c * inv_m), -(t12 * (t11 + drho * (t6 / 2.0 - 1.0 / (2.0 * visco_a1_1)))), -(t12 * (-t13 + drho * (t7 / 2.0 - 1.0 / (2.0 * visco_a3_1)))), -(t15 * (t11 + drho * (t6 / 2.0 - 1.0 / (2.0 * visco_a1_2)))), -(t15 * (-t13 + drho * (t7 / 2.0 - 1.0 / (2.0 * visco_a3_2)))), -(t16 * (t11 + drho * (t6 / 2.0 - 1.0 / (2.0 * visco_a1_3)))), -(t16 * (-t13 + drho * (t7 / 2.0 - 1.0 / (2.0 * visco_a3_3)))), -(F_phi * t0), inv_m, -(t1 * t18), -inv_tau1, lam * t18, -inv_tau1, -(t1 * t20), -inv_tau2, lam * t20, -inv_tau2, -(t1 * t22), -inv_tau3, lam * t22, -inv_tau3
+    return 1.0, -(F_x1 * t0) - t5 * (coef1 * (drho * t2 + rho * (visco_a1_1 + t10 * visco_a3_1)) + coef2 * (drho * t3 + rho * (visco_a1_2 + t10 * visco_a3_2)) + coef3 * (drho * t4 + rho * (visco_a1_3 + t10 * visco_a3_3))) - d2rho * t5 * (coef1 * (t6 * visco_a1_1 / 2.0 + t7 * visco_a3_1 / 2.0 - log(visco_a1_1 * visco_a3_1) / 2.0 - 1.0) + coef2 * (t6 * visco_a1_2 / 2.0 + t7 * visco_a3_2 / 2.0 - log(visco_a1_2 * visco_a3_2) / 2.0 - 1.0) + coef3 * (t6 * visco_a1_3 / 2.0 + t7 * visco_a3_3 / 2.0 - log(visco_a1_3 * visco_a3_3) / 2.0 - 1.0)) - drho * t5 * (coef1 * t2 + coef2 * t3 + coef3 * t4), -(c * inv_m), -(t12 * (t11 + drho * (t6 / 2.0 - 1.0 / (2.0 * visco_a1_1)))), -(t12 * (drho * (t7 / 2.0 - 1.0 / (2.0 * visco_a3_1)) - t13)), -(t15 * (t11 + drho * (t6 / 2.0 - 1.0 / (2.0 * visco_a1_2)))), -(t15 * (drho * (t7 / 2.0 - 1.0 / (2.0 * visco_a3_2)) - t13)), -(t16 * (t11 + drho * (t6 / 2.0 - 1.0 / (2.0 * visco_a1_3)))), -(t16 * (drho * (t7 / 2.0 - 1.0 / (2.0 * visco_a3_3)) - t13)), -(F_phi * t0), inv_m, -(t1 * t18), -inv_tau1, lam * t18, -inv_tau1, -(t1 * t20), -inv_tau2, lam * t20, -inv_tau2, -(t1 * t22), -inv_tau3, lam * t22, -inv_tau3
 
 
 def jacobian_charge(F_phi, F_x1, c, coef1, coef2, coef3, d2rho, drho, inv_L, inv_m, inv_tau1, inv_tau2, inv_tau3, on, rho, visco_a1_1, visco_a1_2, visco_a1_3, visco_a3_1, visco_a3_2, visco_a3_3, x1):
@@ -384,7 +384,7 @@ def jacobian_charge(F_phi, F_x1, c, coef1, coef2, coef3, d2rho, drho, inv_L, inv
     t18 = 2.0 * inv_L * inv_tau1
     t20 = 2.0 * inv_L * inv_tau2
     t22 = 2.0 * inv_L * inv_tau3
-    return 1.0, -(F_x1 * t0) - t5 * (coef1 * (drho * t2 + rho * (visco_a1_1 + t10 * visco_a3_1)) + coef2 * (drho * t3 + rho * (visco_a1_2 + t10 * visco_a3_2)) + coef3 * (drho * t4 + rho * (visco_a1_3 + t10 * visco_a3_3))) - d2rho * t5 * (coef1 * (t6 * visco_a1_1 / 2.0 + t7 * visco_a3_1 / 2.0 - log(visco_a1_1 * visco_a3_1) / 2.0 - 1.0) + coef2 * (t6 * visco_a1_2 / 2.0 + t7 * visco_a3_2 / 2.0 - log(visco_a1_2 * visco_a3_2) / 2.0 - 1.0) + coef3 * (t6 * visco_a1_3 / 2.0 + t7 * visco_a3_3 / 2.0 - log(visco_a1_3 * visco_a3_3) / 2.0 - 1.0)) - drho * t5 * (coef1 * t2 + coef2 * t3 + coef3 * t4), -(c * inv_m), -(F_phi * t0), -(t12 * (t11 + drho * (t6 / 2.0 - 1.0 / (2.0 * visco_a1_1)))), -(t12 * (-t13 + drho * (t7 / 2.0 - 1.0 / (2.0 * visco_a3_1)))), -(t15 * (t11 + drho * (t6 / 2.0 - 1.0 / (2.0 * visco_a1_2)))), -(t15 * (-t13 + drho * (t7 / 2.0 - 1.0 / (2.0 * visco_a3_2)))), -(t16 * (t11 + drho * (t6 / 2.0 - 1.0 / (2.0 * visco_a1_3)))), -(t16 * (-t13 + drho * (t7 / 2.0 - 1.0 / (2.0 * visco_a3_3)))), inv_m, -(t1 * t18), -inv_tau1, lam * t18, -inv_tau1, -(t1 * t20), -inv_tau2, lam * t20, -inv_tau2, -(t1 * t22), -inv_tau3, lam * t22, -inv_tau3
+    return 1.0, -(F_x1 * t0) - t5 * (coef1 * (drho * t2 + rho * (visco_a1_1 + t10 * visco_a3_1)) + coef2 * (drho * t3 + rho * (visco_a1_2 + t10 * visco_a3_2)) + coef3 * (drho * t4 + rho * (visco_a1_3 + t10 * visco_a3_3))) - d2rho * t5 * (coef1 * (t6 * visco_a1_1 / 2.0 + t7 * visco_a3_1 / 2.0 - log(visco_a1_1 * visco_a3_1) / 2.0 - 1.0) + coef2 * (t6 * visco_a1_2 / 2.0 + t7 * visco_a3_2 / 2.0 - log(visco_a1_2 * visco_a3_2) / 2.0 - 1.0) + coef3 * (t6 * visco_a1_3 / 2.0 + t7 * visco_a3_3 / 2.0 - log(visco_a1_3 * visco_a3_3) / 2.0 - 1.0)) - drho * t5 * (coef1 * t2 + coef2 * t3 + coef3 * t4), -(c * inv_m), -(F_phi * t0), -(t12 * (t11 + drho * (t6 / 2.0 - 1.0 / (2.0 * visco_a1_1)))), -(t12 * (drho * (t7 / 2.0 - 1.0 / (2.0 * visco_a3_1)) - t13)), -(t15 * (t11 + drho * (t6 / 2.0 - 1.0 / (2.0 * visco_a1_2)))), -(t15 * (drho * (t7 / 2.0 - 1.0 / (2.0 * visco_a3_2)) - t13)), -(t16 * (t11 + drho * (t6 / 2.0 - 1.0 / (2.0 * visco_a1_3)))), -(t16 * (drho * (t7 / 2.0 - 1.0 / (2.0 * visco_a3_3)) - t13)), inv_m, -(t1 * t18), -inv_tau1, lam * t18, -inv_tau1, -(t1 * t20), -inv_tau2, lam * t20, -inv_tau2, -(t1 * t22), -inv_tau3, lam * t22, -inv_tau3
 
 
 def output_gradient_rc(C, C_phi, C_x1, F_phi, F_x1, coef1, coef2, coef3, d2rho, drho, inv_L, phi, rho, visco_a1_1, visco_a1_2, visco_a1_3, visco_a3_1, visco_a3_2, visco_a3_3, x1):
@@ -406,7 +406,7 @@ def output_gradient_rc(C, C_phi, C_x1, F_phi, F_x1, coef1, coef2, coef3, d2rho, 
     t8 = 3.0 / (lam * lam * lam * lam)
     t9 = lam * rho
     t10 = rho * t0
-    return F_x1, F_phi, inv_L * (coef1 * (drho * t1 + rho * (visco_a1_1 + t8 * visco_a3_1)) + coef2 * (drho * t2 + rho * (visco_a1_2 + t8 * visco_a3_2)) + coef3 * (drho * t3 + rho * (visco_a1_3 + t8 * visco_a3_3))) + d2rho * inv_L * (coef1 * (t4 * visco_a1_1 / 2.0 + t5 * visco_a3_1 / 2.0 - log(visco_a1_1 * visco_a3_1) / 2.0 - 1.0) + coef2 * (t4 * visco_a1_2 / 2.0 + t5 * visco_a3_2 / 2.0 - log(visco_a1_2 * visco_a3_2) / 2.0 - 1.0) + coef3 * (t4 * visco_a1_3 / 2.0 + t5 * visco_a3_3 / 2.0 - log(visco_a1_3 * visco_a3_3) / 2.0 - 1.0)) + drho * inv_L * (coef1 * t1 + coef2 * t2 + coef3 * t3), coef1 * (t9 + drho * (t4 / 2.0 - 1.0 / (2.0 * visco_a1_1))), coef1 * (-t10 + drho * (t5 / 2.0 - 1.0 / (2.0 * visco_a3_1))), coef2 * (t9 + drho * (t4 / 2.0 - 1.0 / (2.0 * visco_a1_2))), coef2 * (-t10 + drho * (t5 / 2.0 - 1.0 / (2.0 * visco_a3_2))), coef3 * (t9 + drho * (t4 / 2.0 - 1.0 / (2.0 * visco_a1_3))), coef3 * (-t10 + drho * (t5 / 2.0 - 1.0 / (2.0 * visco_a3_3))), inv_L, C_x1, C_phi, C_x1 * phi, C + C_phi * phi
+    return F_x1, F_phi, inv_L * (coef1 * (drho * t1 + rho * (visco_a1_1 + t8 * visco_a3_1)) + coef2 * (drho * t2 + rho * (visco_a1_2 + t8 * visco_a3_2)) + coef3 * (drho * t3 + rho * (visco_a1_3 + t8 * visco_a3_3))) + d2rho * inv_L * (coef1 * (t4 * visco_a1_1 / 2.0 + t5 * visco_a3_1 / 2.0 - log(visco_a1_1 * visco_a3_1) / 2.0 - 1.0) + coef2 * (t4 * visco_a1_2 / 2.0 + t5 * visco_a3_2 / 2.0 - log(visco_a1_2 * visco_a3_2) / 2.0 - 1.0) + coef3 * (t4 * visco_a1_3 / 2.0 + t5 * visco_a3_3 / 2.0 - log(visco_a1_3 * visco_a3_3) / 2.0 - 1.0)) + drho * inv_L * (coef1 * t1 + coef2 * t2 + coef3 * t3), coef1 * (t9 + drho * (t4 / 2.0 - 1.0 / (2.0 * visco_a1_1))), coef1 * (drho * (t5 / 2.0 - 1.0 / (2.0 * visco_a3_1)) - t10), coef2 * (t9 + drho * (t4 / 2.0 - 1.0 / (2.0 * visco_a1_2))), coef2 * (drho * (t5 / 2.0 - 1.0 / (2.0 * visco_a3_2)) - t10), coef3 * (t9 + drho * (t4 / 2.0 - 1.0 / (2.0 * visco_a1_3))), coef3 * (drho * (t5 / 2.0 - 1.0 / (2.0 * visco_a3_3)) - t10), inv_L, C_x1, C_phi, C_x1 * phi, C + C_phi * phi
 
 
 def output_gradient_ideal(C, C_phi, C_x1, F_phi, F_x1, coef1, coef2, coef3, d2rho, drho, inv_L, rho, u, visco_a1_1, visco_a1_2, visco_a1_3, visco_a3_1, visco_a3_2, visco_a3_3, x1):
@@ -428,7 +428,7 @@ def output_gradient_ideal(C, C_phi, C_x1, F_phi, F_x1, coef1, coef2, coef3, d2rh
     t8 = 3.0 / (lam * lam * lam * lam)
     t9 = lam * rho
     t10 = rho * t0
-    return F_x1, F_phi, inv_L * (coef1 * (drho * t1 + rho * (visco_a1_1 + t8 * visco_a3_1)) + coef2 * (drho * t2 + rho * (visco_a1_2 + t8 * visco_a3_2)) + coef3 * (drho * t3 + rho * (visco_a1_3 + t8 * visco_a3_3))) + d2rho * inv_L * (coef1 * (t4 * visco_a1_1 / 2.0 + t5 * visco_a3_1 / 2.0 - log(visco_a1_1 * visco_a3_1) / 2.0 - 1.0) + coef2 * (t4 * visco_a1_2 / 2.0 + t5 * visco_a3_2 / 2.0 - log(visco_a1_2 * visco_a3_2) / 2.0 - 1.0) + coef3 * (t4 * visco_a1_3 / 2.0 + t5 * visco_a3_3 / 2.0 - log(visco_a1_3 * visco_a3_3) / 2.0 - 1.0)) + drho * inv_L * (coef1 * t1 + coef2 * t2 + coef3 * t3), coef1 * (t9 + drho * (t4 / 2.0 - 1.0 / (2.0 * visco_a1_1))), coef1 * (-t10 + drho * (t5 / 2.0 - 1.0 / (2.0 * visco_a3_1))), coef2 * (t9 + drho * (t4 / 2.0 - 1.0 / (2.0 * visco_a1_2))), coef2 * (-t10 + drho * (t5 / 2.0 - 1.0 / (2.0 * visco_a3_2))), coef3 * (t9 + drho * (t4 / 2.0 - 1.0 / (2.0 * visco_a1_3))), coef3 * (-t10 + drho * (t5 / 2.0 - 1.0 / (2.0 * visco_a3_3))), inv_L, C_x1, C_phi, C_x1 * u, C + C_phi * u
+    return F_x1, F_phi, inv_L * (coef1 * (drho * t1 + rho * (visco_a1_1 + t8 * visco_a3_1)) + coef2 * (drho * t2 + rho * (visco_a1_2 + t8 * visco_a3_2)) + coef3 * (drho * t3 + rho * (visco_a1_3 + t8 * visco_a3_3))) + d2rho * inv_L * (coef1 * (t4 * visco_a1_1 / 2.0 + t5 * visco_a3_1 / 2.0 - log(visco_a1_1 * visco_a3_1) / 2.0 - 1.0) + coef2 * (t4 * visco_a1_2 / 2.0 + t5 * visco_a3_2 / 2.0 - log(visco_a1_2 * visco_a3_2) / 2.0 - 1.0) + coef3 * (t4 * visco_a1_3 / 2.0 + t5 * visco_a3_3 / 2.0 - log(visco_a1_3 * visco_a3_3) / 2.0 - 1.0)) + drho * inv_L * (coef1 * t1 + coef2 * t2 + coef3 * t3), coef1 * (t9 + drho * (t4 / 2.0 - 1.0 / (2.0 * visco_a1_1))), coef1 * (drho * (t5 / 2.0 - 1.0 / (2.0 * visco_a3_1)) - t10), coef2 * (t9 + drho * (t4 / 2.0 - 1.0 / (2.0 * visco_a1_2))), coef2 * (drho * (t5 / 2.0 - 1.0 / (2.0 * visco_a3_2)) - t10), coef3 * (t9 + drho * (t4 / 2.0 - 1.0 / (2.0 * visco_a1_3))), coef3 * (drho * (t5 / 2.0 - 1.0 / (2.0 * visco_a3_3)) - t10), inv_L, C_x1, C_phi, C_x1 * u, C + C_phi * u
 
 
 def output_gradient_charge(C, C_phi, C_x1, F_phi, F_x1, coef1, coef2, coef3, d2rho, drho, inv_L, phi, rho, visco_a1_1, visco_a1_2, visco_a1_3, visco_a3_1, visco_a3_2, visco_a3_3, x1):
@@ -450,7 +450,7 @@ def output_gradient_charge(C, C_phi, C_x1, F_phi, F_x1, coef1, coef2, coef3, d2r
     t8 = 3.0 / (lam * lam * lam * lam)
     t9 = lam * rho
     t10 = rho * t0
-    return F_x1, F_phi, inv_L * (coef1 * (drho * t1 + rho * (visco_a1_1 + t8 * visco_a3_1)) + coef2 * (drho * t2 + rho * (visco_a1_2 + t8 * visco_a3_2)) + coef3 * (drho * t3 + rho * (visco_a1_3 + t8 * visco_a3_3))) + d2rho * inv_L * (coef1 * (t4 * visco_a1_1 / 2.0 + t5 * visco_a3_1 / 2.0 - log(visco_a1_1 * visco_a3_1) / 2.0 - 1.0) + coef2 * (t4 * visco_a1_2 / 2.0 + t5 * visco_a3_2 / 2.0 - log(visco_a1_2 * visco_a3_2) / 2.0 - 1.0) + coef3 * (t4 * visco_a1_3 / 2.0 + t5 * visco_a3_3 / 2.0 - log(visco_a1_3 * visco_a3_3) / 2.0 - 1.0)) + drho * inv_L * (coef1 * t1 + coef2 * t2 + coef3 * t3), coef1 * (t9 + drho * (t4 / 2.0 - 1.0 / (2.0 * visco_a1_1))), coef1 * (-t10 + drho * (t5 / 2.0 - 1.0 / (2.0 * visco_a3_1))), coef2 * (t9 + drho * (t4 / 2.0 - 1.0 / (2.0 * visco_a1_2))), coef2 * (-t10 + drho * (t5 / 2.0 - 1.0 / (2.0 * visco_a3_2))), coef3 * (t9 + drho * (t4 / 2.0 - 1.0 / (2.0 * visco_a1_3))), coef3 * (-t10 + drho * (t5 / 2.0 - 1.0 / (2.0 * visco_a3_3))), inv_L, C_x1, C_phi, C_x1 * phi, C + C_phi * phi
+    return F_x1, F_phi, inv_L * (coef1 * (drho * t1 + rho * (visco_a1_1 + t8 * visco_a3_1)) + coef2 * (drho * t2 + rho * (visco_a1_2 + t8 * visco_a3_2)) + coef3 * (drho * t3 + rho * (visco_a1_3 + t8 * visco_a3_3))) + d2rho * inv_L * (coef1 * (t4 * visco_a1_1 / 2.0 + t5 * visco_a3_1 / 2.0 - log(visco_a1_1 * visco_a3_1) / 2.0 - 1.0) + coef2 * (t4 * visco_a1_2 / 2.0 + t5 * visco_a3_2 / 2.0 - log(visco_a1_2 * visco_a3_2) / 2.0 - 1.0) + coef3 * (t4 * visco_a1_3 / 2.0 + t5 * visco_a3_3 / 2.0 - log(visco_a1_3 * visco_a3_3) / 2.0 - 1.0)) + drho * inv_L * (coef1 * t1 + coef2 * t2 + coef3 * t3), coef1 * (t9 + drho * (t4 / 2.0 - 1.0 / (2.0 * visco_a1_1))), coef1 * (drho * (t5 / 2.0 - 1.0 / (2.0 * visco_a3_1)) - t10), coef2 * (t9 + drho * (t4 / 2.0 - 1.0 / (2.0 * visco_a1_2))), coef2 * (drho * (t5 / 2.0 - 1.0 / (2.0 * visco_a3_2)) - t10), coef3 * (t9 + drho * (t4 / 2.0 - 1.0 / (2.0 * visco_a1_3))), coef3 * (drho * (t5 / 2.0 - 1.0 / (2.0 * visco_a3_3)) - t10), inv_L, C_x1, C_phi, C_x1 * phi, C + C_phi * phi
 
 
 #: Each output's and derivative's direct dependencies on the states and inputs (the ModelStructure),
@@ -514,10 +514,10 @@ def make_cylinder_force(inv_L, k_e, fs, refuse):
     def cylinder_force(x1, phi):
         lam = inv_L * x1
         e = k_e * (phi * phi)
-        A = -e + 1.0
+        A = 1.0 - e
         if not A > 0.0:
             return refuse(x1, phi)
-        F = fs * (-(1.0 / (lam * lam * lam)) + lam - e * lam)
+        F = fs * (lam - 1.0 / (lam * lam * lam) - e * lam)
         if not F > 0.0:
             return 0.0
         return F
@@ -532,7 +532,7 @@ def make_uniaxial_force(inv_L, k_e, fs, refuse):
     def uniaxial_force(x1, phi):
         lam = inv_L * x1
         e = k_e * (phi * phi)
-        a = -(e * (lam * lam)) + 1.0
+        a = 1.0 - e * (lam * lam)
         if not a > 0.0:
             return refuse(x1, phi)
         t0 = sqrt(a)
@@ -551,10 +551,10 @@ def make_cylinder_force_gradient(inv_L, k_e, fs, refuse):
     def cylinder_force_gradient(x1, phi):
         lam = inv_L * x1
         e = k_e * (phi * phi)
-        A = -e + 1.0
+        A = 1.0 - e
         if not A > 0.0:
             return refuse(x1, phi)
-        F = fs * (-(1.0 / (lam * lam * lam)) + lam - e * lam)
+        F = fs * (lam - 1.0 / (lam * lam * lam) - e * lam)
         if not F > 0.0:
             return 0.0, 0.0, 0.0
         return F, fs * inv_L * (A + 3.0 / (lam * lam * lam * lam)), -(2.0 * fs * k_e * lam * phi)
@@ -569,7 +569,7 @@ def make_uniaxial_force_gradient(inv_L, k_e, fs, refuse):
     def uniaxial_force_gradient(x1, phi):
         lam = inv_L * x1
         e = k_e * (phi * phi)
-        a = -(e * (lam * lam)) + 1.0
+        a = 1.0 - e * (lam * lam)
         if not a > 0.0:
             return refuse(x1, phi)
         t0 = sqrt(a)
@@ -590,7 +590,7 @@ def make_acceleration(g, c, inv_m):
     The function of (F_el, v, F_ext) returns dv.
     """
     def acceleration(F_el, v, F_ext):
-        return g + inv_m * (-F_el + F_ext - c * v)
+        return g + inv_m * (F_ext - F_el - c * v)
     return acceleration
 
 
@@ -603,7 +603,7 @@ def make_charge_rate(inv_rs, inv_leak, refuse):
         D = C + C_phi * phi
         if not D > 0.0:
             return refuse(phi, v, u, C, C_x1, C_phi)
-        return (-(inv_leak * phi) + inv_rs * (-phi + u) - C_x1 * phi * v) / D
+        return (inv_rs * (u - phi) - inv_leak * phi - C_x1 * phi * v) / D
     return charge_rate
 
 
@@ -626,7 +626,7 @@ def make_uniaxial_capacitance(inv_L, k_e, k_c, refuse):
     def uniaxial_capacitance(x1, phi):
         lam = inv_L * x1
         e = k_e * (phi * phi)
-        a = -(e * (lam * lam)) + 1.0
+        a = 1.0 - e * (lam * lam)
         if not a > 0.0:
             return refuse(x1, phi)
         t0 = k_c / sqrt(a)
