@@ -40,7 +40,7 @@ from typing import NamedTuple
 import numpy as np
 
 from . import viscoelastic
-from .errors import BranchStateError, DomainError
+from .errors import DomainError
 from .generated import lumped as K
 from .models import ELECTRICAL_MODELS, make_spring
 from .params import Parameters
@@ -251,10 +251,7 @@ class DynamicModel:
         """The branches' axial force sum F_n, N (:mod:`tubular_dea.viscoelastic`), z = (a1, a3) per branch."""
         if not self.branches:
             return 0.0
-        if not all(a > 0.0 for a in z[:2 * len(self.branches)]):  # as the rates refuse it (A_n positive definite)
-            raise BranchStateError("; ".join(f"branch {n}: a1 = {z[2 * j]!r}, a3 = {z[2 * j + 1]!r}"
-                                             for j, (n, _, _) in enumerate(self.branches))
-                                   + ": A_n must stay positive definite")
+        viscoelastic.refuse_branch_states(self.branches, z)  # as the rates refuse it
         rho, drho = self.branch_factor(x1 * self._inv_L)
         F = 0.0
         for j, (_, coef, _) in enumerate(self.branches):  # the generated kernel's force, in the branches' order

@@ -131,7 +131,7 @@ def rates(lam: float, a1: float, a3: float, tau: float) -> tuple:
 
 def force(R: float, H: float, G: float, lam: float, a1: float, a3: float) -> float:
     """The branch's axial force on the cylinder, N: 2 pi R H G (lam a1 - a3 lam^-3)."""
-    return K.branch_cylinder(lam, a1, a3, 1.0, 2.0 * math.pi * R * H * G, 0.0)[0]
+    return K.branch_cylinder(lam, a1, a3, 1.0, K.branch_scale(R, H, G)[0], 0.0)[0]
 
 
 def relax_held(lam: float, a1: float, a3: float, tau: float, t: float) -> tuple:
@@ -234,15 +234,22 @@ def rates_factory_name(n_branches: int, kind: str) -> str:
     return f"make_rates_{kind}_{n_branches}"
 
 
+def refuse_branch_states(branches, z):
+    """Raise BranchStateError naming each branch of ``branches`` ((n, coef, 1/tau), ...) whose states in ``z``
+    (a1, a3 per branch) are not both positive (A_n must stay positive definite); nothing if all are."""
+    bad = [(n, z[2 * j], z[2 * j + 1]) for j, (n, _, _) in enumerate(branches)
+           if not (z[2 * j] > 0.0 and z[2 * j + 1] > 0.0)]
+    if bad:
+        raise BranchStateError("; ".join(f"branch {n}: a1 = {a1!r}, a3 = {a3!r}" for n, a1, a3 in bad)
+                               + ": A_n must stay positive definite")
+
+
 def rates_function(model):
     """The generated rates of a DynamicModel with branches (its ``rates``: dv/dt, then da1/dt, da3/dt of
     each branch that is on), from the factory of its variant in :mod:`tubular_dea.generated.branch_rates`
     with the model's constants; a branch state that is not positive raises BranchStateError."""
     def refuse(z):
-        bad = [(n, z[2 * j], z[2 * j + 1]) for j, (n, _, _) in enumerate(model.branches)
-               if not (z[2 * j] > 0.0 and z[2 * j + 1] > 0.0)]
-        raise BranchStateError("; ".join(f"branch {n}: a1 = {a1!r}, a3 = {a3!r}" for n, a1, a3 in bad)
-                               + ": A_n must stay positive definite")
+        refuse_branch_states(model.branches, z)
 
     ns = {"inv_L": 1.0 / model.p.L, "g": model.p.g, "c": model.p.c, "inv_m": 1.0 / model.p.m,
           "log": math.log, "factor": model.branch_factor, "refuse": refuse}
