@@ -298,20 +298,6 @@ def _kernel(name):
     return {k.name: k for k in lumped.kernels()}[name]
 
 
-def inline_text(kernel, output, names=None) -> str:
-    """One output of a kernel as one Python expression, its common subexpressions inlined in parentheses:
-    the operations of the kernel's own printed code (``a3 * t0`` with t0 = 1/lam^3 stays a product with the
-    reciprocal, not a division), so that a template using it computes the native kernel's bits. ``names``
-    renames arguments (symbol name -> text); the kernel's steps (lam) stay names the template defines."""
-    _, subs, reduced = _guarded(kernel)
-    text = dict(names or {})
-    steps = {st.name for st, _ in kernel.steps}
-    for sym, ex in subs:
-        if sym.name not in steps:
-            text[sym.name] = f"({Printer('py', text)(ex)})"
-    return Printer("py", text)(reduced[[n for n, _ in kernel.outputs].index(output)])
-
-
 def branch_rates_source(n_branches: int, kind: str) -> str:
     """Python source of the factory of the rates of x1, v's acceleration and n_branches branches
     (DynamicModel.rates): ``make_rates_<kind>_<n>(inv_L, g, c, inv_m, coef1, inv_tau1, ..., log, factor,
