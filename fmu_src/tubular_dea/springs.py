@@ -48,7 +48,7 @@ def _check_contact(x1: float) -> None:
                            "the model has no contact")
 
 
-#: Central differences (the uniaxial and surrogate gradients, here and in the native FMUs): the relative
+#: Central differences (the surrogate's gradients, here and in the native FMUs): the relative
 #: step, and the floor of the voltage step in units of H sqrt(mu/eps).
 FD_STEP = 1e-7
 FD_PHI_FLOOR = 1e-3
@@ -63,15 +63,6 @@ LIMIT_SEARCH_RTOL = 1e-12
 GOLDEN_SECTION = (math.sqrt(5.0) - 1.0) / 2.0
 #: The lowest stretch a force-controlled equilibrium is bracketed from (the surrogate's, below its table).
 EQUILIBRIUM_LAM_LOW = 1e-3
-
-
-def central_gradient(force, x1, phi, voltage_scale, h=FD_STEP):
-    """(F, dF/dx1, dF/dphi) of a smooth force(x1, phi) by central differences."""
-    F = force(x1, phi)
-    dx = h * x1
-    dp = h * max(abs(phi), voltage_scale * FD_PHI_FLOOR)
-    return (F, (force(x1 + dx, phi) - force(x1 - dx, phi)) / (2 * dx),
-            (force(x1, phi + dp) - force(x1, phi - dp)) / (2 * dp))
 
 
 class _ClosedForm:

@@ -137,7 +137,7 @@ def _model_lines():
     for name, (_, items) in ENUMS.items():
         for k, item in enumerate(items, start=1):
             out.append(f"#define DEA_{name.upper()}_{item.upper()} {k}")
-    out += ["/* finite differences (tubular_dea.springs.central_gradient) and root finding */",
+    out += ["/* finite differences (tubular_dea.springs.FD_STEP, FD_PHI_FLOOR) and root finding */",
             f"#define DEA_FD_STEP {springs.FD_STEP!r}", f"#define DEA_FD_PHI_FLOOR {springs.FD_PHI_FLOOR!r}",
             f"#define DEA_UNIAXIAL_SLACK_START {springs.UNIAXIAL_SLACK_START!r}",
             f"#define DEA_EQUILIBRIUM_RTOL {springs.EQUILIBRIUM_RTOL!r}",

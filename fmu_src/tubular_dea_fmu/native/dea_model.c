@@ -114,7 +114,7 @@ DeaResult dea_force_gradient(const DeaModel *m, double x1, double phi, double *F
         *dF_dphi = o[2];
         return DEA_OK;
     }
-    /* the surrogate: central differences of its table's force, as springs.central_gradient */
+    /* the surrogate: central differences of its table's force (steps FD_STEP, FD_PHI_FLOOR of springs.py) */
     double dx = DEA_FD_STEP * x1, dp = DEA_FD_STEP * fmax(fabs(phi), m->voltage_scale * DEA_FD_PHI_FLOOR), a, b, c, d;
     if ((r = dea_force(m, x1 + dx, phi, &a)) || (r = dea_force(m, x1 - dx, phi, &b)) ||
         (r = dea_force(m, x1, phi + dp, &c)) || (r = dea_force(m, x1, phi - dp, &d)))

@@ -1,11 +1,12 @@
 /* The tubular DEA's lumped model in C99: the native FMUs' physics, FMI-independent.
  *
- * A transcription of the Python core (fmu_src/tubular_dea), which stays the
- * one source of truth and the oracle the tests compare this against:
- * springs.py (the cylinder of eq 34 and the free uniaxial state),
- * dynamics.py (eqs 29-31 made consistent), stepping.py (exact RC circuit and
- * adaptive Dormand-Prince 5(4), the same constants and the same order of
- * operations, so that a co-simulation step gives the same numbers).
+ * Its formulas are the generated kernels of dea_lumped.h (tubular_dea_build/
+ * lumped.py, printed by codegen.py into the Python core's generated/lumped.py
+ * too, the same operations); this file's C calls them, checks their domains and
+ * holds the loops: the stepper (stepping.py's exact RC circuit and adaptive
+ * Dormand-Prince 5(4), the same constants and order, so that a co-simulation
+ * step gives the Python core's numbers), the static equilibrium, the Jacobian's
+ * assembly. The Python core stays the oracle the tests compare this against.
  * SI units throughout.
  */
 #ifndef DEA_MODEL_H
